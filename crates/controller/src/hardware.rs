@@ -1,0 +1,111 @@
+//! The hardware interface, in the style of `embedded-hal`: each backend brings its own error
+//! type, and the control loop reasons about [`HardwareError::kind`].
+
+use core::fmt;
+
+/// What went wrong, in terms the control loop can act on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// The hardware did not answer in time.
+    Timeout,
+    /// The link to the hardware is gone (port closed, device unplugged).
+    LinkLost,
+    /// A sensor reports a fault (load cell not ready, reading saturated).
+    SensorFault,
+    /// A command or reading is outside its allowed range (a duty outside [0, 1], NaN).
+    OutOfRange,
+    /// Anything else.
+    Other,
+}
+
+impl fmt::Display for ErrorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = match self {
+            ErrorKind::Timeout => "timeout",
+            ErrorKind::LinkLost => "link lost",
+            ErrorKind::SensorFault => "sensor fault",
+            ErrorKind::OutOfRange => "out of range",
+            ErrorKind::Other => "other",
+        };
+        f.write_str(s)
+    }
+}
+
+/// The error type of a [`Hardware`] backend.
+pub trait HardwareError: std::error::Error + Send + Sync + 'static {
+    /// The kind of this error.
+    fn kind(&self) -> ErrorKind;
+}
+
+/// Status flags reported with every measurement (the firmware's telemetry flags; the simulator
+/// sets the same bits).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+pub struct StatusFlags(pub u16);
+
+impl StatusFlags {
+    /// The command watchdog cut every output because the host went silent.
+    pub const WATCHDOG_TRIPPED: u16 = 1 << 0;
+    /// A spring hit its maximum continuous heating time and was switched off.
+    pub const HEAT_LIMIT: u16 = 1 << 1;
+    /// A load cell did not deliver a reading.
+    pub const SENSOR_FAULT: u16 = 1 << 2;
+    /// The hardware missed a cycle.
+    pub const OVERRUN: u16 = 1 << 3;
+    /// A requested duty was above the duty cap and was limited.
+    pub const DUTY_CAPPED: u16 = 1 << 4;
+
+    /// True when every bit of `flag` is set.
+    pub fn contains(self, flag: u16) -> bool {
+        self.0 & flag == flag
+    }
+}
+
+/// One reading of the robot.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Measurement {
+    /// Monotonic timestamp of the reading, seconds since the backend started.
+    pub time_s: f64,
+    /// Load-cell tensions of springs 1, 2, 3 in newtons.
+    pub tensions_n: [f64; 3],
+    /// Status flags.
+    pub status: StatusFlags,
+    /// Tip position in the base frame, metres, from an external tracker, when there is one
+    /// (the simulator can provide it; the real robot usually cannot).
+    pub tracked_tip_m: Option<[f64; 3]>,
+}
+
+/// A tendon-driven SMA robot: three PWM heating channels, three load cells, a pump.
+///
+/// The control loop runs at a fixed rate through [`Hardware::wait_until`]: the real robot
+/// sleeps, the simulator advances its clock. One code path for both.
+pub trait Hardware {
+    /// The backend's error type.
+    type Error: HardwareError;
+
+    /// Reads the latest measurement.
+    fn read(&mut self) -> Result<Measurement, Self::Error>;
+
+    /// Applies three PWM duties, each in [0, 1]. A duty outside [0, 1] or a NaN is refused
+    /// with an [`ErrorKind::OutOfRange`] error, never clamped silently.
+    fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), Self::Error>;
+
+    /// Switches the suction pump.
+    fn set_pump(&mut self, on: bool) -> Result<(), Self::Error>;
+
+    /// Tares the three load cells (the current reading becomes zero).
+    fn tare(&mut self) -> Result<(), Self::Error>;
+
+    /// The backend's monotonic clock, seconds.
+    fn now_s(&self) -> f64;
+
+    /// Returns when the backend's clock has reached `time_s` (sleeps on the robot, advances
+    /// the simulation in the simulator). A time in the past returns at once.
+    fn wait_until(&mut self, time_s: f64) -> Result<(), Self::Error>;
+
+    /// Switches every output off: zero duty on all springs, pump off.
+    fn outputs_off(&mut self) -> Result<(), Self::Error> {
+        self.set_duties([0.0; 3])?;
+        self.set_pump(false)
+    }
+}
