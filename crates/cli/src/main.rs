@@ -1,4 +1,30 @@
-//! The `smarod` command line.
+//! The `smarod` command line. One file per subcommand in `commands/`.
+
+mod args;
+mod commands;
+mod error;
+
+use clap::Parser;
+
+/// smarod: shape sensing and control of a tendon-driven continuum robot actuated by three
+/// shape-memory-alloy springs.
+#[derive(Debug, Parser)]
+#[command(name = "smarod", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: commands::Command,
+}
+
 fn main() {
-    println!("smarod {}", env!("CARGO_PKG_VERSION"));
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap prints help/version with exit 0 and usage errors with exit 2.
+            e.exit();
+        }
+    };
+    if let Err(e) = commands::run(cli.command) {
+        eprintln!("error: {e}");
+        std::process::exit(e.exit_code());
+    }
 }

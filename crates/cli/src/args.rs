@@ -1,0 +1,49 @@
+//! Shared argument parsing: comma-separated number lists that may start with a minus sign.
+
+/// Parses `N` comma-separated finite numbers (`-37.5,4`). Used as a clap `value_parser`,
+/// together with `allow_hyphen_values = true` so a leading minus is not taken for a flag.
+pub fn parse_list<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!(
+            "expected {N} comma-separated numbers, got {} in '{s}'",
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (slot, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p
+            .parse()
+            .map_err(|_| format!("'{p}' is not a number (in '{s}')"))?;
+        *slot = v;
+    }
+    Ok(out)
+}
+
+/// Parses 2 or 3 comma-separated numbers (an XY or XYZ point).
+pub fn parse_point(s: &str) -> Result<Vec<f64>, String> {
+    let n = s.split(',').count();
+    match n {
+        2 => parse_list::<2>(s).map(|a| a.to_vec()),
+        3 => parse_list::<3>(s).map(|a| a.to_vec()),
+        _ => Err(format!("expected 2 or 3 comma-separated numbers, got {n} in '{s}'")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lists_parse_with_a_leading_minus() {
+        assert_eq!(parse_list::<2>("-37.5,4").unwrap(), [-37.5, 4.0]);
+        assert_eq!(parse_point("-1, -2 ,3").unwrap(), vec![-1.0, -2.0, 3.0]);
+    }
+
+    #[test]
+    fn wrong_counts_and_words_are_refused() {
+        assert!(parse_list::<3>("1,2").unwrap_err().contains("expected 3"));
+        assert!(parse_list::<2>("1,x").unwrap_err().contains("'x' is not a number"));
+        assert!(parse_point("1").is_err());
+    }
+}

@@ -1,0 +1,25 @@
+//! CLI errors and their exit codes: 2 for bad input, 1 for a runtime failure.
+
+/// An error that ends a `smarod` command.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The user's input is invalid (exit code 2). The message names the value and the limit.
+    #[error("{0}")]
+    BadInput(String),
+    /// Something failed while running (exit code 1).
+    #[error("{0}")]
+    Runtime(String),
+}
+
+impl CliError {
+    /// The process exit code for this error.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::BadInput(_) => 2,
+            CliError::Runtime(_) => 1,
+        }
+    }
+}
+
+/// Result alias for commands.
+pub type CliResult<T = ()> = Result<T, CliError>;
