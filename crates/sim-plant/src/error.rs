@@ -1,0 +1,57 @@
+//! The simulator's typed errors, with the [`ErrorKind`] the control loop reasons about.
+
+use smarod_controller::{ErrorKind, HardwareError};
+
+/// Everything that can go wrong in the simulated plant.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlantError {
+    /// A duty outside [0, 1] or not a number was requested.
+    #[error("duty {duty} for spring {spring} is outside [0, 1]")]
+    DutyOutOfRange {
+        /// Spring number, 1-based.
+        spring: usize,
+        /// The refused duty.
+        duty: f64,
+    },
+    /// A time, load or other input is not finite or out of its range.
+    #[error("{name} = {value} is out of range: {limit}")]
+    InputOutOfRange {
+        /// What the input is.
+        name: &'static str,
+        /// The refused value.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+    /// The TOML could not be parsed.
+    #[error("plant config: {0}")]
+    ConfigParse(String),
+    /// A configuration value is out of range.
+    #[error("plant config: {key} = {reason}")]
+    BadConfig {
+        /// The TOML key.
+        key: &'static str,
+        /// Why it was refused (value and limit).
+        reason: String,
+    },
+    /// The true robot's rod model failed repeatedly.
+    #[error("true-robot rod model failed at tensions {tensions_n:?} N: {message}")]
+    Rod {
+        /// Tensions at the failure.
+        tensions_n: [f64; 3],
+        /// The rod solver's message.
+        message: String,
+    },
+}
+
+impl HardwareError for PlantError {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            PlantError::DutyOutOfRange { .. } | PlantError::InputOutOfRange { .. } => {
+                ErrorKind::OutOfRange
+            }
+            _ => ErrorKind::Other,
+        }
+    }
+}
