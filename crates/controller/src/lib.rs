@@ -6,5 +6,6 @@
 //! runs the same code path as the real robot.
 
 pub mod hardware;
+pub mod tension;
 
 pub use hardware::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};
