@@ -20,12 +20,16 @@ pub fn parse_list<const N: usize>(s: &str) -> Result<[f64; N], String> {
     Ok(out)
 }
 
+/// An XY or XYZ point as typed on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point(pub Vec<f64>);
+
 /// Parses 2 or 3 comma-separated numbers (an XY or XYZ point).
-pub fn parse_point(s: &str) -> Result<Vec<f64>, String> {
+pub fn parse_point(s: &str) -> Result<Point, String> {
     let n = s.split(',').count();
     match n {
-        2 => parse_list::<2>(s).map(|a| a.to_vec()),
-        3 => parse_list::<3>(s).map(|a| a.to_vec()),
+        2 => parse_list::<2>(s).map(|a| Point(a.to_vec())),
+        3 => parse_list::<3>(s).map(|a| Point(a.to_vec())),
         _ => Err(format!(
             "expected 2 or 3 comma-separated numbers, got {n} in '{s}'"
         )),
@@ -39,7 +43,7 @@ mod tests {
     #[test]
     fn lists_parse_with_a_leading_minus() {
         assert_eq!(parse_list::<2>("-37.5,4").unwrap(), [-37.5, 4.0]);
-        assert_eq!(parse_point("-1, -2 ,3").unwrap(), vec![-1.0, -2.0, 3.0]);
+        assert_eq!(parse_point("-1, -2 ,3").unwrap().0, vec![-1.0, -2.0, 3.0]);
     }
 
     #[test]

@@ -4,19 +4,23 @@
 
 use crate::error::CliResult;
 
+pub mod common;
+pub mod fk;
+pub mod ik;
+
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
 pub enum Command {
-    /// Print the version.
-    Version,
+    /// Shape sensing: the robot's shape and tip for three tendon tensions.
+    Fk(fk::Args),
+    /// Inverse kinematics: the tendon tensions for a target tip position.
+    Ik(ik::Args),
 }
 
 /// Runs one subcommand.
 pub fn run(command: Command) -> CliResult {
     match command {
-        Command::Version => {
-            println!("smarod {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
+        Command::Fk(a) => fk::run(a),
+        Command::Ik(a) => ik::run(a),
     }
 }

@@ -1,0 +1,120 @@
+//! `smarod ik`: the tensions that put the tip at a target.
+
+use super::common::{ModelArgs, mm, model_error, print_json};
+use crate::args::parse_point;
+use crate::error::{CliError, CliResult};
+use serde_json::json;
+use smarod_cosserat::{Guess, IkInput, Target};
+
+/// Inverse kinematics: tendon tensions for a target tip position.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Target tip position in mm: X,Y (z on the reachable surface) or X,Y,Z (answered with
+    /// the nearest reachable point).
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub target_mm: crate::args::Point,
+    /// Tension added to all three tendons, N.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub pretension_n: f64,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `smarod ik`.
+pub fn run(args: Args) -> CliResult {
+    let robot = args.model.robot()?;
+    if !args.pretension_n.is_finite() || args.pretension_n < 0.0 {
+        return Err(CliError::BadInput(format!(
+            "--pretension-n {} is out of range: must be finite and >= 0 N",
+            args.pretension_n
+        )));
+    }
+    let t = &args.target_mm.0;
+    if t.iter().any(|v| !v.is_finite()) {
+        return Err(CliError::BadInput(format!(
+            "--target-mm {t:?}: every coordinate must be a finite number"
+        )));
+    }
+    let target = match t.len() {
+        2 => Target::Xy([t[0] * 1e-3, t[1] * 1e-3]),
+        _ => Target::Xyz([t[0] * 1e-3, t[1] * 1e-3, t[2] * 1e-3]),
+    };
+    let input = IkInput {
+        target,
+        load_kg: args.model.load_kg()?,
+        gravity: args.model.gravity()?,
+        pretension_n: args.pretension_n,
+    };
+    let sol = robot
+        .inverse(&input, &mut Guess::default())
+        .map_err(model_error)?;
+    let tip = mm(sol.tip_position_m);
+    if args.json {
+        print_json(&json!({
+            "target_mm": t,
+            "tensions_n": sol.tensions_n,
+            "moment_nm": sol.moment_nm,
+            "tip_mm": tip,
+            "reachable": sol.reachable,
+            "tension_limited": sol.tension_limited,
+            "distance_mm": sol.distance_m * 1e3,
+            "bend_angle_deg": sol.bend_angle_rad.to_degrees(),
+            "iterations": sol.iterations,
+            "residual": sol.residual,
+        }))?;
+    } else {
+        println!(
+            "tensions      {:>9.4} {:>9.4} {:>9.4}  N",
+            sol.tensions_n[0], sol.tensions_n[1], sol.tensions_n[2]
+        );
+        println!(
+            "moment        {:>9.6} {:>9.6}  N·m (section frame Mx, My)",
+            sol.moment_nm[0], sol.moment_nm[1]
+        );
+        println!(
+            "tip           {:>9.4} {:>9.4} {:>9.4}  mm",
+            tip[0], tip[1], tip[2]
+        );
+        println!("reachable     {}", sol.reachable);
+        println!("distance      {:>9.4}  mm", sol.distance_m * 1e3);
+        println!(
+            "bend angle    {:>9.3}  deg",
+            sol.bend_angle_rad.to_degrees()
+        );
+        println!(
+            "solver        {} iterations, residual {:.1e}",
+            sol.iterations, sol.residual
+        );
+    }
+    let target_text = t
+        .iter()
+        .map(|v| format!("{v}"))
+        .collect::<Vec<_>>()
+        .join(",");
+    if sol.tension_limited {
+        let (i, f) = sol
+            .tensions_n
+            .iter()
+            .enumerate()
+            .fold((0, 0.0), |a, (i, &f)| if f > a.1 { (i, f) } else { a });
+        return Err(CliError::BadInput(format!(
+            "target {target_text} mm needs {f:.3} N on tendon {}, above the spring limit of {} N",
+            i + 1,
+            robot.max_tension_n
+        )));
+    }
+    if !sol.reachable {
+        return Err(CliError::BadInput(format!(
+            "target {target_text} mm is unreachable: the nearest reachable tip ({:.3}, {:.3}, {:.3}) mm is {:.3} mm away (tolerance {} mm)",
+            tip[0],
+            tip[1],
+            tip[2],
+            sol.distance_m * 1e3,
+            smarod_cosserat::REACH_TOLERANCE_M * 1e3
+        )));
+    }
+    Ok(())
+}
