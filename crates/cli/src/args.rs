@@ -20,13 +20,19 @@ pub fn parse_list<const N: usize>(s: &str) -> Result<[f64; N], String> {
     Ok(out)
 }
 
+/// An XY or XYZ point as typed on the command line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point(pub Vec<f64>);
+
 /// Parses 2 or 3 comma-separated numbers (an XY or XYZ point).
-pub fn parse_point(s: &str) -> Result<Vec<f64>, String> {
+pub fn parse_point(s: &str) -> Result<Point, String> {
     let n = s.split(',').count();
     match n {
-        2 => parse_list::<2>(s).map(|a| a.to_vec()),
-        3 => parse_list::<3>(s).map(|a| a.to_vec()),
-        _ => Err(format!("expected 2 or 3 comma-separated numbers, got {n} in '{s}'")),
+        2 => parse_list::<2>(s).map(|a| Point(a.to_vec())),
+        3 => parse_list::<3>(s).map(|a| Point(a.to_vec())),
+        _ => Err(format!(
+            "expected 2 or 3 comma-separated numbers, got {n} in '{s}'"
+        )),
     }
 }
 
@@ -37,13 +43,17 @@ mod tests {
     #[test]
     fn lists_parse_with_a_leading_minus() {
         assert_eq!(parse_list::<2>("-37.5,4").unwrap(), [-37.5, 4.0]);
-        assert_eq!(parse_point("-1, -2 ,3").unwrap(), vec![-1.0, -2.0, 3.0]);
+        assert_eq!(parse_point("-1, -2 ,3").unwrap().0, vec![-1.0, -2.0, 3.0]);
     }
 
     #[test]
     fn wrong_counts_and_words_are_refused() {
         assert!(parse_list::<3>("1,2").unwrap_err().contains("expected 3"));
-        assert!(parse_list::<2>("1,x").unwrap_err().contains("'x' is not a number"));
+        assert!(
+            parse_list::<2>("1,x")
+                .unwrap_err()
+                .contains("'x' is not a number")
+        );
         assert!(parse_point("1").is_err());
     }
 }
