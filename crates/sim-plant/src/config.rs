@@ -86,7 +86,7 @@ tare_samples = 16
 [robot]
 # Rod model of the true robot: "cosserat" (quasi-static Cosserat rod, warm-started FK) or
 # "constant-curvature" (closed form, no gravity; fast, approximate).
-model = "constant-curvature"
+model = "cosserat"
 # The true robot differs from the controller's model (cosserat paper defaults).
 youngs_modulus_scale = 1.04
 tip_mass_offset_kg = 0.002
@@ -212,6 +212,8 @@ pub struct LoadCell {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RodModel {
+    /// The quasi-static Cosserat rod of `smarod-cosserat`.
+    Cosserat,
     /// Closed-form constant curvature without gravity.
     ConstantCurvature,
 }
@@ -353,7 +355,7 @@ impl Default for LoadCell {
 impl Default for TrueRobot {
     fn default() -> Self {
         Self {
-            model: RodModel::ConstantCurvature,
+            model: RodModel::Cosserat,
             youngs_modulus_scale: 1.04,
             tip_mass_offset_kg: 0.002,
             capstan_mu: 0.12,

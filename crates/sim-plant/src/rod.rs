@@ -9,6 +9,67 @@ use crate::error::PlantError;
 pub fn from_config(robot: &TrueRobot) -> Result<Box<dyn TendonPath>, PlantError> {
     match robot.model {
         RodModel::ConstantCurvature => Ok(Box::new(ConstantCurvature::new(robot))),
+        RodModel::Cosserat => Ok(Box::new(CosseratPath::new(robot)?)),
+    }
+}
+
+/// The true robot as a quasi-static Cosserat rod (`smarod-cosserat` forward kinematics),
+/// warm-started from the previous solve. Friction is applied by the plant (per tendon, with
+/// its direction history), so the rod itself is solved without it.
+#[derive(Debug, Clone)]
+pub struct CosseratPath {
+    robot: smarod_cosserat::Robot,
+    gravity: smarod_cosserat::Gravity,
+    guess: smarod_cosserat::Guess,
+}
+
+impl CosseratPath {
+    /// The paper's robot with the true robot's modulus scale, tip mass and gravity.
+    pub fn new(robot: &TrueRobot) -> Result<Self, PlantError> {
+        let mut model = smarod_cosserat::Robot::paper();
+        model.rod.youngs_modulus_pa *= robot.youngs_modulus_scale;
+        model.tip_mass_offset_kg = robot.tip_mass_offset_kg;
+        model.friction = smarod_cosserat::Friction::None;
+        let gravity = smarod_cosserat::Gravity::new(robot.gravity).map_err(|e| PlantError::BadConfig {
+            key: "robot.gravity",
+            reason: e.to_string(),
+        })?;
+        model.validate().map_err(|e| PlantError::BadConfig {
+            key: "robot",
+            reason: e.to_string(),
+        })?;
+        Ok(Self {
+            robot: model,
+            gravity,
+            guess: smarod_cosserat::Guess::default(),
+        })
+    }
+}
+
+impl TendonPath for CosseratPath {
+    fn solve(&mut self, effective_tensions_n: [f64; 3], load_kg: f64) -> Result<RodSample, String> {
+        let mut input = smarod_cosserat::FkInput::new(effective_tensions_n);
+        input.load_kg = load_kg;
+        input.gravity = self.gravity;
+        let solution = match self.robot.forward(&input, &mut self.guess) {
+            Ok(s) => s,
+            Err(_) => {
+                // A warm start far from the answer can fail; retry once from the straight rod.
+                self.guess = smarod_cosserat::Guess::default();
+                self.robot
+                    .forward(&input, &mut self.guess)
+                    .map_err(|e| e.to_string())?
+            }
+        };
+        Ok(RodSample {
+            tendon_lengths_m: solution.tendon_lengths_m,
+            tip_m: solution.tip_position_m,
+            bend_angle_rad: solution.bend_angle_rad,
+        })
+    }
+
+    fn straight_length_m(&self) -> f64 {
+        self.robot.rod.length_m
     }
 }
 
