@@ -428,6 +428,19 @@ impl PlantConfig {
         Ok(config)
     }
 
+    /// The configuration from a TOML file, or the default without one.
+    pub fn load(path: Option<&std::path::Path>) -> Result<Self, PlantError> {
+        match path {
+            None => Ok(Self::default()),
+            Some(p) => {
+                let text = std::fs::read_to_string(p).map_err(|e| {
+                    PlantError::ConfigParse(format!("cannot read {}: {e}", p.display()))
+                })?;
+                Self::from_toml(&text)
+            }
+        }
+    }
+
     /// The configuration as TOML (without the comments of [`DEFAULT_TOML`]).
     pub fn to_toml(&self) -> Result<String, PlantError> {
         toml::to_string(self).map_err(|e| PlantError::ConfigParse(e.to_string()))

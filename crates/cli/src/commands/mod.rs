@@ -7,6 +7,9 @@ use crate::error::CliResult;
 pub mod common;
 pub mod fk;
 pub mod ik;
+pub mod plant_config;
+pub mod plant_step;
+pub mod tension_track;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -15,6 +18,12 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Print the simulated plant's default configuration (TOML).
+    PlantConfig(plant_config::Args),
+    /// Step response of one simulated spring: heat, cool, rise time and cooling constant.
+    PlantStep(plant_step::Args),
+    /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
+    TensionTrack(tension_track::Args),
 }
 
 /// Runs one subcommand.
@@ -22,5 +31,8 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::PlantConfig(a) => plant_config::run(a),
+        Command::PlantStep(a) => plant_step::run(a),
+        Command::TensionTrack(a) => tension_track::run(a),
     }
 }

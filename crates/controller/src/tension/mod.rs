@@ -21,7 +21,9 @@ pub mod track;
 
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
-pub use track::{TensionTrackConfig, TensionTrackResult, TensionTrackSample, run_tension_track};
+pub use track::{
+    TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample, run_tension_track,
+};
 
 /// Which limit a duty request hit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
