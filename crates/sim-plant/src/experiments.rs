@@ -45,7 +45,11 @@ pub struct StepResponse {
     pub samples: Vec<StepSample>,
 }
 
-fn first_crossing(samples: &[StepSample], from: usize, pred: impl Fn(&StepSample) -> bool) -> Option<f64> {
+fn first_crossing(
+    samples: &[StepSample],
+    from: usize,
+    pred: impl Fn(&StepSample) -> bool,
+) -> Option<f64> {
     samples[from..].iter().find(|s| pred(s)).map(|s| s.time_s)
 }
 

@@ -214,8 +214,9 @@ impl SimPlant {
         let tol = self.config.solver.rod_tolerance_m;
         let load = self.carried_kg();
         let mut sample = self.rod_sample;
-        let mut solutions = [0, 1, 2]
-            .map(|i| self.springs[i].solve_at_stretch(self.stretch_for(sample.tendon_lengths_m, i)));
+        let mut solutions = [0, 1, 2].map(|i| {
+            self.springs[i].solve_at_stretch(self.stretch_for(sample.tendon_lengths_m, i))
+        });
         let mut failed = None;
         for _ in 0..self.config.solver.rod_max_iterations {
             let effective = self.effective_tensions(solutions.map(|s| s.force_n));
@@ -248,8 +249,9 @@ impl SimPlant {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             sample = next;
-            solutions = [0, 1, 2]
-                .map(|i| self.springs[i].solve_at_stretch(self.stretch_for(sample.tendon_lengths_m, i)));
+            solutions = [0, 1, 2].map(|i| {
+                self.springs[i].solve_at_stretch(self.stretch_for(sample.tendon_lengths_m, i))
+            });
             if change < tol {
                 break;
             }

@@ -30,10 +30,11 @@ impl CosseratPath {
         model.rod.youngs_modulus_pa *= robot.youngs_modulus_scale;
         model.tip_mass_offset_kg = robot.tip_mass_offset_kg;
         model.friction = smarod_cosserat::Friction::None;
-        let gravity = smarod_cosserat::Gravity::new(robot.gravity).map_err(|e| PlantError::BadConfig {
-            key: "robot.gravity",
-            reason: e.to_string(),
-        })?;
+        let gravity =
+            smarod_cosserat::Gravity::new(robot.gravity).map_err(|e| PlantError::BadConfig {
+                key: "robot.gravity",
+                reason: e.to_string(),
+            })?;
         model.validate().map_err(|e| PlantError::BadConfig {
             key: "robot",
             reason: e.to_string(),
@@ -118,14 +119,25 @@ impl ConstantCurvature {
 }
 
 impl TendonPath for ConstantCurvature {
-    fn solve(&mut self, effective_tensions_n: [f64; 3], _load_kg: f64) -> Result<RodSample, String> {
-        let angles = [0.0, 2.0 * core::f64::consts::FRAC_PI_3, 4.0 * core::f64::consts::FRAC_PI_3];
+    fn solve(
+        &mut self,
+        effective_tensions_n: [f64; 3],
+        _load_kg: f64,
+    ) -> Result<RodSample, String> {
+        let angles = [
+            0.0,
+            2.0 * core::f64::consts::FRAC_PI_3,
+            4.0 * core::f64::consts::FRAC_PI_3,
+        ];
         let mut m = [0.0; 2];
         for i in 0..3 {
             m[0] += -effective_tensions_n[i] * OFFSET_M * angles[i].sin();
             m[1] += effective_tensions_n[i] * OFFSET_M * angles[i].cos();
         }
-        let u = [m[0] / self.bending_stiffness_nm2, m[1] / self.bending_stiffness_nm2];
+        let u = [
+            m[0] / self.bending_stiffness_nm2,
+            m[1] / self.bending_stiffness_nm2,
+        ];
         let mut lengths = [0.0; 3];
         for (i, l) in lengths.iter_mut().enumerate() {
             let r = [OFFSET_M * angles[i].cos(), OFFSET_M * angles[i].sin()];
@@ -138,7 +150,11 @@ impl TendonPath for ConstantCurvature {
             // Bending toward the direction (u_y, −u_x) in the base XY plane.
             let dir = [u[1] / kappa, -u[0] / kappa];
             let radial = (1.0 - (kappa * LENGTH_M).cos()) / kappa;
-            [dir[0] * radial, dir[1] * radial, (kappa * LENGTH_M).sin() / kappa]
+            [
+                dir[0] * radial,
+                dir[1] * radial,
+                (kappa * LENGTH_M).sin() / kappa,
+            ]
         };
         Ok(RodSample {
             tendon_lengths_m: lengths,
@@ -160,8 +176,16 @@ mod tests {
     fn pulling_tendon_one_shortens_it_and_bends_toward_plus_x() {
         let mut rod = ConstantCurvature::new(&TrueRobot::default());
         let s = rod.solve([2.0, 0.0, 0.0], 0.0).unwrap();
-        assert!(s.tendon_lengths_m[0] < LENGTH_M - 0.005, "{:?}", s.tendon_lengths_m);
+        assert!(
+            s.tendon_lengths_m[0] < LENGTH_M - 0.005,
+            "{:?}",
+            s.tendon_lengths_m
+        );
         assert!(s.tendon_lengths_m[1] > LENGTH_M);
-        assert!(s.tip_m[0] > 0.02 && s.tip_m[1].abs() < 1e-9, "{:?}", s.tip_m);
+        assert!(
+            s.tip_m[0] > 0.02 && s.tip_m[1].abs() < 1e-9,
+            "{:?}",
+            s.tip_m
+        );
     }
 }

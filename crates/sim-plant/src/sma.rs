@@ -169,7 +169,8 @@ impl SmaSpring {
 
     /// Elastic force at fraction ξ and stretch δ (not limited).
     fn elastic_force_n(&self, fraction: f64, stretch_m: f64) -> f64 {
-        (self.stiffness_n_per_m(fraction) * (stretch_m - fraction * self.sma.transformation_stroke_m))
+        (self.stiffness_n_per_m(fraction)
+            * (stretch_m - fraction * self.sma.transformation_stroke_m))
             .max(0.0)
     }
 
@@ -269,8 +270,8 @@ impl SmaSpring {
         }
         let fraction = sum / self.state.len() as f64;
         // Martensite forming releases heat, austenite forming absorbs it.
-        self.temperature_c +=
-            self.thermal.latent_heat_j * (fraction - self.fraction) / self.thermal.heat_capacity_j_per_k;
+        self.temperature_c += self.thermal.latent_heat_j * (fraction - self.fraction)
+            / self.thermal.heat_capacity_j_per_k;
         self.fraction = fraction;
         self.force_n = solution.force_n;
         self.stretch_m = solution.stretch_m;
@@ -283,8 +284,18 @@ impl SmaSpring {
     pub fn major_loop_fractions(&self, t_c: f64) -> (f64, f64) {
         let r = self.sma.hysteron_ramp_k;
         let n = self.heat_c.len() as f64;
-        let heating = self.heat_c.iter().map(|&a| ramp_down(t_c, a, r)).sum::<f64>() / n;
-        let cooling = self.cool_c.iter().map(|&b| ramp_down(t_c, b, r)).sum::<f64>() / n;
+        let heating = self
+            .heat_c
+            .iter()
+            .map(|&a| ramp_down(t_c, a, r))
+            .sum::<f64>()
+            / n;
+        let cooling = self
+            .cool_c
+            .iter()
+            .map(|&b| ramp_down(t_c, b, r))
+            .sum::<f64>()
+            / n;
         (heating, cooling)
     }
 }
@@ -315,7 +326,10 @@ mod tests {
             assert!(c <= h + 1e-12, "at {t} C cooling {c} > heating {h}");
         }
         let (h, c) = s.major_loop_fractions(48.0);
-        assert!(h - c > 0.3, "hysteresis at the centre too small: {h} vs {c}");
+        assert!(
+            h - c > 0.3,
+            "hysteresis at the centre too small: {h} vs {c}"
+        );
     }
 
     #[test]

@@ -49,10 +49,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub spring: usize,
     /// Heating time, s.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     pub heat_s: f64,
     /// Cooling time, s.
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 60.0, allow_hyphen_values = true)]
     pub cool_s: f64,
     #[command(flatten)]
     pub plant: PlantArgs,
@@ -83,8 +83,9 @@ pub fn run(args: Args) -> CliResult {
         }
     }
     let mut plant = args.plant.plant()?;
-    let r = experiments::step_response(&mut plant, args.spring, args.duty, args.heat_s, args.cool_s)
-        .map_err(plant_error)?;
+    let r =
+        experiments::step_response(&mut plant, args.spring, args.duty, args.heat_s, args.cool_s)
+            .map_err(plant_error)?;
     if args.json {
         let out = json!({
             "spring": r.spring,
@@ -102,7 +103,10 @@ pub fn run(args: Args) -> CliResult {
         println!("{out}");
         return Ok(());
     }
-    println!("spring {} at duty {:.3}: heat {} s, cool {} s (seed {})", r.spring, r.duty, args.heat_s, args.cool_s, args.plant.seed);
+    println!(
+        "spring {} at duty {:.3}: heat {} s, cool {} s (seed {})",
+        r.spring, r.duty, args.heat_s, args.cool_s, args.plant.seed
+    );
     println!("initial force      {:>8.3}  N", r.initial_force_n);
     println!("peak force         {:>8.3}  N", r.peak_force_n);
     println!("rise time 10-90 %  {:>8.2}  s", r.rise_time_s);

@@ -4,8 +4,8 @@
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::tension::{
-    Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController, TensionTrackConfig,
-    TensionTrackError, run_tension_track,
+    Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController, TensionTrackConfig, TensionTrackError,
+    run_tension_track,
 };
 
 use super::plant_step::PlantArgs;
@@ -23,10 +23,10 @@ pub enum ControllerArg {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Frequency of the sine, Hz (the paper: 1/27.6, 1/55.2, 1/82.8).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub freq_hz: f64,
     /// Length of the scored window, s.
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Controller.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
@@ -35,7 +35,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub spring: usize,
     /// Time at the starting reference (1.5 N) before the scored window, s.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
     pub settle_s: f64,
     #[command(flatten)]
     pub plant: PlantArgs,
@@ -90,12 +90,23 @@ pub fn run(args: Args) -> CliResult {
     }
     println!(
         "{} on spring {}: 1.5 + sin(2 pi {:.5} t) N for {} s (settle {} s, seed {})",
-        r.controller, config.spring, config.freq_hz, config.duration_s, config.settle_s, args.plant.seed
+        r.controller,
+        config.spring,
+        config.freq_hz,
+        config.duration_s,
+        config.settle_s,
+        args.plant.seed
     );
     println!("max error    {:>8.4}  N", r.max_error_n);
     println!("mean error   {:>8.4}  N", r.mean_error_n);
     println!("rms error    {:>8.4}  N", r.rms_error_n);
-    println!("duty at 0    {:>8.1}  % of cycles", 100.0 * r.clamped_low_fraction);
-    println!("duty at max  {:>8.1}  % of cycles", 100.0 * r.clamped_high_fraction);
+    println!(
+        "duty at 0    {:>8.1}  % of cycles",
+        100.0 * r.clamped_low_fraction
+    );
+    println!(
+        "duty at max  {:>8.1}  % of cycles",
+        100.0 * r.clamped_high_fraction
+    );
     Ok(())
 }

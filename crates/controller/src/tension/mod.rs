@@ -22,7 +22,8 @@ pub mod track;
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
 pub use track::{
-    TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample, run_tension_track,
+    TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample,
+    run_tension_track,
 };
 
 /// Which limit a duty request hit.

@@ -3,7 +3,9 @@
 
 use super::{DutyCommand, TensionController, TensionError, check_inputs, check_param};
 
-/// Parameters of [`Pid`].
+/// Parameters of [`Pid`]. The defaults are a hand tune on the default simulated plant
+/// (a scan over kp ∈ [0.4, 4], ki ∈ [0.15, 2.5]; derivative off because the load-cell noise
+/// differentiated at 50 Hz costs more than it gains): a fair baseline, not a weak one.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PidConfig {
@@ -24,8 +26,8 @@ pub struct PidConfig {
 impl Default for PidConfig {
     fn default() -> Self {
         Self {
-            kp_per_n: 0.4,
-            ki_per_n_s: 0.15,
+            kp_per_n: 2.0,
+            ki_per_n_s: 1.0,
             kd_s_per_n: 0.0,
             derivative_filter_s: 0.2,
             antiwindup_s: 1.0,
@@ -38,8 +40,18 @@ impl PidConfig {
     /// Checks every parameter.
     pub fn validate(&self) -> Result<(), TensionError> {
         check_param("kp_per_n", self.kp_per_n, self.kp_per_n >= 0.0, ">= 0")?;
-        check_param("ki_per_n_s", self.ki_per_n_s, self.ki_per_n_s >= 0.0, ">= 0")?;
-        check_param("kd_s_per_n", self.kd_s_per_n, self.kd_s_per_n >= 0.0, ">= 0")?;
+        check_param(
+            "ki_per_n_s",
+            self.ki_per_n_s,
+            self.ki_per_n_s >= 0.0,
+            ">= 0",
+        )?;
+        check_param(
+            "kd_s_per_n",
+            self.kd_s_per_n,
+            self.kd_s_per_n >= 0.0,
+            ">= 0",
+        )?;
         let f = self.derivative_filter_s;
         check_param("derivative_filter_s", f, f >= 0.0, ">= 0")?;
         let a = self.antiwindup_s;
@@ -119,9 +131,10 @@ mod tests {
         let mut c = Pid::new(PidConfig::default()).unwrap();
         let mut last = 0.0;
         for _ in 0..500 {
-            last = c.update(1.0, 0.8, 0.02).unwrap().duty;
+            last = c.update(1.0, 0.98, 0.02).unwrap().duty;
         }
-        assert!(last > 0.4 * 0.2 + 0.5 * 0.15 * 0.2 * 10.0 - 1e-9, "{last}");
+        // 10 s of a 0.02 N error: proportional 2 * 0.02 plus integral 1 * 0.02 * 10.
+        assert!((last - 0.24).abs() < 0.01, "{last}");
     }
 
     #[test]
@@ -131,7 +144,7 @@ mod tests {
             let cmd = c.update(7.0, 0.0, 0.02).unwrap();
             assert_eq!(cmd.duty, 1.0);
         }
-        // Without anti-windup the integral would be 0.15 * 7 * 200 = 210.
+        // Without anti-windup the integral would be 1 * 7 * 200 = 1400.
         assert!(c.integral() < 2.0, "integral {}", c.integral());
     }
 }

@@ -22,7 +22,7 @@
 //! controller on `s`; the centres matter only at the per-mille level. That is the paper's
 //! tuning, kept as the default; every number can be changed.
 
-use super::{DutyCommand, TensionController, TensionError, check_inputs, check_param, Clamp};
+use super::{Clamp, DutyCommand, TensionController, TensionError, check_inputs, check_param};
 
 /// Feed-forward from a model inverse of the spring (steady duty for a tension, and the extra
 /// duty per N/s of desired tension rate).
@@ -93,7 +93,12 @@ impl RbfSmcConfig {
     /// Checks every parameter; the error names it and its range.
     pub fn validate(&self) -> Result<(), TensionError> {
         let n = self.centres.len();
-        check_param("centres (count)", n as f64, (1..=64).contains(&n), "1 to 64 neurons")?;
+        check_param(
+            "centres (count)",
+            n as f64,
+            (1..=64).contains(&n),
+            "1 to 64 neurons",
+        )?;
         check_param(
             "widths (count)",
             self.widths.len() as f64,
@@ -135,8 +140,18 @@ impl RbfSmcConfig {
         check_param("duty_max", d, d > 0.0 && d <= 1.0, "(0, 1]")?;
         if let Some(ff) = &self.feedforward {
             check_param("feedforward.offset_duty", ff.offset_duty, true, "finite")?;
-            check_param("feedforward.gain_duty_per_n", ff.gain_duty_per_n, true, "finite")?;
-            check_param("feedforward.rate_duty_s_per_n", ff.rate_duty_s_per_n, true, "finite")?;
+            check_param(
+                "feedforward.gain_duty_per_n",
+                ff.gain_duty_per_n,
+                true,
+                "finite",
+            )?;
+            check_param(
+                "feedforward.rate_duty_s_per_n",
+                ff.rate_duty_s_per_n,
+                true,
+                "finite",
+            )?;
         }
         Ok(())
     }

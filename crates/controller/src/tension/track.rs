@@ -110,15 +110,30 @@ impl TensionTrackConfig {
 
     fn validate<E: std::error::Error>(&self) -> Result<(), TensionTrackError<E>> {
         let checks: [(&'static str, f64, bool, &'static str); 7] = [
-            ("spring", self.spring as f64, (1..=3).contains(&self.spring), "1, 2 or 3"),
-            ("freq_hz", self.freq_hz, self.freq_hz >= 0.0 && self.freq_hz <= 5.0, "[0, 5] Hz"),
+            (
+                "spring",
+                self.spring as f64,
+                (1..=3).contains(&self.spring),
+                "1, 2 or 3",
+            ),
+            (
+                "freq_hz",
+                self.freq_hz,
+                self.freq_hz >= 0.0 && self.freq_hz <= 5.0,
+                "[0, 5] Hz",
+            ),
             (
                 "duration_s",
                 self.duration_s,
                 self.duration_s > 0.0 && self.duration_s <= 100_000.0,
                 "(0, 100000] s",
             ),
-            ("offset_n", self.offset_n, (0.0..=7.0).contains(&self.offset_n), "[0, 7] N"),
+            (
+                "offset_n",
+                self.offset_n,
+                (0.0..=7.0).contains(&self.offset_n),
+                "[0, 7] N",
+            ),
             (
                 "amplitude_n",
                 self.amplitude_n,
@@ -127,8 +142,18 @@ impl TensionTrackConfig {
                     && self.offset_n + self.amplitude_n <= 7.0,
                 "offset ± amplitude within [0, 7] N",
             ),
-            ("rate_hz", self.rate_hz, self.rate_hz >= 1.0 && self.rate_hz <= 1000.0, "[1, 1000] Hz"),
-            ("settle_s", self.settle_s, (0.0..=3600.0).contains(&self.settle_s), "[0, 3600] s"),
+            (
+                "rate_hz",
+                self.rate_hz,
+                self.rate_hz >= 1.0 && self.rate_hz <= 1000.0,
+                "[1, 1000] Hz",
+            ),
+            (
+                "settle_s",
+                self.settle_s,
+                (0.0..=3600.0).contains(&self.settle_s),
+                "[0, 3600] s",
+            ),
         ];
         for (name, value, ok, limit) in checks {
             if !(value.is_finite() && ok) {

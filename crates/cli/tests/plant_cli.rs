@@ -1,0 +1,135 @@
+//! Runs the real `smarod` binary on the simulated plant.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::process::{Command, Output};
+
+fn smarod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn plant_config_prints_the_documented_default_that_parses_back() {
+    let out = smarod(&["plant-config"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("[thermal]") && text.contains("# "));
+    let dir = std::env::temp_dir().join(format!("smarod-plant-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("plant.toml");
+    std::fs::write(&file, text.replace("ambient_c = 22.0", "ambient_c = 30.0")).unwrap();
+    let warm = smarod(&[
+        "plant-step",
+        "--duty",
+        "0.3",
+        "--json",
+        "--plant-config",
+        file.to_str().unwrap(),
+    ]);
+    let cold = smarod(&["plant-step", "--duty", "0.3", "--json"]);
+    assert!(
+        warm.status.success(),
+        "{}",
+        String::from_utf8_lossy(&warm.stderr)
+    );
+    let (w, c) = (json(&warm), json(&cold));
+    assert!(
+        w["peak_temperature_c"].as_f64().unwrap() > c["peak_temperature_c"].as_f64().unwrap() + 5.0,
+        "a warmer ambient must give a warmer spring: {w} vs {c}"
+    );
+}
+
+#[test]
+fn plant_step_json_reports_rise_cooling_and_peak_with_units() {
+    let out = smarod(&["plant-step", "--json"]);
+    assert!(out.status.success());
+    let v = json(&out);
+    let peak = v["peak_force_n"].as_f64().unwrap();
+    let tau = v["cooling_tau_s"].as_f64().unwrap();
+    let rise = v["rise_time_s"].as_f64().unwrap();
+    assert!(peak > 4.0 && peak <= 7.1, "{v}");
+    assert!((10.0..=20.0).contains(&tau), "{v}");
+    assert!(rise > 1.0 && rise < 30.0, "{v}");
+}
+
+#[test]
+fn same_seed_gives_the_same_bytes_on_the_command_line() {
+    let args = [
+        "tension-track",
+        "--freq-hz",
+        "0.05",
+        "--duration-s",
+        "20",
+        "--settle-s",
+        "5",
+        "--seed",
+        "3",
+        "--json",
+    ];
+    let a = smarod(&args);
+    let b = smarod(&args);
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+    let mut other = args;
+    other[8] = "4";
+    assert_ne!(a.stdout, smarod(&other).stdout);
+}
+
+#[test]
+fn tension_track_reports_errors_in_newtons_for_both_controllers() {
+    for controller in ["rbf", "pid"] {
+        let out = smarod(&[
+            "tension-track",
+            "--freq-hz",
+            "0.0362",
+            "--duration-s",
+            "30",
+            "--controller",
+            controller,
+            "--json",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v = json(&out);
+        let (max, mean, rms) = (
+            v["max_error_n"].as_f64().unwrap(),
+            v["mean_error_n"].as_f64().unwrap(),
+            v["rms_error_n"].as_f64().unwrap(),
+        );
+        assert!(mean <= rms && rms <= max && max < 1.5, "{v}");
+    }
+}
+
+#[test]
+fn bad_duty_spring_frequency_and_config_exit_2_naming_the_value() {
+    for (args, needle) in [
+        (vec!["plant-step", "--duty", "1.5"], "--duty 1.5"),
+        (vec!["plant-step", "--duty", "NaN"], "--duty NaN"),
+        (vec!["plant-step", "--spring", "4"], "--spring 4"),
+        (vec!["tension-track", "--freq-hz", "-1"], "--freq-hz -1"),
+        (
+            vec![
+                "tension-track",
+                "--freq-hz",
+                "0.03",
+                "--plant-config",
+                "/nonexistent.toml",
+            ],
+            "/nonexistent.toml",
+        ),
+    ] {
+        let out = smarod(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
