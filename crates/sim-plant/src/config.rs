@@ -106,9 +106,9 @@ noise_m_rms = 0.0002
 
 [solver]
 # Plant integration step (a wait_until is split into steps of at most this).
-step_s = 0.01
-# Spring-rod fixed point: tolerance on the tendon lengths and iteration cap per step.
-rod_tolerance_m = 1e-7
+step_s = 0.02
+# Spring-rod fixed point: tolerance on the spring forces and iteration cap per step.
+rod_tolerance_n = 2e-4
 rod_max_iterations = 6
 "#;
 
@@ -256,8 +256,8 @@ pub struct Tracker {
 pub struct Solver {
     /// Largest integration step.
     pub step_s: f64,
-    /// Tolerance of the spring-rod fixed point on tendon lengths.
-    pub rod_tolerance_m: f64,
+    /// Tolerance of the spring-rod fixed point on the spring forces.
+    pub rod_tolerance_n: f64,
     /// Iteration cap of the spring-rod fixed point.
     pub rod_max_iterations: u32,
 }
@@ -379,8 +379,8 @@ impl Default for Tracker {
 impl Default for Solver {
     fn default() -> Self {
         Self {
-            step_s: 0.01,
-            rod_tolerance_m: 1e-7,
+            step_s: 0.02,
+            rod_tolerance_n: 2e-4,
             rod_max_iterations: 6,
         }
     }
@@ -580,7 +580,7 @@ impl PlantConfig {
                 reason: format!("{} s must be <= 0.05 s", v.step_s),
             });
         }
-        positive("solver.rod_tolerance_m", v.rod_tolerance_m)?;
+        positive("solver.rod_tolerance_n", v.rod_tolerance_n)?;
         if v.rod_max_iterations == 0 {
             return Err(PlantError::BadConfig {
                 key: "solver.rod_max_iterations",

@@ -42,6 +42,8 @@ pub struct PlantState {
     pub at_stretch_limit: [bool; 3],
     /// Rod solves that failed (the previous shape was kept).
     pub rod_failures: u64,
+    /// Rod solves so far.
+    pub rod_solves: u64,
 }
 
 /// The simulated plant.
@@ -63,6 +65,7 @@ pub struct SimPlant {
     friction: [f64; 3],
     rod_input: ([f64; 3], f64),
     rod_failures: u64,
+    rod_solves: u64,
     consecutive_rod_failures: u32,
 }
 
@@ -111,6 +114,7 @@ impl SimPlant {
             friction: [1.0; 3],
             rod_input: ([f64::NAN; 3], load_kg),
             rod_failures: 0,
+            rod_solves: 0,
             consecutive_rod_failures: 0,
             config,
         };
@@ -147,6 +151,7 @@ impl SimPlant {
             at_force_limit: self.springs.each_ref().map(SmaSpring::at_force_limit),
             at_stretch_limit: self.springs.each_ref().map(SmaSpring::at_stretch_limit),
             rod_failures: self.rod_failures,
+            rod_solves: self.rod_solves,
         }
     }
 
@@ -211,7 +216,7 @@ impl SimPlant {
     /// Solves springs and rod together at the present temperatures (fixed point on the tendon
     /// lengths, warm-started from the last step), then commits the springs.
     fn solve_mechanics(&mut self) -> Result<(), PlantError> {
-        let tol = self.config.solver.rod_tolerance_m;
+        let tol = self.config.solver.rod_tolerance_n;
         let load = self.carried_kg();
         let mut sample = self.rod_sample;
         let mut solutions = [0, 1, 2].map(|i| {
@@ -228,6 +233,7 @@ impl SimPlant {
             let next = if same_input {
                 sample
             } else {
+                self.rod_solves += 1;
                 match self.rod.solve(effective, load) {
                     Ok(s) => {
                         self.rod_input = (effective, load);
@@ -242,16 +248,16 @@ impl SimPlant {
                     }
                 }
             };
-            let change = next
-                .tendon_lengths_m
-                .iter()
-                .zip(sample.tendon_lengths_m)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
             sample = next;
-            solutions = [0, 1, 2].map(|i| {
+            let resolved = [0, 1, 2].map(|i| {
                 self.springs[i].solve_at_stretch(self.stretch_for(sample.tendon_lengths_m, i))
             });
+            let change = resolved
+                .iter()
+                .zip(&solutions)
+                .map(|(a, b)| (a.force_n - b.force_n).abs())
+                .fold(0.0, f64::max);
+            solutions = resolved;
             if change < tol {
                 break;
             }
