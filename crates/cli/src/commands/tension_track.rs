@@ -5,7 +5,7 @@ use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::tension::{
     Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController, TensionTrackConfig, TensionTrackError,
-    run_tension_track,
+    Warmup, run_tension_track,
 };
 
 use super::plant_step::PlantArgs;
@@ -17,6 +17,15 @@ pub enum ControllerArg {
     Rbf,
     /// PID with anti-windup (baseline).
     Pid,
+}
+
+/// `--warmup`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum WarmupArg {
+    /// The sine already runs during the warm-up: steady tracking is scored.
+    Sine,
+    /// The reference is held at 1.5 N until the scored window starts.
+    Hold,
 }
 
 /// Track 1.5 + sin(2πft) N on one spring and report the errors.
@@ -34,9 +43,12 @@ pub struct Args {
     /// Spring: 1, 2 or 3.
     #[arg(long, default_value_t = 1)]
     pub spring: usize,
-    /// Time at the starting reference (1.5 N) before the scored window, s.
-    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
+    /// Warm-up before the scored window, s (not scored).
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     pub settle_s: f64,
+    /// Reference during the warm-up: the running sine, or held at 1.5 N.
+    #[arg(long, value_enum, default_value_t = WarmupArg::Sine)]
+    pub warmup: WarmupArg,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Print one JSON object instead of a table.
@@ -51,6 +63,10 @@ pub fn run(args: Args) -> CliResult {
         freq_hz: args.freq_hz,
         duration_s: args.duration_s,
         settle_s: args.settle_s,
+        warmup: match args.warmup {
+            WarmupArg::Sine => Warmup::Sine,
+            WarmupArg::Hold => Warmup::Hold,
+        },
         ..TensionTrackConfig::default()
     };
     let mut plant = args.plant.plant()?;
@@ -77,6 +93,7 @@ pub fn run(args: Args) -> CliResult {
             "period_s": if config.freq_hz > 0.0 { 1.0 / config.freq_hz } else { f64::INFINITY },
             "duration_s": config.duration_s,
             "settle_s": config.settle_s,
+            "warmup": config.warmup,
             "rate_hz": config.rate_hz,
             "seed": args.plant.seed,
             "max_error_n": r.max_error_n,

@@ -22,7 +22,7 @@ pub mod track;
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
 pub use track::{
-    TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample,
+    TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample, Warmup,
     run_tension_track,
 };
 

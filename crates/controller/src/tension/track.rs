@@ -1,14 +1,26 @@
 //! The paper's tension-tracking experiment (Figure 7) as a reusable runner: one spring tracks
 //! `offset + amplitude·sin(2πft)` through any [`Hardware`], the others stay unheated.
 //!
-//! Scoring: before `t = 0` the runner holds the reference at its starting value (1.5 N) for
-//! `settle_s` with the same controller, so the spring starts the scored window at the
-//! reference, as the paper's traces do; the metrics cover the whole tracking window
-//! `[0, duration_s]`, nothing of it is excluded. `settle_s = 0` scores from a cold spring.
+//! Scoring: the metrics cover steady tracking, as the paper's Figure 7 shows it. The run
+//! starts `settle_s` before the scored window (`t = −settle_s`) with the springs cold; during
+//! this warm-up the reference is already the sine (`1.5 + sin(2πft)` at negative `t`, or
+//! held at the starting value with [`Warmup::Hold`]), so the spring arrives at `t = 0` on the
+//! same branch of its hysteresis as the reference. The warm-up is not scored; the window
+//! `[0, duration_s]` is scored in full. `settle_s = 0` scores from a cold spring.
 
 use crate::hardware::Hardware;
 
 use super::{Clamp, TensionController, TensionError};
+
+/// What the reference does before the scored window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Warmup {
+    /// The sine already runs (default): steady tracking from `t = 0`.
+    Sine,
+    /// The reference is held at its starting value (`offset_n`) until `t = 0`.
+    Hold,
+}
 
 /// What to track.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -26,8 +38,10 @@ pub struct TensionTrackConfig {
     pub amplitude_n: f64,
     /// Control rate, Hz.
     pub rate_hz: f64,
-    /// Time at the starting reference before the scored window, s.
+    /// Warm-up before the scored window, s.
     pub settle_s: f64,
+    /// Reference during the warm-up.
+    pub warmup: Warmup,
 }
 
 impl Default for TensionTrackConfig {
@@ -39,7 +53,8 @@ impl Default for TensionTrackConfig {
             offset_n: 1.5,
             amplitude_n: 1.0,
             rate_hz: 50.0,
-            settle_s: 20.0,
+            settle_s: 30.0,
+            warmup: Warmup::Sine,
         }
     }
 }
@@ -102,9 +117,12 @@ pub enum TensionTrackError<E: std::error::Error + 'static> {
 }
 
 impl TensionTrackConfig {
-    /// The reference at time `t_s` of the scored window (the starting value before it).
+    /// The reference at time `t_s` of the scored window (negative during the warm-up).
     pub fn reference_n(&self, t_s: f64) -> f64 {
-        let t = t_s.max(0.0);
+        let t = match self.warmup {
+            Warmup::Sine => t_s,
+            Warmup::Hold => t_s.max(0.0),
+        };
         self.offset_n + self.amplitude_n * (core::f64::consts::TAU * self.freq_hz * t).sin()
     }
 
