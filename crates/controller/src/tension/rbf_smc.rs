@@ -319,6 +319,24 @@ mod tests {
     }
 
     #[test]
+    fn feedforward_adds_the_model_inverse_duty() {
+        let ff = FeedForward {
+            offset_duty: 0.1,
+            gain_duty_per_n: 0.1,
+            rate_duty_s_per_n: 0.0,
+        };
+        let mut with = RbfSmc::new(RbfSmcConfig {
+            feedforward: Some(ff),
+            ..RbfSmcConfig::default()
+        })
+        .unwrap();
+        let mut without = RbfSmc::new(RbfSmcConfig::default()).unwrap();
+        let a = with.update(2.0, 2.0, 0.02).unwrap().duty;
+        let b = without.update(2.0, 2.0, 0.02).unwrap().duty;
+        assert!((a - b - 0.3).abs() < 1e-12, "{a} vs {b}");
+    }
+
+    #[test]
     fn nan_tension_and_bad_parameters_are_refused_by_name() {
         let mut c = RbfSmc::new(RbfSmcConfig::default()).unwrap();
         let e = c.update(1.5, f64::NAN, 0.02).unwrap_err();
