@@ -202,6 +202,9 @@ impl Robot {
         let merit = |cn: f64, e2: f64| e2 + 1e2 * cn * cn + cn;
         let mut iterations = 0;
         let mut fresh = false;
+        // Whether this solve had to build a Jacobian by finite differences (a cold or
+        // difficult solve): then a fresh one at the answer is worth leaving for the next call.
+        let mut used_fd = false;
         let mut lambda = 0.0_f64;
         let mut stall = 0;
         loop {
@@ -223,6 +226,7 @@ impl Robot {
                 Some(j) => j,
                 None => {
                     fresh = true;
+                    used_fd = true;
                     fd(&x, &cur.out)
                 }
             };
@@ -312,6 +316,9 @@ impl Robot {
             cn = solved.residual;
             jac = None;
         }
+        if used_fd && jac.is_some() {
+            jac = Some(fd(&x, &cur.out));
+        }
         guess.ik = Some(IkGuess { x, jacobian: jac });
 
         let tip = end.position_m;
@@ -350,8 +357,15 @@ impl Robot {
     }
 }
 
-/// Solves the KKT system of the constrained Gauss–Newton step.
+/// Solves the KKT system of the constrained Gauss–Newton step. For an XY target without
+/// damping that is plain Newton on the square system [Jc; Je] δ = −[c; e].
 fn kkt_step(j: &J6, out: &SVector<f64, 6>, e: &[f64; 3], rows: usize, lambda: f64) -> Option<V5> {
+    if rows == 2 && lambda == 0.0 {
+        let a = j.fixed_rows::<5>(0).into_owned();
+        let b = V5::new(-out[0], -out[1], -out[2], -e[0], -e[1]);
+        let dx = a.lu().solve(&b)?;
+        return dx.iter().all(|v| v.is_finite()).then_some(dx);
+    }
     let mut k = SMatrix::<f64, 8, 8>::zeros();
     let mut rhs = SVector::<f64, 8>::zeros();
     // H = Jeᵀ Je + λ I, g = Jeᵀ e

@@ -1,8 +1,8 @@
 //! The rod's equations and their fixed-step Runge–Kutta integration (one "shot").
 //!
 //! State along s: position p (3), orientation as a unit quaternion q (4, body to base), the
-//! internal moment m of the external loads in the base frame (3), and the three tendon path
-//! lengths (3). The internal force is known in closed form, n(s) = (w + ρA(L − s))·g·ĝ.
+//! internal moment m of the external loads in the base frame (3), and the curvature integrals
+//! ∫ux, ∫uy, ∫uz² that give the tendon paths (3). The internal force is known in closed form, n(s) = (w + ρA(L − s))·g·ĝ.
 
 use crate::{Robot, TendonModel};
 
@@ -49,13 +49,28 @@ impl Shot {
         }
     }
 
+    /// Tendon path lengths from the curvature integrals (∫ux, ∫uy, ∫uz²).
+    ///
+    /// A tendon at r = (rx, ry) in the section frame runs along |e3 + u × r| =
+    /// sqrt(a² + b), a = 1 + ux·ry − uy·rx, b = uz²·|r|². With b ≪ a² (twist × L0 below 1e-2)
+    /// that is a + b/2 to better than 1e-9 of the length, so each path is
+    /// L + ry·∫ux − rx·∫uy + ½|r|²·∫uz².
+    fn tendon_lengths_m(&self, integrals: [f64; 3]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (o, r) in out.iter_mut().zip(&self.tendon_xy_m) {
+            *o = self.length_m + r[1] * integrals[0] - r[0] * integrals[1]
+                + 0.5 * (r[0] * r[0] + r[1] * r[1]) * integrals[2];
+        }
+        out
+    }
+
     /// Dimensionless moment scale EI/L.
     pub fn moment_scale_nm(&self) -> f64 {
         1.0 / (self.k_inv[0] * self.length_m)
     }
 
     #[inline(always)]
-    fn deriv<const FULL: bool>(&self, s: f64, y: &State, mt: [f64; 3]) -> State {
+    fn deriv<const FULL: bool, const TIP: bool>(&self, s: f64, y: &State, mt: [f64; 3]) -> State {
         let (qw, qx, qy, qz) = (y[3], y[4], y[5], y[6]);
         let (xx, yy, zz) = (qx * qx, qy * qy, qz * qz);
         let (xy, xz, yz) = (qx * qy, qx * qz, qy * qz);
@@ -74,7 +89,7 @@ impl Shot {
         let mut b0 = r00 * m0 + r10 * m1 + r20 * m2;
         let mut b1 = r01 * m0 + r11 * m1 + r21 * m2;
         let mut b2 = r02 * m0 + r12 * m1 + r22 * m2;
-        if !self.tip_moment_model {
+        if !TIP {
             b0 += mt[0];
             b1 += mt[1];
             b2 += mt[2];
@@ -98,20 +113,13 @@ impl Shot {
         let dqx = 0.5 * (qw * ux + qy * uz - qz * uy);
         let dqy = 0.5 * (qw * uy + qz * ux - qx * uz);
         let dqz = 0.5 * (qw * uz + qx * uy - qy * ux);
-        // Tendon path: |e3 + u × r_i| = sqrt(a² + b) with a = 1 + ux·ry − uy·rx and
-        // b = uz²·|r|². b/a² is (twist × L0)², below 1e-4 here, so a + b/(2a) is exact to
-        // better than 1e-9 of the length and saves three square roots per evaluation.
-        let mut dl = [0.0; 3];
-        if FULL {
-            for (d, r) in dl.iter_mut().zip(&self.tendon_xy_m) {
-                let a = 1.0 + ux * r[1] - uy * r[0];
-                let b = uz * uz * (r[0] * r[0] + r[1] * r[1]);
-                *d = a + 0.5 * b / a;
-            }
-        }
-        [
-            t0, t1, t2, dqw, dqx, dqy, dqz, dm0, dm1, dm2, dl[0], dl[1], dl[2],
-        ]
+        // Tendon paths follow from ∫ux, ∫uy and ∫uz² (see `ShotEnd::from_state`).
+        let (du0, du1, du2) = if FULL {
+            (ux, uy, uz * uz)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        [t0, t1, t2, dqw, dqx, dqy, dqz, dm0, dm1, dm2, du0, du1, du2]
     }
 
     /// Integrates from the base (p = 0, R = I, m = `m0`) to the tip with the section-frame
@@ -125,14 +133,16 @@ impl Shot {
         mt: [f64; 3],
         backbone: Option<&mut [[f64; 3]; BACKBONE_POINTS]>,
     ) -> ShotEnd {
-        match backbone {
-            Some(b) => self.run_steps::<STEPS, true>(m0, mt, Some(b)),
-            None => self.run_steps::<STEPS, false>(m0, mt, None),
+        match (backbone, self.tip_moment_model) {
+            (Some(b), false) => self.run_steps::<STEPS, true, false>(m0, mt, Some(b)),
+            (Some(b), true) => self.run_steps::<STEPS, true, true>(m0, mt, Some(b)),
+            (None, false) => self.run_steps::<STEPS, false, false>(m0, mt, None),
+            (None, true) => self.run_steps::<STEPS, false, true>(m0, mt, None),
         }
     }
 
     /// [`Shot::run`] with a chosen step count (the convergence-order test uses it).
-    pub fn run_steps<const S: usize, const FULL: bool>(
+    pub fn run_steps<const S: usize, const FULL: bool, const TIP: bool>(
         &self,
         m0: [f64; 3],
         mt: [f64; 3],
@@ -149,14 +159,18 @@ impl Shot {
         }
         for k in 0..S {
             let s = k as f64 * h;
-            let k1 = self.deriv::<FULL>(s, &y, mt);
-            let k2 = self.deriv::<FULL>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k1), mt);
-            let k3 = self.deriv::<FULL>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k2), mt);
-            let k4 = self.deriv::<FULL>(s + h, &axpy(&y, h, &k3), mt);
+            let k1 = self.deriv::<FULL, TIP>(s, &y, mt);
+            let k2 = self.deriv::<FULL, TIP>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k1), mt);
+            let k3 = self.deriv::<FULL, TIP>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k2), mt);
+            let k4 = self.deriv::<FULL, TIP>(s + h, &axpy(&y, h, &k3), mt);
             for i in 0..N {
                 y[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
             }
-            let inv = 1.0 / libm::sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6]);
+            // Renormalise q. RK4 keeps |q|² within ~1e-7 of 1 per step, so one Newton step
+            // for 1/sqrt, (3 − |q|²)/2, is exact to ~1e-14 without a square root or a
+            // division on the critical path.
+            let n2 = y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6];
+            let inv = 0.5 * (3.0 - n2);
             for v in &mut y[3..7] {
                 *v *= inv;
             }
@@ -166,7 +180,7 @@ impl Shot {
                 }
             }
         }
-        ShotEnd::from_state(&y)
+        ShotEnd::from_state(&y, self)
     }
 }
 
@@ -190,7 +204,7 @@ pub(crate) struct ShotEnd {
 }
 
 impl ShotEnd {
-    fn from_state(y: &State) -> Self {
+    fn from_state(y: &State, shot: &Shot) -> Self {
         let (qw, qx, qy, qz) = (y[3], y[4], y[5], y[6]);
         let rotation = [
             [
@@ -213,7 +227,7 @@ impl ShotEnd {
             position_m: [y[0], y[1], y[2]],
             rotation,
             moment_nm: [y[7], y[8], y[9]],
-            tendon_lengths_m: [y[10], y[11], y[12]],
+            tendon_lengths_m: shot.tendon_lengths_m([y[10], y[11], y[12]]),
         }
     }
 
@@ -248,7 +262,7 @@ mod tests {
     /// Tip error of a pure-moment arc (no gravity) against the exact circle, with S steps.
     fn arc_error<const S: usize>(robot: &Robot, moment_nm: f64) -> f64 {
         let shot = Shot::new(robot, 0.0, Gravity::none().vector_m_per_s2());
-        let end = shot.run_steps::<S, false>([0.0; 3], [0.0, moment_nm, 0.0], None);
+        let end = shot.run_steps::<S, false, false>([0.0; 3], [0.0, moment_nm, 0.0], None);
         let kappa = moment_nm / robot.rod.bending_stiffness_nm2();
         let l = robot.rod.length_m;
         let theta = kappa * l;
