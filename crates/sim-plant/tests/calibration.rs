@@ -220,3 +220,42 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
     assert_eq!(run(11), run(11));
     assert_ne!(run(11), run(12));
 }
+
+#[test]
+fn stress_shift_makes_a_partly_heated_spring_yield_more_under_load() {
+    let with = PlantConfig::default();
+    let mut without = PlantConfig::default();
+    without.sma.stress_shift_k_per_n = 0.0;
+    // Two springs heated from cold at the same duty, one with 50 g hanging from the start.
+    let stretch = |c: &PlantConfig| {
+        let unloaded = hanging_extensions_m(c, 0.35, &[0.0], 120.0).unwrap()[0];
+        let loaded = hanging_extensions_m(c, 0.35, &[0.05], 120.0).unwrap()[0];
+        loaded - unloaded
+    };
+    let (a, b) = (stretch(&with), stretch(&without));
+    assert!(
+        a > b + 0.5e-3,
+        "50 g at duty 0.35: {:.2} mm with the stress shift, {:.2} mm without",
+        a * 1e3,
+        b * 1e3
+    );
+}
+
+#[test]
+fn the_same_duty_holds_different_tensions_after_heating_and_after_cooling() {
+    // Hysteresis on the robot: approach duty 0.35 from cold and from a hot spring.
+    let settle = |start_duty: f64| {
+        let mut plant = SimPlant::new(PlantConfig::default(), 8).unwrap();
+        plant.set_duties([start_duty, 0.0, 0.0]).unwrap();
+        plant.wait_until(60.0).unwrap();
+        plant.set_duties([0.35, 0.0, 0.0]).unwrap();
+        plant.wait_until(180.0).unwrap();
+        plant.state().forces_n[0]
+    };
+    let from_cold = settle(0.0);
+    let from_hot = settle(0.6);
+    assert!(
+        from_hot > from_cold + 0.3,
+        "duty 0.35 holds {from_cold:.3} N after heating and {from_hot:.3} N after cooling"
+    );
+}
