@@ -1,0 +1,170 @@
+//! Projection of a planar trajectory onto the robot's workspace surface, before the run.
+
+use super::Trajectory;
+use smarod_cosserat::{Gravity, Guess, IkInput, Robot, Target};
+
+/// What the inverse kinematics assumes while projecting.
+#[derive(Debug, Clone, Copy)]
+pub struct ProjectionOptions {
+    /// Carried mass, kg.
+    pub load_kg: f64,
+    /// Gravity direction in the base frame.
+    pub gravity: Gravity,
+    /// Pretension added to all three tendons, N.
+    pub pretension_n: f64,
+}
+
+impl Default for ProjectionOptions {
+    fn default() -> Self {
+        Self {
+            load_kg: 0.0,
+            gravity: Gravity::HANGING,
+            pretension_n: 0.0,
+        }
+    }
+}
+
+/// A point the robot cannot reach.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnreachablePoint {
+    /// Index of the waypoint in the trajectory.
+    pub index: usize,
+    /// Its XY position, millimetres.
+    pub xy_mm: [f64; 2],
+    /// Distance from the target to the nearest reachable point, millimetres (NaN when the
+    /// solver gave none).
+    pub distance_mm: f64,
+}
+
+/// Why a trajectory was refused before the run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ProjectionError {
+    /// Some points lie outside the workspace (all of them are listed in `points`).
+    #[error("{}", unreachable_message(points, *total))]
+    Unreachable {
+        /// Every unreachable point, in trajectory order.
+        points: Vec<UnreachablePoint>,
+        /// Number of points in the trajectory.
+        total: usize,
+    },
+    /// The inverse kinematics failed at a point for another reason.
+    #[error("inverse kinematics failed at point {index} ({:.2}, {:.2}) mm: {source}", xy_mm[0], xy_mm[1])]
+    Solver {
+        /// Index of the waypoint.
+        index: usize,
+        /// Its XY position, millimetres.
+        xy_mm: [f64; 2],
+        /// The solver's error.
+        source: smarod_cosserat::Error,
+    },
+    /// The trajectory has no points.
+    #[error("the trajectory has no points")]
+    Empty,
+}
+
+fn unreachable_message(points: &[UnreachablePoint], total: usize) -> String {
+    const SHOWN: usize = 5;
+    let list: Vec<String> = points
+        .iter()
+        .take(SHOWN)
+        .map(|p| {
+            format!(
+                "#{} at ({:.2}, {:.2}) mm, {:.2} mm outside",
+                p.index, p.xy_mm[0], p.xy_mm[1], p.distance_mm
+            )
+        })
+        .collect();
+    let more = if points.len() > SHOWN {
+        format!(" and {} more", points.len() - SHOWN)
+    } else {
+        String::new()
+    };
+    format!(
+        "{} of {total} trajectory points are outside the workspace: {}{more}",
+        points.len(),
+        list.join("; ")
+    )
+}
+
+/// A trajectory whose every point has been solved by the inverse kinematics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProjectedTrajectory {
+    /// The timed planar trajectory.
+    pub trajectory: Trajectory,
+    /// Tip position of each waypoint on the workspace surface (base frame, metres).
+    pub tips_m: Vec<[f64; 3]>,
+    /// Load-cell tensions of each waypoint, newtons (feed-forward for the loop).
+    pub tensions_n: Vec<[f64; 3]>,
+    /// The options it was projected with.
+    pub options: ProjectionOptions,
+}
+
+/// Solves the inverse kinematics of every waypoint (warm-started along the path) and refuses
+/// the trajectory, listing every unreachable point with its index and coordinates, when any
+/// point is off the workspace.
+pub fn project(
+    trajectory: &Trajectory,
+    robot: &Robot,
+    options: &ProjectionOptions,
+) -> Result<ProjectedTrajectory, ProjectionError> {
+    if trajectory.points.is_empty() {
+        return Err(ProjectionError::Empty);
+    }
+    let mut guess = Guess::default();
+    let mut tips_m = Vec::with_capacity(trajectory.points.len());
+    let mut tensions_n = Vec::with_capacity(trajectory.points.len());
+    let mut unreachable = Vec::new();
+    for (index, p) in trajectory.points.iter().enumerate() {
+        let xy_mm = [p.xy_m[0] * 1e3, p.xy_m[1] * 1e3];
+        let input = IkInput {
+            target: Target::Xy(p.xy_m),
+            load_kg: options.load_kg,
+            gravity: options.gravity,
+            pretension_n: options.pretension_n,
+        };
+        match robot.inverse(&input, &mut guess) {
+            Ok(sol) if sol.reachable => {
+                tips_m.push(sol.tip_position_m);
+                tensions_n.push(sol.tensions_n);
+            }
+            Ok(sol) => {
+                unreachable.push(UnreachablePoint {
+                    index,
+                    xy_mm,
+                    distance_mm: sol.distance_m * 1e3,
+                });
+                // A cold start for the next point: the nearest-point answer may sit on the
+                // workspace's rim, a poor start for a reachable neighbour.
+                guess = Guess::default();
+            }
+            Err(smarod_cosserat::Error::TargetUnreachable { distance_m }) => {
+                unreachable.push(UnreachablePoint {
+                    index,
+                    xy_mm,
+                    distance_mm: distance_m * 1e3,
+                });
+                guess = Guess::default();
+            }
+            Err(source) => {
+                return Err(ProjectionError::Solver {
+                    index,
+                    xy_mm,
+                    source,
+                });
+            }
+        }
+    }
+    if !unreachable.is_empty() {
+        return Err(ProjectionError::Unreachable {
+            points: unreachable,
+            total: trajectory.points.len(),
+        });
+    }
+    Ok(ProjectedTrajectory {
+        trajectory: trajectory.clone(),
+        tips_m,
+        tensions_n,
+        options: *options,
+    })
+}
