@@ -26,7 +26,9 @@ pub fn parse_point(s: &str) -> Result<Vec<f64>, String> {
     match n {
         2 => parse_list::<2>(s).map(|a| a.to_vec()),
         3 => parse_list::<3>(s).map(|a| a.to_vec()),
-        _ => Err(format!("expected 2 or 3 comma-separated numbers, got {n} in '{s}'")),
+        _ => Err(format!(
+            "expected 2 or 3 comma-separated numbers, got {n} in '{s}'"
+        )),
     }
 }
 
@@ -43,7 +45,11 @@ mod tests {
     #[test]
     fn wrong_counts_and_words_are_refused() {
         assert!(parse_list::<3>("1,2").unwrap_err().contains("expected 3"));
-        assert!(parse_list::<2>("1,x").unwrap_err().contains("'x' is not a number"));
+        assert!(
+            parse_list::<2>("1,x")
+                .unwrap_err()
+                .contains("'x' is not a number")
+        );
         assert!(parse_point("1").is_err());
     }
 }

@@ -40,7 +40,9 @@ pub trait HardwareError: std::error::Error + Send + Sync + 'static {
 
 /// Status flags reported with every measurement (the firmware's telemetry flags; the simulator
 /// sets the same bits).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
 pub struct StatusFlags(pub u16);
 
 impl StatusFlags {

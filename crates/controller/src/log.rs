@@ -509,7 +509,12 @@ impl RunLog {
         Ok(())
     }
 
-    fn write_json<T: Serialize>(&mut self, topic: &str, time_s: f64, msg: &T) -> Result<(), LogError> {
+    fn write_json<T: Serialize>(
+        &mut self,
+        topic: &str,
+        time_s: f64,
+        msg: &T,
+    ) -> Result<(), LogError> {
         let data = serde_json::to_vec(msg).map_err(|source| LogError::Json {
             path: self.path.clone(),
             topic: topic.to_string(),
@@ -668,7 +673,8 @@ fn pose_schema() -> Value {
 }
 
 fn schema_for(topic: &str) -> (&'static str, Value) {
-    let time_s = json!({"type": "number", "description": "plant time since the start of the run, s"});
+    let time_s =
+        json!({"type": "number", "description": "plant time since the start of the run, s"});
     match topic {
         topics::DESIRED_TENSIONS => (
             "smarod.Tensions",
@@ -721,7 +727,16 @@ fn schema_for(topic: &str) -> (&'static str, Value) {
                        "points": {"type": "array", "items": xyz_schema()}, "color": color_schema(),
                        "colors": {"type": "array", "items": color_schema()},
                        "indices": {"type": "array", "items": {"type": "integer"}}}),
-                &["type", "pose", "thickness", "scale_invariant", "points", "color", "colors", "indices"],
+                &[
+                    "type",
+                    "pose",
+                    "thickness",
+                    "scale_invariant",
+                    "points",
+                    "color",
+                    "colors",
+                    "indices",
+                ],
             );
             let sphere = object(
                 "foxglove.SpherePrimitive",
@@ -754,7 +769,13 @@ fn schema_for(topic: &str) -> (&'static str, Value) {
                 json!({"timestamp": time_schema(), "parent_frame_id": {"type": "string"},
                        "child_frame_id": {"type": "string"}, "translation": xyz_schema(),
                        "rotation": quaternion_schema()}),
-                &["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"],
+                &[
+                    "timestamp",
+                    "parent_frame_id",
+                    "child_frame_id",
+                    "translation",
+                    "rotation",
+                ],
             ),
         ),
         _ => (
@@ -839,12 +860,11 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
             }
         }
     }
-    let stream = mcap::MessageStream::new_with_options(bytes, options).map_err(|source| {
-        LogError::Mcap {
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, options).map_err(|source| LogError::Mcap {
             path: path.to_path_buf(),
             source,
-        }
-    })?;
+        })?;
     for message in stream {
         let Ok(message) = message else {
             break; // a chunk cut short: everything before it has been read
@@ -858,13 +878,27 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
         };
         let raw: &[u8] = &message.data;
         match topic.as_str() {
-            topics::DESIRED_TENSIONS => data.desired.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::MEASURED_TENSIONS => data.measured.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::DUTIES => data.duties.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::REFERENCE_TIP => data.reference.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::ESTIMATED_TIP => data.estimated.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::TRUE_TIP => data.true_tip.push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::LOAD => data.load.push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::DESIRED_TENSIONS => data
+                .desired
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::MEASURED_TENSIONS => data
+                .measured
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::DUTIES => data
+                .duties
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::REFERENCE_TIP => data
+                .reference
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::ESTIMATED_TIP => data
+                .estimated
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::TRUE_TIP => data
+                .true_tip
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::LOAD => data
+                .load
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
             topics::BACKBONE => {
                 let v: Value = serde_json::from_slice(raw).map_err(json_err)?;
                 data.last_backbone_points = v["entities"][0]["lines"][0]["points"]

@@ -35,8 +35,15 @@ fn heart_points_are_evenly_spaced() {
     assert!((mean - 0.0733e-3).abs() < 0.001e-3, "mean gap {mean} m");
     // Equal arcs give equal chords except where the path turns back on itself (the two
     // cusps), where a chord across the turn is shorter.
-    let even = gaps.iter().filter(|g| (*g / mean - 1.0).abs() < 0.01).count();
-    assert!(even >= gaps.len() - 4, "{even} of {} gaps are even", gaps.len());
+    let even = gaps
+        .iter()
+        .filter(|g| (*g / mean - 1.0).abs() < 0.01)
+        .count();
+    assert!(
+        even >= gaps.len() - 4,
+        "{even} of {} gaps are even",
+        gaps.len()
+    );
     assert!(gaps.iter().all(|g| *g <= mean * 1.001));
 }
 
@@ -66,10 +73,7 @@ fn whut_labels_each_letter_and_leaves_pen_up_moves_unlabelled() {
             runs.push(p.label);
         }
     }
-    assert_eq!(
-        runs,
-        [Some(0), None, Some(1), None, Some(2), None, Some(3)]
-    );
+    assert_eq!(runs, [Some(0), None, Some(1), None, Some(2), None, Some(3)]);
     // Letters go left to right.
     let mean_x = |k: usize| {
         let xs: Vec<f64> = d
@@ -105,10 +109,18 @@ fn square_takes_its_perimeter_over_the_speed_plus_a_dwell_per_corner() {
     assert!((perimeter - 4.0 * 0.036).abs() < 1e-9);
     // Start and end at the same corner; the three corners in between get a dwell each.
     let expected = perimeter / 2.0e-3 + 3.0 * 1.5;
-    assert!((t.duration_s() - expected).abs() < 1e-6, "{}", t.duration_s());
+    assert!(
+        (t.duration_s() - expected).abs() < 1e-6,
+        "{}",
+        t.duration_s()
+    );
     assert_eq!(t.points.len(), d.points.len() + 3);
     // The reference holds still at a corner during its dwell.
-    let corner = d.points.iter().position(|p| (p.xy_m[0] - 0.018).abs() < 1e-12).unwrap();
+    let corner = d
+        .points
+        .iter()
+        .position(|p| (p.xy_m[0] - 0.018).abs() < 1e-12)
+        .unwrap();
     let arrive = t.points[corner].time_s;
     let a = t.sample(arrive + 0.1).xy_m;
     let b = t.sample(arrive + 1.4).xy_m;
@@ -154,7 +166,10 @@ fn csv_errors_name_the_line_and_the_value() {
     let err = Drawing::from_csv("f", "1,2\n3,4,5\n").unwrap_err();
     assert!(matches!(err, TrajectoryError::Csv { line: 2, .. }), "{err}");
     let err = Drawing::from_csv("f", "1,2,3\n3,4,1\n").unwrap_err();
-    assert!(err.to_string().starts_with("line 2: t_s = 1 is before"), "{err}");
+    assert!(
+        err.to_string().starts_with("line 2: t_s = 1 is before"),
+        "{err}"
+    );
     let err = Drawing::from_csv("f", "1\n").unwrap_err();
     assert!(matches!(err, TrajectoryError::Csv { line: 1, .. }), "{err}");
     let err = Drawing::from_csv("f", "# nothing\n").unwrap_err();

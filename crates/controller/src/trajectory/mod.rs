@@ -317,7 +317,9 @@ impl Trajectory {
             };
         }
         // Index of the last waypoint with time <= time_s.
-        let i = pts.partition_point(|p| p.time_s <= time_s).saturating_sub(1);
+        let i = pts
+            .partition_point(|p| p.time_s <= time_s)
+            .saturating_sub(1);
         let a = pts[i];
         let Some(b) = pts.get(i + 1) else {
             return Sample {

@@ -34,7 +34,8 @@ pub(super) fn builtin(name: &str) -> Result<Drawing, TrajectoryError> {
         "square" => unlabelled("square", square()),
         "w" | "h" | "u" | "t" => {
             let letter = lower.chars().next().unwrap_or('w');
-            let pts = resample_keep_vertices(&glyph(letter, LETTER_HEIGHT_M, [0.0, 0.0]), SPACING_M);
+            let pts =
+                resample_keep_vertices(&glyph(letter, LETTER_HEIGHT_M, [0.0, 0.0]), SPACING_M);
             Drawing {
                 name: lower.clone(),
                 labels: vec![lower.to_ascii_uppercase()],
@@ -84,7 +85,8 @@ fn heart() -> Vec<[f64; 2]> {
         .map(|i| {
             let t = 2.0 * PI * i as f64 / DENSE as f64;
             let x = 16.0 * t.sin().powi(3);
-            let y = 13.0 * t.cos() - 5.0 * (2.0 * t).cos() - 2.0 * (3.0 * t).cos() - (4.0 * t).cos();
+            let y =
+                13.0 * t.cos() - 5.0 * (2.0 * t).cos() - 2.0 * (3.0 * t).cos() - (4.0 * t).cos();
             [x * scale, (y - y_centre) * scale]
         })
         .collect();
@@ -112,8 +114,21 @@ fn square() -> Vec<[f64; 2]> {
 fn glyph(letter: char, height_m: f64, centre_m: [f64; 2]) -> Vec<[f64; 2]> {
     let w = LETTER_ASPECT / 2.0; // half width in letter units (height 1)
     let unit: Vec<[f64; 2]> = match letter {
-        'w' => vec![[-w, 0.5], [-w / 2.0, -0.5], [0.0, 0.5], [w / 2.0, -0.5], [w, 0.5]],
-        'h' => vec![[-w, 0.5], [-w, -0.5], [-w, 0.0], [w, 0.0], [w, 0.5], [w, -0.5]],
+        'w' => vec![
+            [-w, 0.5],
+            [-w / 2.0, -0.5],
+            [0.0, 0.5],
+            [w / 2.0, -0.5],
+            [w, 0.5],
+        ],
+        'h' => vec![
+            [-w, 0.5],
+            [-w, -0.5],
+            [-w, 0.0],
+            [w, 0.0],
+            [w, 0.5],
+            [w, -0.5],
+        ],
         'u' => {
             let r = w;
             let cy = -0.5 + r;
