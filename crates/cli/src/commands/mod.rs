@@ -4,11 +4,15 @@
 
 use crate::error::CliResult;
 
+pub mod plot;
+
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
 pub enum Command {
     /// Print the version.
     Version,
+    /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
+    Plot(plot::Args),
 }
 
 /// Runs one subcommand.
@@ -18,5 +22,6 @@ pub fn run(command: Command) -> CliResult {
             println!("smarod {}", env!("CARGO_PKG_VERSION"));
             Ok(())
         }
+        Command::Plot(args) => plot::run(args),
     }
 }

@@ -290,6 +290,8 @@ pub struct Sample {
     pub label: Option<usize>,
     /// Index of the waypoint at or before the time.
     pub index: usize,
+    /// How far the time is from waypoint `index` to the next one, in [0, 1].
+    pub fraction: f64,
 }
 
 impl Trajectory {
@@ -307,6 +309,7 @@ impl Trajectory {
                 xy_m: [0.0, 0.0],
                 label: None,
                 index: 0,
+                fraction: 0.0,
             };
         };
         if time_s <= first.time_s {
@@ -314,6 +317,7 @@ impl Trajectory {
                 xy_m: first.xy_m,
                 label: first.label,
                 index: 0,
+                fraction: 0.0,
             };
         }
         // Index of the last waypoint with time <= time_s.
@@ -326,6 +330,7 @@ impl Trajectory {
                 xy_m: a.xy_m,
                 label: a.label,
                 index: i,
+                fraction: 0.0,
             };
         };
         let span = b.time_s - a.time_s;
@@ -341,6 +346,7 @@ impl Trajectory {
             ],
             label: a.label,
             index: i,
+            fraction: f,
         }
     }
 

@@ -1,0 +1,248 @@
+//! `smarod plot run.mcap -o run.svg`: the tip in XY (reference, true, estimated), the tip error
+//! over time and the tensions over time, from a run log.
+
+use crate::error::{CliError, CliResult};
+use plotters::prelude::*;
+use smarod_controller::log::{LogData, TipMsg, read_log};
+use std::path::{Path, PathBuf};
+
+/// Plot a run log as SVG.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The run log (MCAP) written by `smarod track --log`.
+    pub log: PathBuf,
+    /// Output SVG file [default: the log's name with .svg].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Print one JSON object instead of a line of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+const REFERENCE: RGBColor = RGBColor(40, 40, 40);
+const TRUE_TIP: RGBColor = RGBColor(214, 39, 40);
+const ESTIMATED: RGBColor = RGBColor(31, 119, 180);
+const SPRINGS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+];
+
+/// Runs `smarod plot`.
+pub fn run(args: Args) -> CliResult {
+    let data = read_log(&args.log).map_err(|e| CliError::BadInput(e.to_string()))?;
+    if data.reference.is_empty() {
+        return Err(CliError::BadInput(format!(
+            "'{}' holds no tracking cycles (no /tip/reference messages)",
+            args.log.display()
+        )));
+    }
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| args.log.with_extension("svg"));
+    draw(&data, &output).map_err(|e| {
+        CliError::Runtime(format!("cannot draw '{}': {e}", output.display()))
+    })?;
+    if args.json {
+        let v = serde_json::json!({
+            "svg": output.display().to_string(),
+            "cycles": data.reference.len(),
+            "plant_time_s": data.reference.last().map_or(0.0, |m| m.time_s),
+            "complete": data.complete,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "wrote {} ({} cycles, {:.1} s of plant time{})",
+            output.display(),
+            data.reference.len(),
+            data.reference.last().map_or(0.0, |m| m.time_s),
+            if data.complete { "" } else { ", log cut short" }
+        );
+    }
+    Ok(())
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Draws the three panels into `output`.
+pub fn draw(data: &LogData, output: &Path) -> DrawResult {
+    let root = SVGBackend::new(output, (1400, 1000)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(560);
+    let (xy_area, error_area) = top.split_horizontally(620);
+    draw_xy(data, &xy_area)?;
+    draw_error(data, &error_area)?;
+    draw_tensions(data, &bottom)?;
+    root.present()?;
+    Ok(())
+}
+
+fn xy_mm(msgs: &[TipMsg]) -> Vec<(f64, f64)> {
+    msgs.iter()
+        .map(|m| (m.position_m[0] * 1e3, m.position_m[1] * 1e3))
+        .collect()
+}
+
+fn bounds(series: &[&[(f64, f64)]]) -> ((f64, f64), (f64, f64)) {
+    let mut x = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut y = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &(a, b) in s.iter() {
+            if a.is_finite() && b.is_finite() {
+                x = (x.0.min(a), x.1.max(a));
+                y = (y.0.min(b), y.1.max(b));
+            }
+        }
+    }
+    if !x.0.is_finite() {
+        return ((-1.0, 1.0), (-1.0, 1.0));
+    }
+    (pad(x), pad(y))
+}
+
+fn pad((lo, hi): (f64, f64)) -> (f64, f64) {
+    let span = (hi - lo).max(1e-6);
+    (lo - 0.05 * span, hi + 0.05 * span)
+}
+
+fn draw_xy<DB: DrawingBackend>(data: &LogData, area: &DrawingArea<DB, plotters::coord::Shift>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let reference = xy_mm(&data.reference);
+    let estimated = xy_mm(&data.estimated);
+    let true_tip = xy_mm(&data.true_tip);
+    let ((x0, x1), (y0, y1)) = bounds(&[&reference, &estimated, &true_tip]);
+    // Equal scales on both axes.
+    let half = ((x1 - x0).max(y1 - y0)) / 2.0;
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let mut chart = ChartBuilder::on(area)
+        .caption("Tip in XY (base frame)", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (mm)")
+        .y_desc("y (mm)")
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(reference, REFERENCE.stroke_width(2)))?
+        .label("reference")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], REFERENCE.stroke_width(2)));
+    if !true_tip.is_empty() {
+        chart
+            .draw_series(LineSeries::new(true_tip, TRUE_TIP.stroke_width(1)))?
+            .label("true tip")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], TRUE_TIP.stroke_width(2)));
+    }
+    chart
+        .draw_series(LineSeries::new(estimated, ESTIMATED.stroke_width(1)))?
+        .label("estimated tip (FK of tensions)")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ESTIMATED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
+
+fn error_series(msgs: &[TipMsg]) -> Vec<(f64, f64)> {
+    msgs.iter()
+        .filter_map(|m| m.error_m.map(|e| (m.time_s, e * 1e3)))
+        .collect()
+}
+
+fn draw_error<DB: DrawingBackend>(data: &LogData, area: &DrawingArea<DB, plotters::coord::Shift>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let estimated = error_series(&data.estimated);
+    let true_tip = error_series(&data.true_tip);
+    let t1 = data.reference.last().map_or(1.0, |m| m.time_s).max(1e-3);
+    let e1 = estimated
+        .iter()
+        .chain(&true_tip)
+        .map(|p| p.1)
+        .fold(0.0, f64::max)
+        .max(1e-3)
+        * 1.05;
+    let mut chart = ChartBuilder::on(area)
+        .caption("Tip error", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t1, 0.0..e1)?;
+    chart
+        .configure_mesh()
+        .x_desc("plant time (s)")
+        .y_desc("error (mm)")
+        .draw()?;
+    if !true_tip.is_empty() {
+        chart
+            .draw_series(LineSeries::new(true_tip, TRUE_TIP.stroke_width(1)))?
+            .label("true tip")
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], TRUE_TIP.stroke_width(2)));
+    }
+    chart
+        .draw_series(LineSeries::new(estimated, ESTIMATED.stroke_width(1)))?
+        .label("estimated tip")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ESTIMATED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
+
+fn draw_tensions<DB: DrawingBackend>(
+    data: &LogData,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let t1 = data.reference.last().map_or(1.0, |m| m.time_s).max(1e-3);
+    let top = data
+        .desired
+        .iter()
+        .flat_map(|m| m.tension_n)
+        .chain(data.measured.iter().flat_map(|m| m.tension_n))
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
+        .max(0.1)
+        * 1.05;
+    let mut chart = ChartBuilder::on(area)
+        .caption("Tensions (solid: measured, dashed: desired)", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t1, 0.0..top)?;
+    chart
+        .configure_mesh()
+        .x_desc("plant time (s)")
+        .y_desc("tension (N)")
+        .draw()?;
+    for (i, color) in SPRINGS.iter().enumerate() {
+        let measured: Vec<(f64, f64)> =
+            data.measured.iter().map(|m| (m.time_s, m.tension_n[i])).collect();
+        let desired: Vec<(f64, f64)> =
+            data.desired.iter().map(|m| (m.time_s, m.tension_n[i])).collect();
+        chart
+            .draw_series(LineSeries::new(measured, color.stroke_width(1)))?
+            .label(format!("spring {}", i + 1))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2)));
+        chart.draw_series(DashedLineSeries::new(desired, 6, 4, color.stroke_width(1)))?;
+    }
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}

@@ -1,0 +1,730 @@
+//! The tracking loop: the same code drives the simulated plant and the real robot.
+//!
+//! # Interfaces
+//!
+//! - **Hardware**: any [`Hardware`] (the simulator, the serial HAL, a test double). The loop
+//!   paces itself with [`Hardware::wait_until`] at `t0 + k / rate_hz`, where `t0` is
+//!   [`Hardware::now_s`] at the start, then [`Hardware::read`]s and
+//!   [`Hardware::set_duties`]. Whatever ends the run (the end of the trajectory, the stop
+//!   flag, an error) it calls [`Hardware::outputs_off`] before returning.
+//! - **Tension controllers**: one [`TensionController`] per spring:
+//!   `update(desired_n, measured_n, dt_s) -> duty`. The loop clamps the duty into [0, 1]
+//!   (a NaN becomes 0) before it reaches the hardware. A closure fits through
+//!   [`FnController`].
+//! - **Trajectory**: a [`ProjectedTrajectory`] (every point already solved by the inverse
+//!   kinematics, so unreachable points were refused before the run).
+//! - **Hooks**: [`Tracker::with_log`] (an open [`RunLog`]: the loop writes every cycle and
+//!   finishes it with the outcome), [`Tracker::with_stop`] (an `Arc<AtomicBool>`: set it, e.g.
+//!   from a Ctrl-C handler, and the loop ends at the next cycle with outputs off and the log
+//!   finished), [`Tracker::with_progress`] (called every cycle with a [`Progress`]).
+//!
+//! # One cycle (at `rate_hz`, default 50 Hz)
+//!
+//! 1. Read the measurement (tensions, and the tracked tip when there is a tracker).
+//! 2. The reference: the trajectory's XY at the plant time (held at the first point for
+//!    `lead_in_s`, which the metrics leave out) and its tip on the workspace surface.
+//! 3. Inverse kinematics of the reference XY (plus the outer correction, if on), warm-started
+//!    from the previous cycle, with the load estimate → desired tensions.
+//! 4. A tension controller per spring → duties → hardware.
+//! 5. Forward kinematics of the measured tensions, warm-started → estimated backbone and tip.
+//! 6. Outer correction (optional): the IK target moves by `gain · error · dt` toward removing
+//!    the tip error (estimated or tracked tip), bounded by `max_m`.
+//! 7. Metrics (tip error in % of the rod length, overall and per letter, for the estimated
+//!    tip and, when there is a tracker, the true tip), log, progress, stop flag.
+//!
+//! ```no_run
+//! # use smarod_controller::track::{FnController, TrackConfig, Tracker};
+//! # use smarod_controller::trajectory::{project, Drawing, ProjectionOptions, Timing};
+//! # fn demo<H: smarod_controller::Hardware>(hardware: &mut H) -> Result<(), Box<dyn std::error::Error>> {
+//! let robot = smarod_cosserat::Robot::paper();
+//! let trajectory = Drawing::builtin("heart")?.timed(&Timing::default())?;
+//! let projected = project(&trajectory, &robot, &ProjectionOptions::default())?;
+//! let pi = || {
+//!     let mut integral = 0.0;
+//!     FnController(move |desired: f64, measured: f64, dt: f64| {
+//!         integral += (desired - measured) * dt;
+//!         0.1 * desired + 0.2 * (desired - measured) + 0.3 * integral
+//!     })
+//! };
+//! let mut controllers = [pi(), pi(), pi()];
+//! let report = Tracker::new(&robot, &projected, TrackConfig::default())?
+//!     .run(hardware, &mut controllers)?;
+//! println!("max {:.2} %", report.estimated.max_pct);
+//! # Ok(()) }
+//! ```
+
+use crate::hardware::{ErrorKind, Hardware, HardwareError, Measurement};
+use crate::log::{CycleRecord, RunLog, RunStatus};
+use crate::trajectory::ProjectedTrajectory;
+use serde::Serialize;
+use smarod_cosserat::{
+    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target,
+    TendonMotion,
+};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// A per-spring tension controller: from the desired and measured load-cell tension to a PWM
+/// duty. The loop clamps the returned duty into [0, 1].
+pub trait TensionController {
+    /// One control step of `dt_s` seconds; returns the duty.
+    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64;
+}
+
+/// A closure `FnMut(desired_n, measured_n, dt_s) -> duty` as a [`TensionController`].
+#[derive(Debug, Clone)]
+pub struct FnController<F>(pub F);
+
+impl<F: FnMut(f64, f64, f64) -> f64> TensionController for FnController<F> {
+    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64 {
+        (self.0)(desired_n, measured_n, dt_s)
+    }
+}
+
+impl<T: TensionController + ?Sized> TensionController for Box<T> {
+    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64 {
+        (**self).update(desired_n, measured_n, dt_s)
+    }
+}
+
+/// Which tip the outer correction closes the loop on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CorrectionSource {
+    /// The tip estimated by forward kinematics from the measured tensions (shape sensing).
+    Estimated,
+    /// The tip from an external tracker ([`Measurement::tracked_tip_m`]).
+    Tracked,
+}
+
+/// The optional outer position loop: an integrator on the IK target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Correction {
+    /// Which tip it uses.
+    pub source: CorrectionSource,
+    /// Integral gain, 1/s: the target moves by `gain_per_s · error · dt` each cycle.
+    pub gain_per_s: f64,
+    /// Largest total shift of the target, m.
+    pub max_m: f64,
+}
+
+/// How the loop runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackConfig {
+    /// Control rate, Hz.
+    pub rate_hz: f64,
+    /// Time the reference holds the first point before the trajectory starts, s, so the slow
+    /// springs bring the tip there; left out of the metrics.
+    pub lead_in_s: f64,
+    /// Time the reference holds the last point after the end, s (counted in the metrics).
+    pub tail_s: f64,
+    /// Carried-mass estimate used by IK and FK, kg.
+    pub load_kg: f64,
+    /// Gravity direction in the base frame (unit vector).
+    pub gravity: [f64; 3],
+    /// Pretension added by the IK to all three tendons, N.
+    pub pretension_n: f64,
+    /// Outer position correction, off by default.
+    pub correction: Option<Correction>,
+    /// Change of measured tension within one cycle, N, above which a tendon counts as
+    /// paying out (falling) or pulling in (rising) for the friction model of the FK.
+    pub motion_deadband_n: f64,
+}
+
+impl Default for TrackConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 50.0,
+            lead_in_s: 10.0,
+            tail_s: 0.0,
+            load_kg: 0.0,
+            gravity: Gravity::HANGING.unit(),
+            pretension_n: 0.0,
+            correction: None,
+            motion_deadband_n: 0.002,
+        }
+    }
+}
+
+/// Why the loop refused to start or stopped with an error.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum TrackError {
+    /// A configuration value is out of range.
+    #[error("{name} = {value} is out of range: {limit}")]
+    BadConfig {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+    /// The projected trajectory is empty or its tips do not match its points.
+    #[error("the projected trajectory has {points} points and {tips} tips")]
+    BadTrajectory {
+        /// Waypoints.
+        points: usize,
+        /// Projected tips.
+        tips: usize,
+    },
+    /// The gravity vector is not a unit vector.
+    #[error("gravity: {0}")]
+    Gravity(smarod_cosserat::Error),
+    /// The hardware failed.
+    #[error("hardware ({kind}) at {time_s:.2} s: {source}")]
+    Hardware {
+        /// What kind of failure.
+        kind: ErrorKind,
+        /// Plant time since the start of the run, s.
+        time_s: f64,
+        /// The backend's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A measured tension is not a finite number.
+    #[error("measured tension of spring {spring} is {tension_n} at {time_s:.2} s")]
+    BadMeasurement {
+        /// Spring 1, 2 or 3.
+        spring: usize,
+        /// The reading.
+        tension_n: f64,
+        /// Plant time, s.
+        time_s: f64,
+    },
+    /// The outer correction uses the tracked tip but the hardware has no tracker.
+    #[error("the correction uses the tracked tip, but the hardware reports none")]
+    NoTracker,
+    /// The inverse kinematics failed during the run.
+    #[error("inverse kinematics failed at {time_s:.2} s for ({:.2}, {:.2}) mm: {source}", xy_mm[0], xy_mm[1])]
+    Ik {
+        /// Plant time, s.
+        time_s: f64,
+        /// The target, mm.
+        xy_mm: [f64; 2],
+        /// The solver's error.
+        source: smarod_cosserat::Error,
+    },
+    /// The run log failed.
+    #[error(transparent)]
+    Log(#[from] crate::log::LogError),
+}
+
+/// Tip error statistics, in % of the rod length.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct ErrorStats {
+    /// Largest error, %.
+    pub max_pct: f64,
+    /// Mean error over the cycles, %.
+    pub mean_pct: f64,
+    /// Plant time of the largest error, s since the start of the run.
+    pub max_at_s: f64,
+    /// Cycles counted.
+    pub samples: u64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Accumulator {
+    max_m: f64,
+    max_at_s: f64,
+    sum_m: f64,
+    samples: u64,
+}
+
+impl Accumulator {
+    fn add(&mut self, error_m: f64, time_s: f64) {
+        if error_m > self.max_m || self.samples == 0 {
+            self.max_m = error_m;
+            self.max_at_s = time_s;
+        }
+        self.sum_m += error_m;
+        self.samples += 1;
+    }
+
+    fn stats(&self, length_m: f64) -> ErrorStats {
+        let pct = 100.0 / length_m;
+        ErrorStats {
+            max_pct: self.max_m * pct,
+            mean_pct: if self.samples > 0 {
+                self.sum_m / self.samples as f64 * pct
+            } else {
+                0.0
+            },
+            max_at_s: self.max_at_s,
+            samples: self.samples,
+        }
+    }
+}
+
+/// Metrics of one letter (or labelled part) of the drawing.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LabelReport {
+    /// The label (`W`, `H`, `U`, `T`).
+    pub label: String,
+    /// Error of the estimated tip.
+    pub estimated: ErrorStats,
+    /// Error of the tracked (true) tip, when the hardware has a tracker.
+    pub tracked: Option<ErrorStats>,
+}
+
+/// The result of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TrackReport {
+    /// How the run ended (completed or stopped; errors are returned as [`TrackError`]).
+    pub status: &'static str,
+    /// Trajectory name.
+    pub trajectory: String,
+    /// Number of trajectory waypoints.
+    pub points: usize,
+    /// Control cycles run.
+    pub cycles: u64,
+    /// Plant time of the run, s (lead-in included).
+    pub plant_time_s: f64,
+    /// Error of the estimated tip (shape sensing + tracking), whole trajectory.
+    pub estimated: ErrorStats,
+    /// Error of the tracked (true) tip, whole trajectory, when there is a tracker.
+    pub tracked: Option<ErrorStats>,
+    /// Per letter.
+    pub labels: Vec<LabelReport>,
+    /// Largest tension tracking error |desired − measured| after the lead-in, N.
+    pub max_tension_error_n: f64,
+    /// Cycles whose forward kinematics failed (the previous estimate was kept).
+    pub fk_failures: u64,
+    /// The run log, if one was written.
+    pub log: Option<PathBuf>,
+}
+
+/// What the progress callback sees every cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Cycles done.
+    pub cycle: u64,
+    /// Cycles in the whole run.
+    pub cycles: u64,
+    /// Plant time since the start, s.
+    pub plant_time_s: f64,
+    /// Plant time of the whole run, s.
+    pub duration_s: f64,
+    /// Current tip error, % of the rod length (tracked tip if there is one, else estimated).
+    pub error_pct: f64,
+    /// Largest error so far, %.
+    pub max_error_pct: f64,
+    /// Mean error so far, %.
+    pub mean_error_pct: f64,
+}
+
+/// A configured run, ready to [`Tracker::run`].
+pub struct Tracker<'a> {
+    robot: &'a Robot,
+    trajectory: &'a ProjectedTrajectory,
+    config: TrackConfig,
+    gravity: Gravity,
+    log: Option<RunLog>,
+    stop: Option<Arc<AtomicBool>>,
+    progress: Option<Box<dyn FnMut(&Progress) + 'a>>,
+}
+
+impl std::fmt::Debug for Tracker<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Tracker")
+            .field("trajectory", &self.trajectory.trajectory.name)
+            .field("config", &self.config)
+            .field("log", &self.log)
+            .finish()
+    }
+}
+
+impl<'a> Tracker<'a> {
+    /// Checks the configuration.
+    pub fn new(
+        robot: &'a Robot,
+        trajectory: &'a ProjectedTrajectory,
+        config: TrackConfig,
+    ) -> Result<Self, TrackError> {
+        let check = |name, value: f64, ok: bool, limit| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(TrackError::BadConfig { name, value, limit })
+            }
+        };
+        check(
+            "rate (Hz)",
+            config.rate_hz,
+            (1.0..=1000.0).contains(&config.rate_hz),
+            "must be in [1, 1000] Hz",
+        )?;
+        check(
+            "lead-in (s)",
+            config.lead_in_s,
+            config.lead_in_s >= 0.0,
+            "must be >= 0 s",
+        )?;
+        check("tail (s)", config.tail_s, config.tail_s >= 0.0, "must be >= 0 s")?;
+        check(
+            "load (kg)",
+            config.load_kg,
+            (0.0..=smarod_cosserat::MAX_LOAD_KG).contains(&config.load_kg),
+            "must be in [0, 0.5] kg",
+        )?;
+        check(
+            "pretension (N)",
+            config.pretension_n,
+            (0.0..MAX_TENSION_N).contains(&config.pretension_n),
+            "must be in [0, 7) N",
+        )?;
+        if let Some(c) = config.correction {
+            check(
+                "correction gain (1/s)",
+                c.gain_per_s,
+                (0.0..=100.0).contains(&c.gain_per_s),
+                "must be in [0, 100] 1/s",
+            )?;
+            check(
+                "correction limit (m)",
+                c.max_m,
+                (0.0..=0.05).contains(&c.max_m),
+                "must be in [0, 0.05] m",
+            )?;
+        }
+        let points = trajectory.trajectory.points.len();
+        if points == 0 || trajectory.tips_m.len() != points {
+            return Err(TrackError::BadTrajectory {
+                points,
+                tips: trajectory.tips_m.len(),
+            });
+        }
+        let gravity = Gravity::new(config.gravity).map_err(TrackError::Gravity)?;
+        Ok(Self {
+            robot,
+            trajectory,
+            config,
+            gravity,
+            log: None,
+            stop: None,
+            progress: None,
+        })
+    }
+
+    /// Writes every cycle to `log` and finishes it at the end of the run.
+    pub fn with_log(mut self, log: RunLog) -> Self {
+        self.log = Some(log);
+        self
+    }
+
+    /// Ends the run cleanly at the next cycle once `stop` is set.
+    pub fn with_stop(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Calls `progress` every cycle.
+    pub fn with_progress(mut self, progress: impl FnMut(&Progress) + 'a) -> Self {
+        self.progress = Some(Box::new(progress));
+        self
+    }
+
+    /// Plant time of the whole run, s.
+    pub fn duration_s(&self) -> f64 {
+        self.config.lead_in_s + self.trajectory.trajectory.duration_s() + self.config.tail_s
+    }
+
+    /// Number of control cycles of the whole run.
+    pub fn cycles(&self) -> u64 {
+        (self.duration_s() * self.config.rate_hz + 1e-9).floor() as u64 + 1
+    }
+
+    /// Runs the loop to the end of the trajectory or the stop flag. Outputs are off and the
+    /// log finished when it returns, whatever the outcome.
+    pub fn run<H: Hardware, C: TensionController>(
+        mut self,
+        hardware: &mut H,
+        controllers: &mut [C; 3],
+    ) -> Result<TrackReport, TrackError> {
+        let mut log = self.log.take();
+        let outcome = self.run_cycles(hardware, controllers, log.as_mut());
+        let off = hardware.outputs_off();
+        let (status, result) = match &outcome {
+            Ok(report) => (
+                if report.status == "stopped" {
+                    RunStatus::Stopped
+                } else {
+                    RunStatus::Completed
+                },
+                serde_json::to_value(report).unwrap_or(serde_json::Value::Null),
+            ),
+            Err(e) => (RunStatus::Error, serde_json::json!({"error": e.to_string()})),
+        };
+        let path = log.as_ref().map(|l| l.path().to_path_buf());
+        let finished = match log {
+            Some(log) => log.finish(status, &result),
+            None => Ok(()),
+        };
+        let mut report = outcome?;
+        off.map_err(|e| hardware_error(e, report.plant_time_s))?;
+        finished?;
+        report.log = path;
+        Ok(report)
+    }
+
+    fn run_cycles<H: Hardware, C: TensionController>(
+        &mut self,
+        hw: &mut H,
+        controllers: &mut [C; 3],
+        mut log: Option<&mut RunLog>,
+    ) -> Result<TrackReport, TrackError> {
+        let cfg = self.config;
+        let traj = &self.trajectory.trajectory;
+        let tips = &self.trajectory.tips_m;
+        let length_m = self.robot.rod.length_m;
+        let dt = 1.0 / cfg.rate_hz;
+        let cycles = self.cycles();
+        let duration_s = self.duration_s();
+
+        if let Some(log) = log.as_deref_mut() {
+            log.write_reference_path(tips)?;
+        }
+
+        let mut ik_guess = Guess::default();
+        let mut fk_guess = Guess::default();
+        let mut correction_m = [0.0f64; 2];
+        let mut motion = [TendonMotion::PullIn; 3];
+        let mut last_measured: Option<[f64; 3]> = None;
+        let mut backbone_m = straight_backbone(length_m);
+        let mut estimated_tip_m = [0.0, 0.0, length_m];
+        let mut overall_est = Accumulator::default();
+        let mut overall_trk = Accumulator::default();
+        let mut label_est = vec![Accumulator::default(); traj.labels.len()];
+        let mut label_trk = vec![Accumulator::default(); traj.labels.len()];
+        let mut max_tension_error_n: f64 = 0.0;
+        let mut fk_failures = 0u64;
+        let mut has_tracker = false;
+        let mut status = "completed";
+        let mut done = 0u64;
+        let mut plant_time_s = 0.0;
+
+        let t0 = hw.now_s();
+        for k in 0..cycles {
+            if self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
+                status = "stopped";
+                break;
+            }
+            let t = k as f64 * dt;
+            hw.wait_until(t0 + t).map_err(|e| hardware_error(e, t))?;
+            let m: Measurement = hw.read().map_err(|e| hardware_error(e, t))?;
+            for (i, &tension_n) in m.tensions_n.iter().enumerate() {
+                if !tension_n.is_finite() {
+                    return Err(TrackError::BadMeasurement {
+                        spring: i + 1,
+                        tension_n,
+                        time_s: t,
+                    });
+                }
+            }
+            if k == 0
+                && cfg
+                    .correction
+                    .is_some_and(|c| c.source == CorrectionSource::Tracked)
+                && m.tracked_tip_m.is_none()
+            {
+                return Err(TrackError::NoTracker);
+            }
+            has_tracker |= m.tracked_tip_m.is_some();
+
+            // Reference.
+            let traj_t = t - cfg.lead_in_s;
+            let sample = traj.sample(traj_t);
+            let reference_tip_m = lerp3(
+                tips[sample.index],
+                tips.get(sample.index + 1).copied().unwrap_or(tips[sample.index]),
+                sample.fraction,
+            );
+            let label = sample.label;
+
+            // Inverse kinematics → desired tensions.
+            let target = [
+                sample.xy_m[0] + correction_m[0],
+                sample.xy_m[1] + correction_m[1],
+            ];
+            let ik = self
+                .robot
+                .inverse(
+                    &IkInput {
+                        target: Target::Xy(target),
+                        load_kg: cfg.load_kg,
+                        gravity: self.gravity,
+                        pretension_n: cfg.pretension_n,
+                    },
+                    &mut ik_guess,
+                )
+                .map_err(|source| TrackError::Ik {
+                    time_s: t,
+                    xy_mm: [target[0] * 1e3, target[1] * 1e3],
+                    source,
+                })?;
+            let desired_n = ik.tensions_n;
+
+            // Tension loops → duties.
+            let mut duties = [0.0; 3];
+            for i in 0..3 {
+                let d = controllers[i].update(desired_n[i], m.tensions_n[i], dt);
+                duties[i] = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
+            }
+            hw.set_duties(duties).map_err(|e| hardware_error(e, t))?;
+
+            // Shape sensing: forward kinematics of the measured tensions.
+            if let Some(prev) = last_measured {
+                for i in 0..3 {
+                    let change = m.tensions_n[i] - prev[i];
+                    if change > cfg.motion_deadband_n {
+                        motion[i] = TendonMotion::PullIn;
+                    } else if change < -cfg.motion_deadband_n {
+                        motion[i] = TendonMotion::PayOut;
+                    }
+                }
+            }
+            last_measured = Some(m.tensions_n);
+            let mut fk_input = FkInput::new(m.tensions_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
+            fk_input.load_kg = cfg.load_kg;
+            fk_input.gravity = self.gravity;
+            fk_input.motion = motion;
+            match self.robot.forward(&fk_input, &mut fk_guess) {
+                Ok(fk) => {
+                    estimated_tip_m = fk.tip_position_m;
+                    backbone_m = fk.backbone_m.to_vec();
+                }
+                Err(_) => {
+                    fk_failures += 1;
+                    fk_guess = Guess::default();
+                }
+            }
+
+            // Errors and metrics.
+            let error_est_m = dist3(estimated_tip_m, reference_tip_m);
+            let error_trk_m = m.tracked_tip_m.map(|p| dist3(p, reference_tip_m));
+            if traj_t >= 0.0 {
+                overall_est.add(error_est_m, t);
+                if let Some(e) = error_trk_m {
+                    overall_trk.add(e, t);
+                }
+                if let Some(l) = label {
+                    label_est[l].add(error_est_m, t);
+                    if let Some(e) = error_trk_m {
+                        label_trk[l].add(e, t);
+                    }
+                }
+                for i in 0..3 {
+                    max_tension_error_n =
+                        max_tension_error_n.max((desired_n[i] - m.tensions_n[i]).abs());
+                }
+            }
+
+            // Outer correction of the IK target.
+            if let Some(c) = cfg.correction {
+                let tip = match c.source {
+                    CorrectionSource::Estimated => Some(estimated_tip_m),
+                    CorrectionSource::Tracked => m.tracked_tip_m,
+                };
+                if let Some(tip) = tip {
+                    for j in 0..2 {
+                        correction_m[j] += c.gain_per_s * dt * (reference_tip_m[j] - tip[j]);
+                    }
+                    let norm = correction_m[0].hypot(correction_m[1]);
+                    if norm > c.max_m && norm > 0.0 {
+                        let s = c.max_m / norm;
+                        correction_m = [correction_m[0] * s, correction_m[1] * s];
+                    }
+                }
+            }
+
+            if let Some(log) = log.as_deref_mut() {
+                log.write_cycle(&CycleRecord {
+                    time_s: t,
+                    desired_n,
+                    measured_n: m.tensions_n,
+                    status: m.status,
+                    duties,
+                    reference_tip_m,
+                    reference_label: label.and_then(|l| traj.labels.get(l)).map(String::as_str),
+                    estimated_tip_m,
+                    true_tip_m: m.tracked_tip_m,
+                    load_kg: cfg.load_kg,
+                    backbone_m: &backbone_m,
+                })?;
+            }
+
+            done = k + 1;
+            plant_time_s = t;
+            if let Some(progress) = self.progress.as_mut() {
+                let (acc, now) = if has_tracker {
+                    (&overall_trk, error_trk_m.unwrap_or(error_est_m))
+                } else {
+                    (&overall_est, error_est_m)
+                };
+                let stats = acc.stats(length_m);
+                progress(&Progress {
+                    cycle: done,
+                    cycles,
+                    plant_time_s: t,
+                    duration_s,
+                    error_pct: now * 100.0 / length_m,
+                    max_error_pct: stats.max_pct,
+                    mean_error_pct: stats.mean_pct,
+                });
+            }
+        }
+
+        let labels = traj
+            .labels
+            .iter()
+            .enumerate()
+            .map(|(i, name)| LabelReport {
+                label: name.clone(),
+                estimated: label_est[i].stats(length_m),
+                tracked: has_tracker.then(|| label_trk[i].stats(length_m)),
+            })
+            .collect();
+        Ok(TrackReport {
+            status,
+            trajectory: traj.name.clone(),
+            points: traj.points.len(),
+            cycles: done,
+            plant_time_s,
+            estimated: overall_est.stats(length_m),
+            tracked: has_tracker.then(|| overall_trk.stats(length_m)),
+            labels,
+            max_tension_error_n,
+            fk_failures,
+            log: None,
+        })
+    }
+}
+
+fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
+    TrackError::Hardware {
+        kind: e.kind(),
+        time_s,
+        source: Box::new(e),
+    }
+}
+
+fn straight_backbone(length_m: f64) -> Vec<[f64; 3]> {
+    (0..BACKBONE_POINTS)
+        .map(|i| {
+            let s = length_m * i as f64 / (BACKBONE_POINTS.max(2) - 1) as f64;
+            [0.0, 0.0, s]
+        })
+        .collect()
+}
+
+fn lerp3(a: [f64; 3], b: [f64; 3], f: f64) -> [f64; 3] {
+    [
+        a[0] + f * (b[0] - a[0]),
+        a[1] + f * (b[1] - a[1]),
+        a[2] + f * (b[2] - a[2]),
+    ]
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
