@@ -1,0 +1,395 @@
+//! The tracking loop on a small, honest test double: three first-order tension plants
+//! (T' = (gain · duty − T) / τ, integrated exactly between cycles) and, for the "true" tip,
+//! the forward kinematics of the plant's tensions on a rod 5 % stiffer than the controller's
+//! model, so the estimated and the true tip differ as they do on the real robot.
+
+use smarod_controller::log::{read_log, topics, LogOptions, RunLog};
+use smarod_controller::track::{
+    Correction, CorrectionSource, FnController, TensionController, TrackConfig, TrackError,
+    Tracker,
+};
+use smarod_controller::trajectory::{
+    project, Drawing, ProjectedTrajectory, ProjectionError, ProjectionOptions, Timing,
+};
+use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};
+use smarod_cosserat::{FkInput, Guess, Robot, BACKBONE_POINTS};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Debug, thiserror::Error)]
+#[error("test plant: {0}")]
+struct PlantError(ErrorKind);
+
+impl HardwareError for PlantError {
+    fn kind(&self) -> ErrorKind {
+        self.0
+    }
+}
+
+struct FirstOrderPlant {
+    time_s: f64,
+    tensions_n: [f64; 3],
+    duties: [f64; 3],
+    tau_s: f64,
+    gain_n: f64,
+    true_robot: Option<Robot>,
+    guess: Guess,
+    fail_read_after_s: Option<f64>,
+    nonzero_duties_seen: bool,
+}
+
+impl FirstOrderPlant {
+    fn new() -> Self {
+        let mut true_robot = Robot::paper();
+        true_robot.rod.youngs_modulus_pa *= 1.05;
+        Self {
+            time_s: 0.0,
+            tensions_n: [0.0; 3],
+            duties: [0.0; 3],
+            tau_s: 0.4,
+            gain_n: 6.0,
+            true_robot: Some(true_robot),
+            guess: Guess::default(),
+            fail_read_after_s: None,
+            nonzero_duties_seen: false,
+        }
+    }
+}
+
+impl Hardware for FirstOrderPlant {
+    type Error = PlantError;
+
+    fn read(&mut self) -> Result<Measurement, PlantError> {
+        if self.fail_read_after_s.is_some_and(|t| self.time_s >= t) {
+            return Err(PlantError(ErrorKind::LinkLost));
+        }
+        let tracked_tip_m = match &self.true_robot {
+            Some(robot) => Some(
+                robot
+                    .forward(&FkInput::new(self.tensions_n), &mut self.guess)
+                    .map_err(|_| PlantError(ErrorKind::Other))?
+                    .tip_position_m,
+            ),
+            None => None,
+        };
+        Ok(Measurement {
+            time_s: self.time_s,
+            tensions_n: self.tensions_n,
+            status: StatusFlags(0),
+            tracked_tip_m,
+        })
+    }
+
+    fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), PlantError> {
+        if duties.iter().any(|d| !(0.0..=1.0).contains(d)) {
+            return Err(PlantError(ErrorKind::OutOfRange));
+        }
+        self.nonzero_duties_seen |= duties.iter().any(|&d| d > 0.0);
+        self.duties = duties;
+        Ok(())
+    }
+
+    fn set_pump(&mut self, _on: bool) -> Result<(), PlantError> {
+        Ok(())
+    }
+
+    fn tare(&mut self) -> Result<(), PlantError> {
+        Ok(())
+    }
+
+    fn now_s(&self) -> f64 {
+        self.time_s
+    }
+
+    fn wait_until(&mut self, time_s: f64) -> Result<(), PlantError> {
+        let dt = time_s - self.time_s;
+        if dt > 0.0 {
+            let decay = (-dt / self.tau_s).exp();
+            for i in 0..3 {
+                let target = self.gain_n * self.duties[i];
+                self.tensions_n[i] = target + (self.tensions_n[i] - target) * decay;
+            }
+            self.time_s = time_s;
+        }
+        Ok(())
+    }
+}
+
+/// Feed-forward plus PI, tuned for the double's gain and time constant.
+fn pi_controller() -> impl TensionController {
+    let mut integral = 0.0;
+    FnController(move |desired: f64, measured: f64, dt: f64| {
+        let e = desired - measured;
+        integral = (integral + e * dt).clamp(-1.0, 1.0);
+        desired / 6.0 + 0.5 * e + 1.5 * integral
+    })
+}
+
+fn controllers() -> [impl TensionController; 3] {
+    [pi_controller(), pi_controller(), pi_controller()]
+}
+
+fn projected(drawing: &Drawing, speed_m_per_s: f64) -> ProjectedTrajectory {
+    let t = drawing
+        .timed(&Timing {
+            max_speed_m_per_s: speed_m_per_s,
+            ..Timing::default()
+        })
+        .unwrap();
+    project(&t, &Robot::paper(), &ProjectionOptions::default()).unwrap()
+}
+
+fn short_line() -> ProjectedTrajectory {
+    let d = Drawing::from_csv("line", "x_mm,y_mm,t_s\n0,0,0\n5,0,1\n5,5,2.02\n").unwrap();
+    projected(&d, 1e-3)
+}
+
+fn config(lead_in_s: f64) -> TrackConfig {
+    TrackConfig {
+        lead_in_s,
+        ..TrackConfig::default()
+    }
+}
+
+#[test]
+fn log_of_a_short_run_holds_every_channel_with_the_right_message_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let robot = Robot::paper();
+    let traj = short_line();
+    let log = RunLog::create(&path, &serde_json::json!({"test": true}), LogOptions::default())
+        .unwrap();
+    let mut plant = FirstOrderPlant::new();
+    let tracker = Tracker::new(&robot, &traj, config(0.5)).unwrap();
+    // 0.5 s lead-in + 2.02 s of trajectory at 50 Hz: cycles at 0, 0.02, ..., 2.52 s.
+    assert_eq!(tracker.cycles(), 127);
+    let report = tracker.with_log(log).run(&mut plant, &mut controllers()).unwrap();
+    assert_eq!(report.status, "completed");
+    assert_eq!(report.cycles, 127);
+    assert_eq!(report.log.as_deref(), Some(path.as_path()));
+
+    let data = read_log(&path).unwrap();
+    assert!(data.complete);
+    for topic in [
+        topics::DESIRED_TENSIONS,
+        topics::MEASURED_TENSIONS,
+        topics::DUTIES,
+        topics::REFERENCE_TIP,
+        topics::ESTIMATED_TIP,
+        topics::TRUE_TIP,
+        topics::LOAD,
+    ] {
+        assert_eq!(data.count(topic), 127, "{topic}");
+    }
+    assert_eq!(data.count(topics::BACKBONE), 26); // cycles 0, 5, ..., 125
+    assert_eq!(data.last_backbone_points, BACKBONE_POINTS);
+    assert_eq!(data.count(topics::TIP_PATH), 3); // at 1 s, 2 s and at the end
+    assert_eq!(data.count(topics::REFERENCE_PATH), 1);
+    assert_eq!(data.count(topics::TF), 1);
+    assert_eq!(data.metadata["outcome"]["status"], "completed");
+    assert!(data.metadata["outcome"]["result"].contains("\"cycles\":127"));
+    // The logged reference ends on the last point, on the workspace surface.
+    let last = data.reference.last().unwrap();
+    assert!((last.position_m[0] - 0.005).abs() < 1e-5 && (last.position_m[1] - 0.005).abs() < 1e-5);
+    assert!(last.position_m[2] < 0.12 && last.position_m[2] > 0.11);
+}
+
+#[test]
+fn stop_flag_ends_the_run_with_zero_duty_and_a_readable_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let robot = Robot::paper();
+    let traj = short_line();
+    let stop = Arc::new(AtomicBool::new(false));
+    let mut plant = FirstOrderPlant::new();
+    let log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+    let flag = stop.clone();
+    let report = Tracker::new(&robot, &traj, config(0.5))
+        .unwrap()
+        .with_log(log)
+        .with_stop(stop.clone())
+        .with_progress(move |p| {
+            if p.cycle == 40 {
+                flag.store(true, Ordering::SeqCst);
+            }
+        })
+        .run(&mut plant, &mut controllers())
+        .unwrap();
+    assert_eq!(report.status, "stopped");
+    assert_eq!(report.cycles, 40);
+    assert!(plant.nonzero_duties_seen, "the springs were heated before the stop");
+    assert_eq!(plant.duties, [0.0; 3]);
+    let data = read_log(&path).unwrap();
+    assert!(data.complete);
+    assert_eq!(data.count(topics::DUTIES), 40);
+    assert_eq!(data.metadata["outcome"]["status"], "stopped");
+}
+
+#[test]
+fn hardware_error_mid_run_turns_outputs_off_and_finishes_the_log() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let robot = Robot::paper();
+    let traj = short_line();
+    let mut plant = FirstOrderPlant::new();
+    plant.fail_read_after_s = Some(0.99);
+    let log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+    let err = Tracker::new(&robot, &traj, config(0.5))
+        .unwrap()
+        .with_log(log)
+        .run(&mut plant, &mut controllers())
+        .unwrap_err();
+    assert!(
+        matches!(err, TrackError::Hardware { kind: ErrorKind::LinkLost, .. }),
+        "{err}"
+    );
+    assert_eq!(plant.duties, [0.0; 3]);
+    let data = read_log(&path).unwrap();
+    assert!(data.complete);
+    assert_eq!(data.count(topics::DUTIES), 50); // cycles at 0 .. 0.98 s
+    assert_eq!(data.metadata["outcome"]["status"], "error");
+    assert!(data.metadata["outcome"]["result"].contains("link lost"));
+}
+
+#[test]
+fn unreachable_point_is_refused_before_the_run_with_its_index_and_coordinates() {
+    let d = Drawing::from_csv("far", "0,0\n10,0\n95,5\n10,0\n100,0\n").unwrap();
+    let t = d.timed(&Timing::default()).unwrap();
+    let err = project(&t, &Robot::paper(), &ProjectionOptions::default()).unwrap_err();
+    let ProjectionError::Unreachable { points, total } = &err else {
+        panic!("expected Unreachable, got {err}");
+    };
+    assert_eq!(*total, 5);
+    let indices: Vec<usize> = points.iter().map(|p| p.index).collect();
+    assert_eq!(indices, [2, 4]);
+    assert!((points[0].xy_mm[0] - 95.0).abs() < 1e-9 && (points[0].xy_mm[1] - 5.0).abs() < 1e-9);
+    assert!(points[0].distance_mm > 0.0);
+    let message = err.to_string();
+    assert!(message.contains("#2 at (95.00, 5.00) mm"), "{message}");
+    assert!(message.contains("#4 at (100.00, 0.00) mm"), "{message}");
+}
+
+#[test]
+fn every_builtin_drawing_projects_onto_the_workspace() {
+    for name in smarod_controller::trajectory::BUILTIN_NAMES {
+        let d = Drawing::builtin(name).unwrap();
+        let t = d.timed(&Timing::default()).unwrap();
+        let p = project(&t, &Robot::paper(), &ProjectionOptions::default());
+        assert!(p.is_ok(), "{name}: {}", p.unwrap_err());
+    }
+}
+
+#[test]
+fn letter_t_reports_its_error_per_letter_for_both_tips() {
+    let robot = Robot::paper();
+    let traj = projected(&Drawing::builtin("t").unwrap(), 5e-3);
+    let mut plant = FirstOrderPlant::new();
+    let report = Tracker::new(&robot, &traj, config(3.0))
+        .unwrap()
+        .run(&mut plant, &mut controllers())
+        .unwrap();
+    assert_eq!(report.labels.len(), 1);
+    let t = &report.labels[0];
+    assert_eq!(t.label, "T");
+    let tracked = t.tracked.unwrap();
+    // Every point of `t` is labelled T, so the letter's numbers are the trajectory's.
+    assert_eq!(t.estimated, report.estimated);
+    assert!(t.estimated.samples > 100);
+    // The estimate follows the controller's model; the "true" rod is 5 % stiffer, so its tip
+    // lags further behind the reference than the estimated tip does.
+    assert!(t.estimated.max_pct < 2.0, "{:?}", t.estimated);
+    assert!(tracked.mean_pct > t.estimated.mean_pct, "{tracked:?} vs {:?}", t.estimated);
+}
+
+#[test]
+fn outer_correction_on_the_tracked_tip_reduces_the_true_error() {
+    let robot = Robot::paper();
+    let traj = projected(&Drawing::builtin("circle").unwrap(), 4e-3);
+    let run = |correction| {
+        let mut plant = FirstOrderPlant::new();
+        Tracker::new(
+            &robot,
+            &traj,
+            TrackConfig {
+                correction,
+                ..config(5.0)
+            },
+        )
+        .unwrap()
+        .run(&mut plant, &mut controllers())
+        .unwrap()
+    };
+    let open = run(None).tracked.unwrap();
+    let closed = run(Some(Correction {
+        source: CorrectionSource::Tracked,
+        gain_per_s: 1.0,
+        max_m: 0.01,
+    }))
+    .tracked
+    .unwrap();
+    assert!(
+        closed.mean_pct < 0.7 * open.mean_pct,
+        "with correction {closed:?}, without {open:?}"
+    );
+}
+
+#[test]
+fn tracked_correction_without_a_tracker_is_refused() {
+    let robot = Robot::paper();
+    let traj = short_line();
+    let mut plant = FirstOrderPlant::new();
+    plant.true_robot = None;
+    let err = Tracker::new(
+        &robot,
+        &traj,
+        TrackConfig {
+            correction: Some(Correction {
+                source: CorrectionSource::Tracked,
+                gain_per_s: 1.0,
+                max_m: 0.01,
+            }),
+            ..config(0.5)
+        },
+    )
+    .unwrap()
+    .run(&mut plant, &mut controllers())
+    .unwrap_err();
+    assert!(matches!(err, TrackError::NoTracker), "{err}");
+    assert_eq!(plant.duties, [0.0; 3]);
+}
+
+#[test]
+fn same_run_writes_the_same_log_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = Robot::paper();
+    let traj = short_line();
+    let mut bytes = Vec::new();
+    for name in ["a.mcap", "b.mcap"] {
+        let path = dir.path().join(name);
+        let log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+        let mut plant = FirstOrderPlant::new();
+        Tracker::new(&robot, &traj, config(0.5))
+            .unwrap()
+            .with_log(log)
+            .run(&mut plant, &mut controllers())
+            .unwrap();
+        bytes.push(std::fs::read(&path).unwrap());
+    }
+    assert_eq!(bytes[0], bytes[1]);
+}
+
+#[test]
+fn bad_configuration_is_refused_with_the_value_and_the_limit() {
+    let robot = Robot::paper();
+    let traj = short_line();
+    let err = Tracker::new(
+        &robot,
+        &traj,
+        TrackConfig {
+            rate_hz: 0.0,
+            ..TrackConfig::default()
+        },
+    )
+    .unwrap_err();
+    assert_eq!(err.to_string(), "rate (Hz) = 0 is out of range: must be in [1, 1000] Hz");
+}
