@@ -1,4 +1,5 @@
 //! `smarod plot` on a run log written by the controller's RunLog.
+#![allow(clippy::unwrap_used, clippy::panic)] // tests may unwrap (STANDARDS.md), helpers included
 
 use smarod_controller::StatusFlags;
 use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus};
@@ -27,7 +28,8 @@ fn write_log(path: &std::path::Path, cycles: usize) {
         })
         .unwrap();
     }
-    log.finish(RunStatus::Completed, &serde_json::Value::Null).unwrap();
+    log.finish(RunStatus::Completed, &serde_json::Value::Null)
+        .unwrap();
 }
 
 #[test]
@@ -37,16 +39,33 @@ fn plot_writes_an_svg_with_the_three_panels() {
     let svg = dir.path().join("run.svg");
     write_log(&log, 300);
     let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-        .args(["plot", log.to_str().unwrap(), "-o", svg.to_str().unwrap(), "--json"])
+        .args([
+            "plot",
+            log.to_str().unwrap(),
+            "-o",
+            svg.to_str().unwrap(),
+            "--json",
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cycles"], 300);
     assert_eq!(v["complete"], true);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"));
-    for caption in ["Tip in XY", "Tip error", "Tensions", "true tip", "estimated tip", "reference"] {
+    for caption in [
+        "Tip in XY",
+        "Tip error",
+        "Tensions",
+        "true tip",
+        "estimated tip",
+        "reference",
+    ] {
         assert!(text.contains(caption), "no '{caption}' in the SVG");
     }
     // Reference, true and estimated in XY, two error curves, 3 measured + 3 dashed tensions.

@@ -13,6 +13,7 @@
 
 pub mod hardware;
 pub mod log;
+pub mod track;
 pub mod trajectory;
 
 pub use hardware::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};

@@ -58,8 +58,7 @@ use crate::log::{CycleRecord, RunLog, RunStatus};
 use crate::trajectory::ProjectedTrajectory;
 use serde::Serialize;
 use smarod_cosserat::{
-    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target,
-    TendonMotion,
+    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target, TendonMotion,
 };
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -274,7 +273,7 @@ pub struct TrackReport {
     pub status: &'static str,
     /// Trajectory name.
     pub trajectory: String,
-    /// Number of trajectory waypoints.
+    /// Number of drawing points (the heart: 1742).
     pub points: usize,
     /// Control cycles run.
     pub cycles: u64,
@@ -313,6 +312,9 @@ pub struct Progress {
     pub mean_error_pct: f64,
 }
 
+/// The progress callback.
+type ProgressFn<'a> = Box<dyn FnMut(&Progress) + 'a>;
+
 /// A configured run, ready to [`Tracker::run`].
 pub struct Tracker<'a> {
     robot: &'a Robot,
@@ -321,7 +323,7 @@ pub struct Tracker<'a> {
     gravity: Gravity,
     log: Option<RunLog>,
     stop: Option<Arc<AtomicBool>>,
-    progress: Option<Box<dyn FnMut(&Progress) + 'a>>,
+    progress: Option<ProgressFn<'a>>,
 }
 
 impl std::fmt::Debug for Tracker<'_> {
@@ -360,7 +362,12 @@ impl<'a> Tracker<'a> {
             config.lead_in_s >= 0.0,
             "must be >= 0 s",
         )?;
-        check("tail (s)", config.tail_s, config.tail_s >= 0.0, "must be >= 0 s")?;
+        check(
+            "tail (s)",
+            config.tail_s,
+            config.tail_s >= 0.0,
+            "must be >= 0 s",
+        )?;
         check(
             "load (kg)",
             config.load_kg,
@@ -453,7 +460,10 @@ impl<'a> Tracker<'a> {
                 },
                 serde_json::to_value(report).unwrap_or(serde_json::Value::Null),
             ),
-            Err(e) => (RunStatus::Error, serde_json::json!({"error": e.to_string()})),
+            Err(e) => (
+                RunStatus::Error,
+                serde_json::json!({"error": e.to_string()}),
+            ),
         };
         let path = log.as_ref().map(|l| l.path().to_path_buf());
         let finished = match log {
@@ -536,7 +546,9 @@ impl<'a> Tracker<'a> {
             let sample = traj.sample(traj_t);
             let reference_tip_m = lerp3(
                 tips[sample.index],
-                tips.get(sample.index + 1).copied().unwrap_or(tips[sample.index]),
+                tips.get(sample.index + 1)
+                    .copied()
+                    .unwrap_or(tips[sample.index]),
                 sample.fraction,
             );
             let label = sample.label;
@@ -687,7 +699,7 @@ impl<'a> Tracker<'a> {
         Ok(TrackReport {
             status,
             trajectory: traj.name.clone(),
-            points: traj.points.len(),
+            points: traj.drawing_points(),
             cycles: done,
             plant_time_s,
             estimated: overall_est.stats(length_m),

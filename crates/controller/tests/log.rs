@@ -1,4 +1,5 @@
 //! The MCAP run log, written directly and read back.
+#![allow(clippy::unwrap_used, clippy::panic)] // tests may unwrap (STANDARDS.md), helpers included
 
 use smarod_controller::StatusFlags;
 use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus, read_log, topics};

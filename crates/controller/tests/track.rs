@@ -2,19 +2,19 @@
 //! (T' = (gain · duty − T) / τ, integrated exactly between cycles) and, for the "true" tip,
 //! the forward kinematics of the plant's tensions on a rod 5 % stiffer than the controller's
 //! model, so the estimated and the true tip differ as they do on the real robot.
+#![allow(clippy::unwrap_used, clippy::panic)] // tests may unwrap (STANDARDS.md), helpers included
 
-use smarod_controller::log::{read_log, topics, LogOptions, RunLog};
+use smarod_controller::log::{LogOptions, RunLog, read_log, topics};
 use smarod_controller::track::{
-    Correction, CorrectionSource, FnController, TensionController, TrackConfig, TrackError,
-    Tracker,
+    Correction, CorrectionSource, FnController, TensionController, TrackConfig, TrackError, Tracker,
 };
 use smarod_controller::trajectory::{
-    project, Drawing, ProjectedTrajectory, ProjectionError, ProjectionOptions, Timing,
+    Drawing, ProjectedTrajectory, ProjectionError, ProjectionOptions, Timing, project,
 };
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};
-use smarod_cosserat::{FkInput, Guess, Robot, BACKBONE_POINTS};
-use std::sync::atomic::{AtomicBool, Ordering};
+use smarod_cosserat::{BACKBONE_POINTS, FkInput, Guess, Robot};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Debug, thiserror::Error)]
 #[error("test plant: {0}")]
@@ -157,13 +157,20 @@ fn log_of_a_short_run_holds_every_channel_with_the_right_message_count() {
     let path = dir.path().join("run.mcap");
     let robot = Robot::paper();
     let traj = short_line();
-    let log = RunLog::create(&path, &serde_json::json!({"test": true}), LogOptions::default())
-        .unwrap();
+    let log = RunLog::create(
+        &path,
+        &serde_json::json!({"test": true}),
+        LogOptions::default(),
+    )
+    .unwrap();
     let mut plant = FirstOrderPlant::new();
     let tracker = Tracker::new(&robot, &traj, config(0.5)).unwrap();
     // 0.5 s lead-in + 2.02 s of trajectory at 50 Hz: cycles at 0, 0.02, ..., 2.52 s.
     assert_eq!(tracker.cycles(), 127);
-    let report = tracker.with_log(log).run(&mut plant, &mut controllers()).unwrap();
+    let report = tracker
+        .with_log(log)
+        .run(&mut plant, &mut controllers())
+        .unwrap();
     assert_eq!(report.status, "completed");
     assert_eq!(report.cycles, 127);
     assert_eq!(report.log.as_deref(), Some(path.as_path()));
@@ -217,7 +224,10 @@ fn stop_flag_ends_the_run_with_zero_duty_and_a_readable_log() {
         .unwrap();
     assert_eq!(report.status, "stopped");
     assert_eq!(report.cycles, 40);
-    assert!(plant.nonzero_duties_seen, "the springs were heated before the stop");
+    assert!(
+        plant.nonzero_duties_seen,
+        "the springs were heated before the stop"
+    );
     assert_eq!(plant.duties, [0.0; 3]);
     let data = read_log(&path).unwrap();
     assert!(data.complete);
@@ -240,7 +250,13 @@ fn hardware_error_mid_run_turns_outputs_off_and_finishes_the_log() {
         .run(&mut plant, &mut controllers())
         .unwrap_err();
     assert!(
-        matches!(err, TrackError::Hardware { kind: ErrorKind::LinkLost, .. }),
+        matches!(
+            err,
+            TrackError::Hardware {
+                kind: ErrorKind::LinkLost,
+                ..
+            }
+        ),
         "{err}"
     );
     assert_eq!(plant.duties, [0.0; 3]);
@@ -298,7 +314,11 @@ fn letter_t_reports_its_error_per_letter_for_both_tips() {
     // The estimate follows the controller's model; the "true" rod is 5 % stiffer, so its tip
     // lags further behind the reference than the estimated tip does.
     assert!(t.estimated.max_pct < 2.0, "{:?}", t.estimated);
-    assert!(tracked.mean_pct > t.estimated.mean_pct, "{tracked:?} vs {:?}", t.estimated);
+    assert!(
+        tracked.mean_pct > t.estimated.mean_pct,
+        "{tracked:?} vs {:?}",
+        t.estimated
+    );
 }
 
 #[test]
@@ -391,5 +411,8 @@ fn bad_configuration_is_refused_with_the_value_and_the_limit() {
         },
     )
     .unwrap_err();
-    assert_eq!(err.to_string(), "rate (Hz) = 0 is out of range: must be in [1, 1000] Hz");
+    assert_eq!(
+        err.to_string(),
+        "rate (Hz) = 0 is out of range: must be in [1, 1000] Hz"
+    );
 }

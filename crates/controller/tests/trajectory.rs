@@ -1,4 +1,5 @@
 //! Built-in drawings, CSV parsing and time parametrisation.
+#![allow(clippy::unwrap_used, clippy::panic)] // tests may unwrap (STANDARDS.md), helpers included
 
 use smarod_controller::trajectory::{BUILTIN_NAMES, Drawing, Timing, TrajectoryError};
 

@@ -41,9 +41,8 @@ pub fn run(args: Args) -> CliResult {
         .output
         .clone()
         .unwrap_or_else(|| args.log.with_extension("svg"));
-    draw(&data, &output).map_err(|e| {
-        CliError::Runtime(format!("cannot draw '{}': {e}", output.display()))
-    })?;
+    draw(&data, &output)
+        .map_err(|e| CliError::Runtime(format!("cannot draw '{}': {e}", output.display())))?;
     if args.json {
         let v = serde_json::json!({
             "svg": output.display().to_string(),
@@ -107,7 +106,10 @@ fn pad((lo, hi): (f64, f64)) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-fn draw_xy<DB: DrawingBackend>(data: &LogData, area: &DrawingArea<DB, plotters::coord::Shift>) -> DrawResult
+fn draw_xy<DB: DrawingBackend>(
+    data: &LogData,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -157,7 +159,10 @@ fn error_series(msgs: &[TipMsg]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn draw_error<DB: DrawingBackend>(data: &LogData, area: &DrawingArea<DB, plotters::coord::Shift>) -> DrawResult
+fn draw_error<DB: DrawingBackend>(
+    data: &LogData,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -218,7 +223,10 @@ where
         .max(0.1)
         * 1.05;
     let mut chart = ChartBuilder::on(area)
-        .caption("Tensions (solid: measured, dashed: desired)", ("sans-serif", 22))
+        .caption(
+            "Tensions (solid: measured, dashed: desired)",
+            ("sans-serif", 22),
+        )
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(55)
@@ -229,10 +237,16 @@ where
         .y_desc("tension (N)")
         .draw()?;
     for (i, color) in SPRINGS.iter().enumerate() {
-        let measured: Vec<(f64, f64)> =
-            data.measured.iter().map(|m| (m.time_s, m.tension_n[i])).collect();
-        let desired: Vec<(f64, f64)> =
-            data.desired.iter().map(|m| (m.time_s, m.tension_n[i])).collect();
+        let measured: Vec<(f64, f64)> = data
+            .measured
+            .iter()
+            .map(|m| (m.time_s, m.tension_n[i]))
+            .collect();
+        let desired: Vec<(f64, f64)> = data
+            .desired
+            .iter()
+            .map(|m| (m.time_s, m.tension_n[i]))
+            .collect();
         chart
             .draw_series(LineSeries::new(measured, color.stroke_width(1)))?
             .label(format!("spring {}", i + 1))

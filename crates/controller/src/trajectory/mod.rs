@@ -17,10 +17,12 @@
 //! ```
 
 mod csv;
-// TEMP mod project;
+mod project;
 mod shapes;
 
-// TEMP pub use project::{ProjectedTrajectory, ProjectionError, ProjectionOptions, UnreachablePoint, project};
+pub use project::{
+    ProjectedTrajectory, ProjectionError, ProjectionOptions, UnreachablePoint, project,
+};
 pub use shapes::BUILTIN_NAMES;
 
 /// Why a drawing or trajectory was refused.
@@ -118,6 +120,9 @@ impl Default for Timing {
 /// One timed reference point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Waypoint {
+    /// Index of the drawing point it comes from (a corner with a dwell appears twice, with
+    /// the same index).
+    pub index: usize,
     /// Time from the start of the trajectory, seconds.
     pub time_s: f64,
     /// Position in the XOY plane of the base frame, metres.
@@ -191,7 +196,8 @@ impl Drawing {
                 name: self.name.clone(),
             });
         }
-        let waypoint = |p: &DrawPoint, time_s: f64| Waypoint {
+        let waypoint = |index: usize, p: &DrawPoint, time_s: f64| Waypoint {
+            index,
             time_s,
             xy_m: p.xy_m,
             label: p.label,
@@ -202,7 +208,8 @@ impl Drawing {
                 self.points
                     .iter()
                     .zip(times)
-                    .map(|(p, t)| waypoint(p, t - t0))
+                    .enumerate()
+                    .map(|(i, (p, t))| waypoint(i, p, t - t0))
                     .collect()
             }
             None => {
@@ -210,16 +217,16 @@ impl Drawing {
                 let pts = &self.points;
                 let mut out = Vec::with_capacity(pts.len() + 16);
                 let mut t = 0.0;
-                out.push(waypoint(&pts[0], t));
+                out.push(waypoint(0, &pts[0], t));
                 for i in 1..pts.len() {
                     t += distance(pts[i - 1].xy_m, pts[i].xy_m) / timing.max_speed_m_per_s;
-                    out.push(waypoint(&pts[i], t));
+                    out.push(waypoint(i, &pts[i], t));
                     if timing.corner_dwell_s > 0.0
                         && i + 1 < pts.len()
                         && is_corner(pts, i, timing.corner_angle_rad)
                     {
                         t += timing.corner_dwell_s;
-                        out.push(waypoint(&pts[i], t));
+                        out.push(waypoint(i, &pts[i], t));
                     }
                 }
                 out
@@ -348,6 +355,11 @@ impl Trajectory {
             index: i,
             fraction: f,
         }
+    }
+
+    /// Number of drawing points (waypoints less the repeated corners).
+    pub fn drawing_points(&self) -> usize {
+        self.points.last().map_or(0, |p| p.index + 1)
     }
 
     /// Highest speed between two waypoints, m/s.

@@ -4,7 +4,7 @@ use super::Trajectory;
 use smarod_cosserat::{Gravity, Guess, IkInput, Robot, Target};
 
 /// What the inverse kinematics assumes while projecting.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProjectionOptions {
     /// Carried mass, kg.
     pub load_kg: f64,
@@ -27,13 +27,15 @@ impl Default for ProjectionOptions {
 /// A point the robot cannot reach.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct UnreachablePoint {
-    /// Index of the waypoint in the trajectory.
+    /// Index of the point in the drawing (0-based; for a CSV file, the n-th data line).
     pub index: usize,
     /// Its XY position, millimetres.
     pub xy_mm: [f64; 2],
-    /// Distance from the target to the nearest reachable point, millimetres (NaN when the
-    /// solver gave none).
+    /// Distance from the target to the nearest reachable point, millimetres.
     pub distance_mm: f64,
+    /// True when the point is in reach of the rod but needs a tension above the springs'
+    /// limit.
+    pub tension_limited: bool,
 }
 
 /// Why a trajectory was refused before the run.
@@ -45,7 +47,7 @@ pub enum ProjectionError {
     Unreachable {
         /// Every unreachable point, in trajectory order.
         points: Vec<UnreachablePoint>,
-        /// Number of points in the trajectory.
+        /// Number of points in the drawing.
         total: usize,
     },
     /// The inverse kinematics failed at a point for another reason.
@@ -69,9 +71,14 @@ fn unreachable_message(points: &[UnreachablePoint], total: usize) -> String {
         .iter()
         .take(SHOWN)
         .map(|p| {
+            let why = if p.tension_limited {
+                format!("needs more than {} N", smarod_cosserat::MAX_TENSION_N)
+            } else {
+                format!("{:.2} mm outside", p.distance_mm)
+            };
             format!(
-                "#{} at ({:.2}, {:.2}) mm, {:.2} mm outside",
-                p.index, p.xy_mm[0], p.xy_mm[1], p.distance_mm
+                "#{} at ({:.2}, {:.2}) mm, {why}",
+                p.index, p.xy_mm[0], p.xy_mm[1]
             )
         })
         .collect();
@@ -115,7 +122,16 @@ pub fn project(
     let mut tips_m = Vec::with_capacity(trajectory.points.len());
     let mut tensions_n = Vec::with_capacity(trajectory.points.len());
     let mut unreachable = Vec::new();
-    for (index, p) in trajectory.points.iter().enumerate() {
+    for (k, p) in trajectory.points.iter().enumerate() {
+        let index = p.index;
+        // A corner held for a dwell repeats the previous point: same answer.
+        if k > 0 && trajectory.points[k - 1].index == index {
+            if let (Some(&tip), Some(&t)) = (tips_m.last(), tensions_n.last()) {
+                tips_m.push(tip);
+                tensions_n.push(t);
+            }
+            continue;
+        }
         let xy_mm = [p.xy_m[0] * 1e3, p.xy_m[1] * 1e3];
         let input = IkInput {
             target: Target::Xy(p.xy_m),
@@ -133,6 +149,7 @@ pub fn project(
                     index,
                     xy_mm,
                     distance_mm: sol.distance_m * 1e3,
+                    tension_limited: sol.tension_limited,
                 });
                 // A cold start for the next point: the nearest-point answer may sit on the
                 // workspace's rim, a poor start for a reachable neighbour.
@@ -143,6 +160,7 @@ pub fn project(
                     index,
                     xy_mm,
                     distance_mm: distance_m * 1e3,
+                    tension_limited: false,
                 });
                 guess = Guess::default();
             }
@@ -158,7 +176,7 @@ pub fn project(
     if !unreachable.is_empty() {
         return Err(ProjectionError::Unreachable {
             points: unreachable,
-            total: trajectory.points.len(),
+            total: trajectory.drawing_points(),
         });
     }
     Ok(ProjectedTrajectory {
