@@ -4,13 +4,18 @@
 
 use crate::error::CliResult;
 
+pub mod common;
+pub mod fk;
+pub mod ik;
 pub mod plot;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
 pub enum Command {
-    /// Print the version.
-    Version,
+    /// Shape sensing: the robot's shape and tip for three tendon tensions.
+    Fk(fk::Args),
+    /// Inverse kinematics: the tendon tensions for a target tip position.
+    Ik(ik::Args),
     /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
     Plot(plot::Args),
 }
@@ -18,10 +23,8 @@ pub enum Command {
 /// Runs one subcommand.
 pub fn run(command: Command) -> CliResult {
     match command {
-        Command::Version => {
-            println!("smarod {}", env!("CARGO_PKG_VERSION"));
-            Ok(())
-        }
-        Command::Plot(args) => plot::run(args),
+        Command::Fk(a) => fk::run(a),
+        Command::Ik(a) => ik::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
