@@ -21,6 +21,7 @@ fn write_log(path: &std::path::Path, cycles: usize) {
             duties: [0.3, 0.1, 0.0],
             reference_tip_m: reference,
             reference_label: None,
+            lead_in: t < 0.5,
             estimated_tip_m: est,
             true_tip_m: Some([reference[0], reference[1] + 0.001, 0.115]),
             load_kg: 0.0,
@@ -56,6 +57,7 @@ fn plot_writes_an_svg_with_the_three_panels() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["cycles"], 300);
     assert_eq!(v["complete"], true);
+    assert_eq!(v["tracking_from_s"], 0.5);
     let text = std::fs::read_to_string(&svg).unwrap();
     assert!(text.starts_with("<svg"));
     for caption in [

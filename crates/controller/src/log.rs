@@ -23,7 +23,7 @@
 //! | `/tip/true` | `smarod.Tip` | every cycle with a tracked tip (simulator) |
 //! | `/load/estimate` | `smarod.Load` | every cycle |
 //! | `/robot/backbone` | `foxglove.SceneUpdate` | every [`LogOptions::scene_every`] cycles |
-//! | `/tip/path` | `foxglove.PosesInFrame` | every [`LogOptions::path_period_s`], and at the end |
+//! | `/tip/path` | `foxglove.PosesInFrame` | every [`LogOptions::path_period_s`], and at the end (at most [`MAX_PATH_POSES`] poses) |
 //! | `/reference/path` | `foxglove.PosesInFrame` | once, at the start |
 //! | `/tf` | `foxglove.FrameTransform` | once: `world` → `base`, turned so the hanging robot hangs |
 //!
@@ -132,7 +132,8 @@ pub struct LogOptions {
     pub scene_every: u32,
     /// Write the tip path every this many seconds of plant time.
     pub path_period_s: f64,
-    /// Keep a tip-path pose every this many seconds of plant time.
+    /// Keep a tip-path pose every this many seconds of plant time (doubled whenever the path
+    /// reaches [`MAX_PATH_POSES`]).
     pub path_sample_s: f64,
 }
 
@@ -189,6 +190,14 @@ pub struct TipMsg {
     /// Letter or part of the drawing (reference tip; absent on pen-up moves).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
+    /// True during the lead-in, while the reference holds the first point and the metrics
+    /// do not count yet (reference tip; absent when false).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub lead_in: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 /// `/load/estimate`: carried mass.
@@ -217,6 +226,8 @@ pub struct CycleRecord<'a> {
     pub reference_tip_m: [f64; 3],
     /// Letter of the reference, if any.
     pub reference_label: Option<&'a str>,
+    /// True during the lead-in (the metrics do not count it).
+    pub lead_in: bool,
     /// Tip estimated from the measured tensions, m.
     pub estimated_tip_m: [f64; 3],
     /// Tip from an external tracker, m.
@@ -263,7 +274,11 @@ pub struct RunLog {
     last_path_sample_s: f64,
     last_time_s: f64,
     tip_history_m: Vec<[f64; 3]>,
+    path_sample_s: f64,
 }
+
+/// Most poses in one `/tip/path` message; past it the history is thinned to every other pose.
+pub const MAX_PATH_POSES: usize = 1000;
 
 impl std::fmt::Debug for RunLog {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -329,6 +344,7 @@ impl RunLog {
             last_path_sample_s: f64::NEG_INFINITY,
             last_time_s: 0.0,
             tip_history_m: Vec::new(),
+            path_sample_s: options.path_sample_s,
         };
         // The hanging robot's +Z points down: turn the base frame by 180° about X in the
         // world so Foxglove (Z up) shows it hanging.
@@ -396,6 +412,7 @@ impl RunLog {
                 position_m: c.reference_tip_m,
                 error_m: None,
                 label: c.reference_label.map(str::to_string),
+                lead_in: c.lead_in,
             },
         )?;
         self.write_json(
@@ -406,6 +423,7 @@ impl RunLog {
                 position_m: c.estimated_tip_m,
                 error_m: Some(dist3(c.estimated_tip_m, c.reference_tip_m)),
                 label: None,
+                lead_in: false,
             },
         )?;
         if let Some(true_tip) = c.true_tip_m {
@@ -417,6 +435,7 @@ impl RunLog {
                     position_m: true_tip,
                     error_m: Some(dist3(true_tip, c.reference_tip_m)),
                     label: None,
+                    lead_in: false,
                 },
             )?;
         }
@@ -432,9 +451,15 @@ impl RunLog {
             let scene = backbone_scene(t, c.backbone_m);
             self.write_json(topics::BACKBONE, t, &scene)?;
         }
-        if t - self.last_path_sample_s >= self.options.path_sample_s {
+        if t - self.last_path_sample_s >= self.path_sample_s {
             self.tip_history_m.push(c.estimated_tip_m);
             self.last_path_sample_s = t;
+            if self.tip_history_m.len() >= MAX_PATH_POSES {
+                // Keep the message size bounded on long runs: every other pose, half the rate.
+                let kept: Vec<[f64; 3]> = self.tip_history_m.iter().copied().step_by(2).collect();
+                self.tip_history_m = kept;
+                self.path_sample_s *= 2.0;
+            }
         }
         if t - self.last_path_s >= self.options.path_period_s {
             self.write_tip_path(t)?;
@@ -707,7 +732,8 @@ fn schema_for(topic: &str) -> (&'static str, Value) {
                 "smarod.Tip",
                 json!({"time_s": time_s, "position_m": vec3("tip position in the base frame, m"),
                        "error_m": {"type": "number", "description": "distance to the reference tip, m"},
-                       "label": {"type": "string", "description": "letter of the drawing"}}),
+                       "label": {"type": "string", "description": "letter of the drawing"},
+                       "lead_in": {"type": "boolean", "description": "reference held at the first point, not counted in the metrics"}}),
                 &["time_s", "position_m"],
             ),
         ),

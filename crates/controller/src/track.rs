@@ -658,6 +658,7 @@ impl<'a> Tracker<'a> {
                     duties,
                     reference_tip_m,
                     reference_label: label.and_then(|l| traj.labels.get(l)).map(String::as_str),
+                    lead_in: traj_t < 0.0,
                     estimated_tip_m,
                     true_tip_m: m.tracked_tip_m,
                     load_kg: cfg.load_kg,

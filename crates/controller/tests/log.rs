@@ -28,6 +28,7 @@ fn write_cycles(log: &mut RunLog, cycles: usize, with_true_tip: bool) {
             duties: [0.3, 0.1, 0.0],
             reference_tip_m: [0.01, 0.0, 0.119],
             reference_label: Some("W"),
+            lead_in: t < 0.5,
             estimated_tip_m: tip,
             true_tip_m: with_true_tip.then_some([tip[0] + 1e-4, tip[1], tip[2]]),
             load_kg: 0.01,
@@ -155,4 +156,33 @@ fn a_file_that_is_not_mcap_is_refused() {
     std::fs::write(&path, b"x_mm,y_mm\n").unwrap();
     let err = read_log(&path).unwrap_err();
     assert!(err.to_string().contains("not an MCAP run log"), "{err}");
+}
+
+#[test]
+fn tip_path_stays_bounded_on_a_long_run() {
+    use smarod_controller::log::MAX_PATH_POSES;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let options = LogOptions {
+        path_sample_s: 0.02,
+        path_period_s: 10.0,
+        ..LogOptions::default()
+    };
+    let mut log = RunLog::create(&path, &serde_json::json!({}), options).unwrap();
+    write_cycles(&mut log, 3000, false); // 60 s: 3000 samples at 0.02 s if unbounded
+    log.finish(RunStatus::Completed, &serde_json::Value::Null)
+        .unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let mut largest = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == topics::TIP_PATH {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            largest = largest.max(v["poses"].as_array().unwrap().len());
+        }
+    }
+    assert!(
+        largest >= MAX_PATH_POSES / 2 && largest < MAX_PATH_POSES,
+        "{largest}"
+    );
 }

@@ -1,5 +1,7 @@
 //! `smarod plot run.mcap -o run.svg`: the tip in XY (reference, true, estimated), the tip error
-//! over time and the tensions over time, from a run log.
+//! over time and the tensions over time, from a run log. The XY and error panels leave out the
+//! lead-in (the reference holding the first point while the robot gets there), as the metrics
+//! do; the tensions panel shows the whole run.
 
 use crate::error::{CliError, CliResult};
 use plotters::prelude::*;
@@ -47,6 +49,7 @@ pub fn run(args: Args) -> CliResult {
         let v = serde_json::json!({
             "svg": output.display().to_string(),
             "cycles": data.reference.len(),
+            "tracking_from_s": tracking_start_s(&data),
             "plant_time_s": data.reference.last().map_or(0.0, |m| m.time_s),
             "complete": data.complete,
         });
@@ -78,8 +81,17 @@ pub fn draw(data: &LogData, output: &Path) -> DrawResult {
     Ok(())
 }
 
-fn xy_mm(msgs: &[TipMsg]) -> Vec<(f64, f64)> {
+/// Plant time at which tracking starts: the first reference cycle after the lead-in.
+pub fn tracking_start_s(data: &LogData) -> f64 {
+    data.reference
+        .iter()
+        .find(|m| !m.lead_in)
+        .map_or(0.0, |m| m.time_s)
+}
+
+fn xy_mm(msgs: &[TipMsg], from_s: f64) -> Vec<(f64, f64)> {
     msgs.iter()
+        .filter(|m| m.time_s >= from_s)
         .map(|m| (m.position_m[0] * 1e3, m.position_m[1] * 1e3))
         .collect()
 }
@@ -113,9 +125,10 @@ fn draw_xy<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let reference = xy_mm(&data.reference);
-    let estimated = xy_mm(&data.estimated);
-    let true_tip = xy_mm(&data.true_tip);
+    let from_s = tracking_start_s(data);
+    let reference = xy_mm(&data.reference, from_s);
+    let estimated = xy_mm(&data.estimated, from_s);
+    let true_tip = xy_mm(&data.true_tip, from_s);
     let ((x0, x1), (y0, y1)) = bounds(&[&reference, &estimated, &true_tip]);
     // Equal scales on both axes.
     let half = ((x1 - x0).max(y1 - y0)) / 2.0;
@@ -153,8 +166,9 @@ where
     Ok(())
 }
 
-fn error_series(msgs: &[TipMsg]) -> Vec<(f64, f64)> {
+fn error_series(msgs: &[TipMsg], from_s: f64) -> Vec<(f64, f64)> {
     msgs.iter()
+        .filter(|m| m.time_s >= from_s)
         .filter_map(|m| m.error_m.map(|e| (m.time_s, e * 1e3)))
         .collect()
 }
@@ -166,9 +180,14 @@ fn draw_error<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let estimated = error_series(&data.estimated);
-    let true_tip = error_series(&data.true_tip);
-    let t1 = data.reference.last().map_or(1.0, |m| m.time_s).max(1e-3);
+    let from_s = tracking_start_s(data);
+    let estimated = error_series(&data.estimated, from_s);
+    let true_tip = error_series(&data.true_tip, from_s);
+    let t1 = data
+        .reference
+        .last()
+        .map_or(1.0, |m| m.time_s)
+        .max(from_s + 1e-3);
     let e1 = estimated
         .iter()
         .chain(&true_tip)
@@ -177,11 +196,11 @@ where
         .max(1e-3)
         * 1.05;
     let mut chart = ChartBuilder::on(area)
-        .caption("Tip error", ("sans-serif", 22))
+        .caption("Tip error (after the lead-in)", ("sans-serif", 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(55)
-        .build_cartesian_2d(0.0..t1, 0.0..e1)?;
+        .build_cartesian_2d(from_s..t1, 0.0..e1)?;
     chart
         .configure_mesh()
         .x_desc("plant time (s)")
