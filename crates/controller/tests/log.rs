@@ -182,7 +182,7 @@ fn tip_path_stays_bounded_on_a_long_run() {
         }
     }
     assert!(
-        largest >= MAX_PATH_POSES / 2 && largest < MAX_PATH_POSES,
+        (MAX_PATH_POSES / 2..MAX_PATH_POSES).contains(&largest),
         "{largest}"
     );
 }
