@@ -7,10 +7,10 @@
 //!   [`Hardware::now_s`] at the start, then [`Hardware::read`]s and
 //!   [`Hardware::set_duties`]. Whatever ends the run (the end of the trajectory, the stop
 //!   flag, an error) it calls [`Hardware::outputs_off`] before returning.
-//! - **Tension controllers**: one [`TensionController`] per spring:
-//!   `update(desired_n, measured_n, dt_s) -> duty`. The loop clamps the duty into [0, 1]
-//!   (a NaN becomes 0) before it reaches the hardware. A closure fits through
-//!   [`FnController`].
+//! - **Tension controllers**: one [`TensionLoop`] per spring:
+//!   `update(desired_n, measured_n, dt_s) -> Result<duty, _>`. The loop clamps the duty into
+//!   [0, 1] (a NaN becomes 0) before it reaches the hardware; an error ends the run
+//!   ([`TrackError::Controller`]). A closure fits through [`FnController`].
 //! - **Trajectory**: a [`ProjectedTrajectory`] (every point already solved by the inverse
 //!   kinematics, so unreachable points were refused before the run).
 //! - **Hooks**: [`Tracker::with_log`] (an open [`RunLog`]: the loop writes every cycle and
@@ -64,25 +64,45 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// A per-spring tension controller: from the desired and measured load-cell tension to a PWM
-/// duty. The loop clamps the returned duty into [0, 1].
-pub trait TensionController {
+/// The error a [`TensionLoop`] may return; the loop stops with [`TrackError::Controller`].
+pub type TensionLoopError = Box<dyn std::error::Error + Send + Sync>;
+
+/// What the loop needs of a per-spring tension controller: from the desired and measured
+/// load-cell tension to a PWM duty. The loop clamps the returned duty into [0, 1] (a NaN
+/// becomes 0). The RBF-SMC and PID controllers (`tension` module) fit through a blanket
+/// adapter: `Ok(TensionController::update(self, d, m, dt)?.duty)`.
+pub trait TensionLoop {
     /// One control step of `dt_s` seconds; returns the duty.
-    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64;
+    fn update(
+        &mut self,
+        desired_n: f64,
+        measured_n: f64,
+        dt_s: f64,
+    ) -> Result<f64, TensionLoopError>;
 }
 
-/// A closure `FnMut(desired_n, measured_n, dt_s) -> duty` as a [`TensionController`].
+/// A closure `FnMut(desired_n, measured_n, dt_s) -> duty` as a [`TensionLoop`].
 #[derive(Debug, Clone)]
 pub struct FnController<F>(pub F);
 
-impl<F: FnMut(f64, f64, f64) -> f64> TensionController for FnController<F> {
-    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64 {
-        (self.0)(desired_n, measured_n, dt_s)
+impl<F: FnMut(f64, f64, f64) -> f64> TensionLoop for FnController<F> {
+    fn update(
+        &mut self,
+        desired_n: f64,
+        measured_n: f64,
+        dt_s: f64,
+    ) -> Result<f64, TensionLoopError> {
+        Ok((self.0)(desired_n, measured_n, dt_s))
     }
 }
 
-impl<T: TensionController + ?Sized> TensionController for Box<T> {
-    fn update(&mut self, desired_n: f64, measured_n: f64, dt_s: f64) -> f64 {
+impl<T: TensionLoop + ?Sized> TensionLoop for Box<T> {
+    fn update(
+        &mut self,
+        desired_n: f64,
+        measured_n: f64,
+        dt_s: f64,
+    ) -> Result<f64, TensionLoopError> {
         (**self).update(desired_n, measured_n, dt_s)
     }
 }
@@ -190,6 +210,16 @@ pub enum TrackError {
         tension_n: f64,
         /// Plant time, s.
         time_s: f64,
+    },
+    /// A tension controller failed.
+    #[error("tension controller of spring {spring} at {time_s:.2} s: {source}")]
+    Controller {
+        /// Spring 1, 2 or 3.
+        spring: usize,
+        /// Plant time, s.
+        time_s: f64,
+        /// The controller's error.
+        source: TensionLoopError,
     },
     /// The outer correction uses the tracked tip but the hardware has no tracker.
     #[error("the correction uses the tracked tip, but the hardware reports none")]
@@ -443,7 +473,7 @@ impl<'a> Tracker<'a> {
 
     /// Runs the loop to the end of the trajectory or the stop flag. Outputs are off and the
     /// log finished when it returns, whatever the outcome.
-    pub fn run<H: Hardware, C: TensionController>(
+    pub fn run<H: Hardware, C: TensionLoop>(
         mut self,
         hardware: &mut H,
         controllers: &mut [C; 3],
@@ -477,7 +507,7 @@ impl<'a> Tracker<'a> {
         Ok(report)
     }
 
-    fn run_cycles<H: Hardware, C: TensionController>(
+    fn run_cycles<H: Hardware, C: TensionLoop>(
         &mut self,
         hw: &mut H,
         controllers: &mut [C; 3],
@@ -579,7 +609,13 @@ impl<'a> Tracker<'a> {
             // Tension loops → duties.
             let mut duties = [0.0; 3];
             for i in 0..3 {
-                let d = controllers[i].update(desired_n[i], m.tensions_n[i], dt);
+                let d = controllers[i]
+                    .update(desired_n[i], m.tensions_n[i], dt)
+                    .map_err(|source| TrackError::Controller {
+                        spring: i + 1,
+                        time_s: t,
+                        source,
+                    })?;
                 duties[i] = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
             }
             hw.set_duties(duties).map_err(|e| hardware_error(e, t))?;

@@ -6,7 +6,7 @@
 
 use smarod_controller::log::{LogOptions, RunLog, read_log, topics};
 use smarod_controller::track::{
-    Correction, CorrectionSource, FnController, TensionController, TrackConfig, TrackError, Tracker,
+    Correction, CorrectionSource, FnController, TensionLoop, TrackConfig, TrackError, Tracker,
 };
 use smarod_controller::trajectory::{
     Drawing, ProjectedTrajectory, ProjectionError, ProjectionOptions, Timing, project,
@@ -116,7 +116,7 @@ impl Hardware for FirstOrderPlant {
 }
 
 /// Feed-forward plus PI, tuned for the double's gain and time constant.
-fn pi_controller() -> impl TensionController {
+fn pi_controller() -> impl TensionLoop {
     let mut integral = 0.0;
     FnController(move |desired: f64, measured: f64, dt: f64| {
         let e = desired - measured;
@@ -125,7 +125,7 @@ fn pi_controller() -> impl TensionController {
     })
 }
 
-fn controllers() -> [impl TensionController; 3] {
+fn controllers() -> [impl TensionLoop; 3] {
     [pi_controller(), pi_controller(), pi_controller()]
 }
 
@@ -442,4 +442,43 @@ fn summary_json_has_the_cli_keys_per_trajectory_and_per_letter() {
         table.contains(&format!("{:.2}", report.estimated.max_pct)),
         "{table}"
     );
+}
+
+#[derive(Debug, thiserror::Error)]
+#[error("refused a measured tension of {0} N")]
+struct Refusal(f64);
+
+/// A controller that refuses to go on once a tension passes 0.3 N.
+struct Picky;
+
+impl TensionLoop for Picky {
+    fn update(
+        &mut self,
+        desired_n: f64,
+        measured_n: f64,
+        _dt_s: f64,
+    ) -> Result<f64, smarod_controller::track::TensionLoopError> {
+        if measured_n > 0.3 {
+            return Err(Box::new(Refusal(measured_n)));
+        }
+        Ok(desired_n / 6.0 + 0.5)
+    }
+}
+
+#[test]
+fn a_controller_error_ends_the_run_with_outputs_off() {
+    let robot = Robot::paper();
+    let traj = short_line();
+    let mut plant = FirstOrderPlant::new();
+    let err = Tracker::new(&robot, &traj, config(0.5))
+        .unwrap()
+        .run(&mut plant, &mut [Picky, Picky, Picky])
+        .unwrap_err();
+    let TrackError::Controller { spring, source, .. } = &err else {
+        panic!("expected a controller error, got {err}");
+    };
+    assert!((1..=3).contains(spring));
+    assert!(source.to_string().starts_with("refused a measured tension"));
+    assert!(plant.nonzero_duties_seen);
+    assert_eq!(plant.duties, [0.0; 3]);
 }
