@@ -482,3 +482,24 @@ fn a_controller_error_ends_the_run_with_outputs_off() {
     assert!(plant.nonzero_duties_seen);
     assert_eq!(plant.duties, [0.0; 3]);
 }
+
+#[test]
+fn circle_with_10_g_and_square_with_20_g_project_as_in_the_paper() {
+    for (name, load_kg) in [("circle", 0.010), ("square", 0.020)] {
+        let t = Drawing::builtin(name)
+            .unwrap()
+            .timed(&Timing::default())
+            .unwrap();
+        let options = ProjectionOptions {
+            load_kg,
+            ..ProjectionOptions::default()
+        };
+        let p = project(&t, &Robot::paper(), &options);
+        assert!(p.is_ok(), "{name} with {load_kg} kg: {}", p.unwrap_err());
+        // The load costs tension: the same drawing needs more with it.
+        let unloaded = project(&t, &Robot::paper(), &ProjectionOptions::default()).unwrap();
+        let p = p.unwrap();
+        let max = |v: &[[f64; 3]]| v.iter().flatten().copied().fold(0.0, f64::max);
+        assert!(max(&p.tensions_n) > max(&unloaded.tensions_n), "{name}");
+    }
+}
