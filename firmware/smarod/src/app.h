@@ -1,0 +1,63 @@
+// The firmware application: drains the serial line into frames, answers the host, reads the
+// three HX711s, runs the safety logic, drives the outputs and sends telemetry at a fixed rate.
+// Platform-free: it talks to the hardware only through board.h.
+#ifndef SMAROD_APP_H
+#define SMAROD_APP_H
+
+#include <stdint.h>
+
+#include "calibration.h"
+#include "frame.h"
+#include "messages.h"
+#include "safety.h"
+
+namespace smarod {
+
+static const uint16_t kTelemetryHz = 50;
+static const uint32_t kTelemetryPeriodUs = 1000000UL / kTelemetryHz;
+// A channel without a reading for this long is a sensor fault (HX711 runs at 10 or 80 Hz).
+static const uint32_t kSensorTimeoutMs = 200;
+static const uint8_t kTareSamples = 4;
+// Telemetry is sent only while this much transmit room stays free for replies.
+static const uint8_t kReplyReserve = 24;
+
+struct App {
+    FrameDecoder decoder;
+    Safety safety;
+    Calibration cal[3];
+    uint8_t cal_source[3];  // 0 default, 1 stored in EEPROM, 2 offset changed by tare
+    Stats stats;
+
+    int32_t raw[3];
+    int32_t history[3][kTareSamples];
+    uint8_t history_len[3];
+    uint8_t history_pos[3];
+    uint32_t last_sample_ms[3];
+    bool sensor_fault[3];
+
+    uint32_t last_us;
+    uint32_t us_rem;
+    uint32_t now_ms;
+    uint32_t next_telemetry_us;
+    uint8_t telemetry_seq;
+    bool overrun;
+
+    // Background EEPROM write of the calibration image, acknowledged when it is done.
+    uint8_t eeprom_image[kCalImageLen];
+    uint8_t eeprom_pos;
+    uint8_t eeprom_ack_seq;
+    bool eeprom_ack_pending;  // a write is in progress (or its last byte is settling)
+    uint8_t cal_stored_mask;  // channels set by the host and kept in EEPROM
+
+    bool reboot_pending;
+};
+
+void app_init(App &app);
+// One pass of the main loop. Never blocks.
+void app_poll(App &app);
+// Handles one received byte (app_poll calls it for every byte the UART delivered).
+void app_feed_byte(App &app, uint8_t byte);
+
+}  // namespace smarod
+
+#endif

@@ -1,0 +1,57 @@
+// The firmware's own safety logic: command watchdog, duty cap, maximum continuous heating
+// time per spring. Pure logic on a millisecond clock, so the host tests can drive it.
+#ifndef SMAROD_SAFETY_H
+#define SMAROD_SAFETY_H
+
+#include <stdint.h>
+
+#include "messages.h"
+
+namespace smarod {
+
+static const uint16_t kDefaultWatchdogMs = 250;
+static const uint16_t kDefaultDutyCap = 9000;         // 90 %
+static const uint32_t kDefaultMaxHeatMs = 20000;      // 20 s
+static const uint16_t kDefaultHeatThreshold = 5000;   // heating time counts at >= 50 % duty
+
+static const uint16_t kMinWatchdogMs = 50;
+static const uint16_t kMaxWatchdogMs = 5000;
+static const uint32_t kMinMaxHeatMs = 100;
+static const uint32_t kMaxMaxHeatMs = 600000;
+
+Config default_config();
+// True when every field of `c` is inside its documented range.
+bool config_valid(const Config &c);
+
+struct Safety {
+    Config cfg;
+    uint16_t requested[3];
+    uint16_t applied[3];
+    bool pump_requested;
+    bool pump_applied;
+    bool watchdog_tripped;
+    bool capped;
+    bool heating[3];
+    bool heat_latched[3];
+    uint32_t heat_start_ms[3];
+    uint32_t last_feed_ms;
+};
+
+void safety_init(Safety &s, uint32_t now_ms);
+// A duty command from the host (each duty already checked <= kDutyFull). Feeds the watchdog,
+// clears a watchdog trip, and re-arms a heat-limited channel whose new duty is below the
+// threshold.
+void safety_set_duties(Safety &s, const uint16_t duty[3], uint32_t now_ms);
+// A heartbeat: feeds the watchdog only (a tripped watchdog stays tripped until new duties).
+void safety_feed(Safety &s, uint32_t now_ms);
+void safety_set_pump(Safety &s, bool on);
+// Recomputes the applied outputs at `now_ms`. Call every loop.
+void safety_update(Safety &s, uint32_t now_ms);
+// kStatusWatchdogTripped | kStatusHeatLimit | kStatusDutyCapped as they stand.
+uint16_t safety_flags(const Safety &s);
+// Bits 4..6: channels held off by the heat limit.
+uint8_t safety_heat_mask(const Safety &s);
+
+}  // namespace smarod
+
+#endif
