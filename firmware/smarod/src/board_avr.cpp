@@ -193,6 +193,9 @@ int32_t board_hx711_read(uint8_t ch) {
     return static_cast<int32_t>(v);
 }
 
+// Per channel: 0 steady low, 1 PWM, 2 steady high (0xFF: not set yet).
+uint8_t pwm_mode[3] = {0xFF, 0xFF, 0xFF};
+
 void board_set_pwm(uint8_t ch, uint16_t duty) {
     // n / 256 of the period high, n in 0..256.
     uint16_t n = static_cast<uint16_t>((static_cast<uint32_t>(duty) * 256 + 5000) / 10000);
@@ -200,29 +203,29 @@ void board_set_pwm(uint8_t ch, uint16_t duty) {
     volatile uint8_t *ocr = ch == 0 ? &OCR1AL : (ch == 1 ? &OCR1BL : &OCR2A);
     const uint8_t com = ch == 0 ? _BV(COM1A1) : (ch == 1 ? _BV(COM1B1) : _BV(COM2A1));
     const uint8_t pin = ch == 0 ? _BV(PB1) : (ch == 1 ? _BV(PB2) : _BV(PB3));
-    if (n == 0 || n >= 256) {
-        // Touch the registers only on a change (a port write every loop would also upset
-        // simavr's model of the other compare pins).
-        if (*tccr & com) {
-            *tccr = static_cast<uint8_t>(*tccr & ~com);
+    uint8_t mode = n == 0 ? 0 : (n >= 256 ? 2 : 1);
+    // Registers are written only on a change (a port write every loop would also upset
+    // simavr's model of the other compare pins).
+    if (mode == 1) {
+        uint8_t v = static_cast<uint8_t>(n - 1);
+        if (*ocr != v) {
+            *ocr = v;
         }
-        bool high = (PORTB & pin) != 0;
-        if (n == 0 && high) {
-            PORTB &= static_cast<uint8_t>(~pin);
-        } else if (n >= 256 && !high) {
-            PORTB |= pin;
-        }
+    }
+    if (mode == pwm_mode[ch]) {
         return;
     }
-    uint8_t v = static_cast<uint8_t>(n - 1);
-    if (*ocr != v) {
-        *ocr = v;
-    }
-    if ((*tccr & com) == 0) {
-        if (PORTB & pin) {
-            PORTB &= static_cast<uint8_t>(~pin);
-        }
+    pwm_mode[ch] = mode;
+    if (mode == 1) {
+        PORTB &= static_cast<uint8_t>(~pin);
         *tccr = static_cast<uint8_t>(*tccr | com);
+    } else {
+        *tccr = static_cast<uint8_t>(*tccr & ~com);
+        if (mode == 0) {
+            PORTB &= static_cast<uint8_t>(~pin);
+        } else {
+            PORTB |= pin;
+        }
     }
 }
 

@@ -1,0 +1,82 @@
+//! The host-side error type.
+
+use smarod_controller::{ErrorKind, HardwareError};
+
+use crate::message::NackCode;
+
+/// What went wrong talking to the Arduino.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ArduinoError {
+    /// The serial port could not be opened.
+    #[error("cannot open serial port {path}: {source}")]
+    Open {
+        /// The port.
+        path: String,
+        /// Why.
+        source: serialport::Error,
+    },
+    /// Reading or writing the port failed (unplugged, closed).
+    #[error("serial port {path}: {source}")]
+    Io {
+        /// The port.
+        path: String,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// No answer in time.
+    #[error("no {what} from the firmware within {timeout_ms} ms")]
+    Timeout {
+        /// What was awaited.
+        what: &'static str,
+        /// How long.
+        timeout_ms: u64,
+    },
+    /// The firmware refused a request.
+    #[error("firmware refused message type 0x{msg_type:02x}: {code}")]
+    Nack {
+        /// The refused message type.
+        msg_type: u8,
+        /// The firmware's reason.
+        code: NackCode,
+    },
+    /// A value outside its allowed range, refused before it was sent.
+    #[error("{what} = {value} is outside {limit}")]
+    OutOfRange {
+        /// The quantity.
+        what: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+    /// The firmware speaks another protocol version.
+    #[error("firmware speaks protocol version {found}, this host speaks {expected}")]
+    ProtocolVersion {
+        /// The firmware's version.
+        found: u8,
+        /// Ours.
+        expected: u8,
+    },
+    /// The firmware answered with a message that does not fit the request.
+    #[error("unexpected answer (message type 0x{msg_type:02x}) to message type 0x{request:02x}")]
+    Unexpected {
+        /// The request's type.
+        request: u8,
+        /// The answer's type.
+        msg_type: u8,
+    },
+}
+
+impl HardwareError for ArduinoError {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            ArduinoError::Open { .. } | ArduinoError::Io { .. } => ErrorKind::LinkLost,
+            ArduinoError::Timeout { .. } => ErrorKind::Timeout,
+            ArduinoError::OutOfRange { .. } => ErrorKind::OutOfRange,
+            ArduinoError::Nack { code: NackCode::OutOfRange, .. } => ErrorKind::OutOfRange,
+            ArduinoError::Nack { code: NackCode::SensorFault, .. } => ErrorKind::SensorFault,
+            _ => ErrorKind::Other,
+        }
+    }
+}

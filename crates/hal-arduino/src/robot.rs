@@ -1,0 +1,536 @@
+//! [`ArduinoRobot`]: the real robot behind [`smarod_controller::Hardware`].
+
+use std::io::{ErrorKind as IoErrorKind, Read, Write};
+use std::time::{Duration, Instant};
+
+use serialport::SerialPort;
+use smarod_controller::{Hardware, Measurement, StatusFlags};
+
+use crate::error::ArduinoError;
+use crate::frame::{self, Event, FrameAccumulator, FrameError, MAX_PAYLOAD, MAX_WIRE};
+use crate::message::{
+    Calibration, CalibrationReply, DUTY_FULL, FirmwareConfig, HelloReply, PROTOCOL_VERSION,
+    Request, Response, Stats, Telemetry,
+};
+
+/// How the host talks to the firmware.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArduinoConfig {
+    /// Baud rate (the firmware runs at 115 200).
+    pub baud: u32,
+    /// How long a request waits for its ACK or reply.
+    pub response_timeout: Duration,
+    /// How old the latest telemetry may be before [`Hardware::read`] waits for a new one, and
+    /// how long it then waits.
+    pub telemetry_timeout: Duration,
+    /// While [`Hardware::wait_until`] sleeps, a heartbeat goes out this often, so that the
+    /// firmware's command watchdog only trips when the host is really gone.
+    pub heartbeat_interval: Duration,
+    /// Reopen the port once per call after it went away.
+    pub reconnect: bool,
+    /// Safety limits sent to the firmware at open (its defaults when `None`).
+    pub firmware: Option<FirmwareConfig>,
+}
+
+impl Default for ArduinoConfig {
+    fn default() -> Self {
+        Self {
+            baud: 115_200,
+            response_timeout: Duration::from_millis(300),
+            telemetry_timeout: Duration::from_millis(300),
+            heartbeat_interval: Duration::from_millis(80),
+            reconnect: true,
+            firmware: None,
+        }
+    }
+}
+
+/// Host-side counters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// Valid frames received.
+    pub frames: u64,
+    /// Telemetry frames received.
+    pub telemetry: u64,
+    /// Telemetry frames missing (gaps in their sequence numbers).
+    pub telemetry_lost: u64,
+    /// Received frames with a bad CRC.
+    pub crc_errors: u64,
+    /// Received frames with bad COBS, too short or too long.
+    pub framing_errors: u64,
+    /// Received frames that did not parse as a message.
+    pub message_errors: u64,
+    /// NACKs received.
+    pub nacks: u64,
+    /// Requests that timed out.
+    pub timeouts: u64,
+    /// Times the port was reopened.
+    pub reconnects: u64,
+}
+
+/// The Arduino robot on a serial port.
+///
+/// ```no_run
+/// use smarod_controller::Hardware;
+/// use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
+///
+/// let mut robot = ArduinoRobot::open("/dev/ttyACM0", ArduinoConfig::default())?;
+/// println!("firmware {:?}", robot.identity().firmware_version);
+/// robot.set_duties([0.2, 0.0, 0.0])?;
+/// let m = robot.read()?;
+/// println!("tensions {:?} N", m.tensions_n);
+/// robot.outputs_off()?;
+/// # Ok::<(), smarod_hal_arduino::ArduinoError>(())
+/// ```
+pub struct ArduinoRobot {
+    path: String,
+    config: ArduinoConfig,
+    port: Option<Box<dyn SerialPort>>,
+    acc: FrameAccumulator,
+    seq: u8,
+    start: Instant,
+    identity: HelloReply,
+    latest: Option<(Telemetry, Instant)>,
+    last_telemetry_seq: Option<u8>,
+    // Firmware clock unwrapped and anchored to the host clock.
+    fw_anchor: Option<(u32, f64)>,
+    fw_last_us: u32,
+    fw_elapsed_us: u64,
+    last_sent: Instant,
+    counters: Counters,
+}
+
+impl core::fmt::Debug for ArduinoRobot {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("ArduinoRobot")
+            .field("path", &self.path)
+            .field("identity", &self.identity)
+            .field("counters", &self.counters)
+            .finish_non_exhaustive()
+    }
+}
+
+fn open_port(path: &str, baud: u32) -> Result<Box<dyn SerialPort>, ArduinoError> {
+    serialport::new(path, baud)
+        .timeout(Duration::from_millis(10))
+        .open()
+        .map_err(|source| ArduinoError::Open { path: path.to_string(), source })
+}
+
+impl ArduinoRobot {
+    /// Opens the port, says hello (checking the protocol version) and sends the firmware
+    /// configuration, if one is given.
+    pub fn open(path: &str, config: ArduinoConfig) -> Result<Self, ArduinoError> {
+        let port = open_port(path, config.baud)?;
+        let now = Instant::now();
+        let mut robot = Self {
+            path: path.to_string(),
+            config,
+            port: Some(port),
+            acc: FrameAccumulator::new(),
+            seq: 0,
+            start: now,
+            identity: HelloReply {
+                firmware_version: [0; 3],
+                protocol_version: 0,
+                channels: 0,
+                telemetry_hz: 0,
+                watchdog_ms: 0,
+                duty_cap: 0,
+                reset_cause: 0,
+                calibration_stored: 0,
+            },
+            latest: None,
+            last_telemetry_seq: None,
+            fw_anchor: None,
+            fw_last_us: 0,
+            fw_elapsed_us: 0,
+            last_sent: now,
+            counters: Counters::default(),
+        };
+        // A delimiter first: whatever half frame the line held is closed off.
+        robot.write_raw(&[0])?;
+        robot.hello()?;
+        if let Some(cfg) = robot.config.firmware {
+            robot.set_config(cfg)?;
+        }
+        Ok(robot)
+    }
+
+    /// The port's path.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// The firmware's identity from the last hello.
+    pub fn identity(&self) -> HelloReply {
+        self.identity
+    }
+
+    /// Host-side counters.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The latest telemetry frame, if any arrived.
+    pub fn latest_telemetry(&self) -> Option<Telemetry> {
+        self.latest.map(|(t, _)| t)
+    }
+
+    /// Asks the firmware for its identity.
+    pub fn hello(&mut self) -> Result<HelloReply, ArduinoError> {
+        match self.request(Request::Hello)? {
+            Response::Hello(h) => {
+                if h.protocol_version != PROTOCOL_VERSION {
+                    return Err(ArduinoError::ProtocolVersion {
+                        found: h.protocol_version,
+                        expected: PROTOCOL_VERSION,
+                    });
+                }
+                self.identity = h;
+                Ok(h)
+            }
+            other => Err(self.unexpected(Request::Hello, &other)),
+        }
+    }
+
+    /// Sets the firmware's safety limits.
+    pub fn set_config(&mut self, config: FirmwareConfig) -> Result<(), ArduinoError> {
+        self.request_ack(Request::SetConfig(config))
+    }
+
+    /// Sets and stores one cell's calibration; returns once it is in EEPROM.
+    pub fn set_calibration(
+        &mut self,
+        channel: u8,
+        calibration: Calibration,
+    ) -> Result<(), ArduinoError> {
+        self.request_ack(Request::SetCalibration { channel, calibration })
+    }
+
+    /// One cell's calibration as the firmware holds it.
+    pub fn calibration(&mut self, channel: u8) -> Result<CalibrationReply, ArduinoError> {
+        let req = Request::GetCalibration { channel };
+        match self.request(req)? {
+            Response::Calibration(c) => Ok(c),
+            other => Err(self.unexpected(req, &other)),
+        }
+    }
+
+    /// The firmware's counters.
+    pub fn firmware_stats(&mut self) -> Result<Stats, ArduinoError> {
+        match self.request(Request::GetStats)? {
+            Response::Stats(s) => Ok(s),
+            other => Err(self.unexpected(Request::GetStats, &other)),
+        }
+    }
+
+    /// Feeds the command watchdog and waits for the ACK.
+    pub fn heartbeat(&mut self) -> Result<(), ArduinoError> {
+        self.request_ack(Request::Heartbeat)
+    }
+
+    /// Resets the MCU (through its hardware watchdog), waits for it to come back and says hello.
+    pub fn reboot(&mut self) -> Result<HelloReply, ArduinoError> {
+        self.request_ack(Request::Reboot)?;
+        let deadline = Instant::now() + Duration::from_secs(3);
+        self.latest = None;
+        self.last_telemetry_seq = None;
+        loop {
+            std::thread::sleep(Duration::from_millis(100));
+            match self.hello() {
+                Ok(h) => return Ok(h),
+                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(_) => {}
+            }
+        }
+    }
+
+    /// Sends any request and returns the firmware's answer (an ACK, a reply); a NACK becomes
+    /// [`ArduinoError::Nack`].
+    pub fn request(&mut self, req: Request) -> Result<Response, ArduinoError> {
+        let seq = self.next_seq();
+        let mut payload = [0u8; MAX_PAYLOAD];
+        let n = req.encode(seq, &mut payload);
+        let mut wire = [0u8; MAX_WIRE];
+        let Some(w) = frame::encode(&payload[..n], &mut wire) else {
+            return Err(ArduinoError::Unexpected { request: req.msg_type(), msg_type: 0 });
+        };
+        self.write_raw(&wire[..w])?;
+        let deadline = Instant::now() + self.config.response_timeout;
+        loop {
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            if remaining.is_zero() {
+                self.counters.timeouts += 1;
+                return Err(ArduinoError::Timeout {
+                    what: "answer",
+                    timeout_ms: self.config.response_timeout.as_millis() as u64,
+                });
+            }
+            if let Some((rseq, resp)) = self.poll(remaining)? {
+                if rseq != seq {
+                    continue; // a late answer to an earlier request, or a frame-error NACK
+                }
+                if let Response::Nack { ref_type, code } = resp {
+                    if ref_type == req.msg_type() {
+                        return Err(ArduinoError::Nack { msg_type: ref_type, code });
+                    }
+                    continue;
+                }
+                return Ok(resp);
+            }
+        }
+    }
+
+    /// Writes raw bytes to the line (tests use it to send garbage).
+    pub fn write_raw(&mut self, bytes: &[u8]) -> Result<(), ArduinoError> {
+        let path = self.path.clone();
+        let port = self.port()?;
+        let res = port.write_all(bytes).and_then(|_| port.flush());
+        match res {
+            Ok(()) => {
+                self.last_sent = Instant::now();
+                Ok(())
+            }
+            Err(source) => {
+                self.port = None;
+                Err(ArduinoError::Io { path, source })
+            }
+        }
+    }
+
+    fn request_ack(&mut self, req: Request) -> Result<(), ArduinoError> {
+        match self.request(req)? {
+            Response::Ack { ref_type } if ref_type == req.msg_type() => Ok(()),
+            other => Err(self.unexpected(req, &other)),
+        }
+    }
+
+    fn unexpected(&self, req: Request, resp: &Response) -> ArduinoError {
+        ArduinoError::Unexpected { request: req.msg_type(), msg_type: resp.msg_type() }
+    }
+
+    fn next_seq(&mut self) -> u8 {
+        // 0 is left to the firmware's frame-error NACKs.
+        self.seq = if self.seq == 255 { 1 } else { self.seq + 1 };
+        self.seq
+    }
+
+    fn port(&mut self) -> Result<&mut Box<dyn SerialPort>, ArduinoError> {
+        if self.port.is_none() {
+            if !self.config.reconnect {
+                return Err(ArduinoError::Io {
+                    path: self.path.clone(),
+                    source: std::io::Error::new(IoErrorKind::NotConnected, "port closed"),
+                });
+            }
+            let p = open_port(&self.path, self.config.baud)?;
+            self.acc.reset();
+            self.counters.reconnects += 1;
+            self.port = Some(p);
+        }
+        match self.port.as_mut() {
+            Some(p) => Ok(p),
+            None => Err(ArduinoError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::new(IoErrorKind::NotConnected, "port closed"),
+            }),
+        }
+    }
+
+    /// Reads for at most `timeout`; returns at the first non-telemetry message (telemetry is
+    /// kept as the latest measurement).
+    fn poll(&mut self, timeout: Duration) -> Result<Option<(u8, Response)>, ArduinoError> {
+        let deadline = Instant::now() + timeout;
+        let mut buf = [0u8; 64];
+        loop {
+            let path = self.path.clone();
+            let port = self.port()?;
+            let n = match port.read(&mut buf) {
+                Ok(0) => 0,
+                Ok(n) => n,
+                Err(e) if e.kind() == IoErrorKind::TimedOut || e.kind() == IoErrorKind::WouldBlock => 0,
+                Err(e) if e.kind() == IoErrorKind::Interrupted => 0,
+                Err(source) => {
+                    self.port = None;
+                    return Err(ArduinoError::Io { path, source });
+                }
+            };
+            let mut found = None;
+            for &b in &buf[..n] {
+                if let Some(r) = self.push_byte(b) {
+                    // Keep draining the chunk into the accumulator; the first answer wins,
+                    // any later one in the same chunk is a stale duplicate.
+                    if found.is_none() {
+                        found = Some(r);
+                    }
+                }
+            }
+            if found.is_some() {
+                return Ok(found);
+            }
+            if Instant::now() >= deadline {
+                return Ok(None);
+            }
+        }
+    }
+
+    fn push_byte(&mut self, b: u8) -> Option<(u8, Response)> {
+        match self.acc.push(b) {
+            Event::Consumed => None,
+            Event::Error(FrameError::Crc) => {
+                self.counters.crc_errors += 1;
+                None
+            }
+            Event::Error(_) => {
+                self.counters.framing_errors += 1;
+                None
+            }
+            Event::Frame(_) => {
+                self.counters.frames += 1;
+                match Response::decode(self.acc.payload()) {
+                    Ok((seq, Response::Telemetry(t))) => {
+                        self.on_telemetry(seq, t);
+                        None
+                    }
+                    Ok((seq, r)) => {
+                        if matches!(r, Response::Nack { .. }) {
+                            self.counters.nacks += 1;
+                        }
+                        Some((seq, r))
+                    }
+                    Err(_) => {
+                        self.counters.message_errors += 1;
+                        None
+                    }
+                }
+            }
+        }
+    }
+
+    fn on_telemetry(&mut self, seq: u8, t: Telemetry) {
+        self.counters.telemetry += 1;
+        if let Some(last) = self.last_telemetry_seq {
+            let gap = seq.wrapping_sub(last);
+            if gap > 1 && gap < 128 {
+                self.counters.telemetry_lost += u64::from(gap - 1);
+            }
+        }
+        self.last_telemetry_seq = Some(seq);
+        let host_s = self.start.elapsed().as_secs_f64();
+        match self.fw_anchor {
+            None => {
+                self.fw_anchor = Some((t.timestamp_us, host_s));
+                self.fw_elapsed_us = 0;
+            }
+            Some(_) => {
+                let d = t.timestamp_us.wrapping_sub(self.fw_last_us);
+                if d > 10_000_000 {
+                    // The firmware restarted (or a very long gap): anchor again.
+                    self.fw_anchor = Some((t.timestamp_us, host_s));
+                    self.fw_elapsed_us = 0;
+                } else {
+                    self.fw_elapsed_us += u64::from(d);
+                }
+            }
+        }
+        self.fw_last_us = t.timestamp_us;
+        self.latest = Some((t, Instant::now()));
+    }
+
+    fn measurement(&self, t: &Telemetry) -> Measurement {
+        let anchor_s = self.fw_anchor.map_or(0.0, |(_, h)| h);
+        Measurement {
+            time_s: anchor_s + self.fw_elapsed_us as f64 * 1e-6,
+            tensions_n: t.tension_un.map(|v| f64::from(v) * 1e-6),
+            status: StatusFlags(t.flags & 0x1F),
+            tracked_tip_m: None,
+        }
+    }
+
+    /// Waits for a telemetry frame newer than the current latest; returns it.
+    pub fn next_telemetry(&mut self, timeout: Duration) -> Result<Telemetry, ArduinoError> {
+        let before = self.counters.telemetry;
+        let deadline = Instant::now() + timeout;
+        while self.counters.telemetry == before {
+            let remaining = deadline.saturating_duration_since(Instant::now());
+            if remaining.is_zero() {
+                self.counters.timeouts += 1;
+                return Err(ArduinoError::Timeout {
+                    what: "telemetry",
+                    timeout_ms: timeout.as_millis() as u64,
+                });
+            }
+            self.poll(remaining.min(Duration::from_millis(20)))?;
+        }
+        match self.latest {
+            Some((t, _)) => Ok(t),
+            None => Err(ArduinoError::Timeout { what: "telemetry", timeout_ms: 0 }),
+        }
+    }
+
+    fn duty_units(duties: [f64; 3]) -> Result<[u16; 3], ArduinoError> {
+        let mut out = [0u16; 3];
+        for (o, &d) in out.iter_mut().zip(duties.iter()) {
+            if !(0.0..=1.0).contains(&d) {
+                return Err(ArduinoError::OutOfRange { what: "duty", value: d, limit: "[0, 1]" });
+            }
+            *o = (d * f64::from(DUTY_FULL)).round() as u16;
+        }
+        Ok(out)
+    }
+}
+
+impl Hardware for ArduinoRobot {
+    type Error = ArduinoError;
+
+    fn read(&mut self) -> Result<Measurement, ArduinoError> {
+        self.poll(Duration::ZERO)?;
+        let fresh = self
+            .latest
+            .is_some_and(|(_, at)| at.elapsed() <= self.config.telemetry_timeout);
+        if !fresh {
+            self.next_telemetry(self.config.telemetry_timeout)?;
+        }
+        match self.latest {
+            Some((t, _)) => Ok(self.measurement(&t)),
+            None => Err(ArduinoError::Timeout {
+                what: "telemetry",
+                timeout_ms: self.config.telemetry_timeout.as_millis() as u64,
+            }),
+        }
+    }
+
+    fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), ArduinoError> {
+        let d = Self::duty_units(duties)?;
+        self.request_ack(Request::SetDuties(d))
+    }
+
+    fn set_pump(&mut self, on: bool) -> Result<(), ArduinoError> {
+        self.request_ack(Request::SetPump(on))
+    }
+
+    fn tare(&mut self) -> Result<(), ArduinoError> {
+        self.request_ack(Request::Tare { mask: 0b111 })
+    }
+
+    fn now_s(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+
+    fn wait_until(&mut self, time_s: f64) -> Result<(), ArduinoError> {
+        loop {
+            let now = self.now_s();
+            if now >= time_s {
+                return Ok(());
+            }
+            if self.last_sent.elapsed() >= self.config.heartbeat_interval {
+                self.heartbeat()?;
+                continue;
+            }
+            let until_beat = self.config.heartbeat_interval.saturating_sub(self.last_sent.elapsed());
+            let step = Duration::from_secs_f64((time_s - now).max(0.0)).min(until_beat);
+            self.poll(step.max(Duration::from_millis(1)))?;
+        }
+    }
+}
