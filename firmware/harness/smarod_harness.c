@@ -193,6 +193,8 @@ static void hx_reset_all(void) {
 static void do_reset(void) {
     /* avr_reset clears the cycle timers; the EEPROM contents stay. */
     avr_reset(avr);
+    /* The reset pin sets EXTRF in MCUSR (data address 0x54); simavr's reset does not. */
+    avr->data[0x54] |= 0x02;
     resets++;
     in_len = 0;
     hx_reset_all();

@@ -1,0 +1,499 @@
+//! End-to-end: the real firmware ELF runs in simavr (firmware/harness), its UART is a
+//! pseudo-terminal, and these tests drive it through `ArduinoRobot` and `serialport`.
+//!
+//! The tests build the firmware and the harness with `make -C firmware` themselves. Without
+//! the AVR toolchain or simavr they FAIL with the command that installs them
+//! (`scripts/install-firmware-deps`); they never pass silently.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::sync::{Mutex, MutexGuard, OnceLock};
+use std::time::{Duration, Instant};
+
+use smarod_controller::{ErrorKind, Hardware, HardwareError, StatusFlags};
+use smarod_hal_arduino::frame::{self, MAX_PAYLOAD, MAX_WIRE};
+use smarod_hal_arduino::message::{Calibration, FirmwareConfig, NackCode, Request};
+use smarod_hal_arduino::{ArduinoConfig, ArduinoError, ArduinoRobot};
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// One emulator at a time: simavr runs in real time and the machine has 2 cores.
+fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn build_firmware() -> (PathBuf, PathBuf) {
+    static BUILT: OnceLock<Result<(PathBuf, PathBuf), String>> = OnceLock::new();
+    let r = BUILT.get_or_init(|| {
+        for tool in ["avr-g++", "pkg-config", "make", "cc"] {
+            let found = Command::new("sh")
+                .arg("-c")
+                .arg(format!("command -v {tool}"))
+                .output()
+                .map(|o| o.status.success())
+                .unwrap_or(false);
+            if !found {
+                return Err(format!(
+                    "`{tool}` is missing: the emulator test needs the AVR toolchain and simavr \
+                     (run scripts/install-firmware-deps, or apt-get install gcc-avr avr-libc \
+                     simavr libsimavr-dev libelf-dev pkg-config)"
+                ));
+            }
+        }
+        let simavr = Command::new("pkg-config").args(["--exists", "simavr"]).status();
+        if !simavr.map(|s| s.success()).unwrap_or(false) {
+            return Err("pkg-config finds no simavr: apt-get install simavr libsimavr-dev \
+                        libelf-dev (or run scripts/install-firmware-deps)"
+                .into());
+        }
+        let fw = repo_root().join("firmware");
+        let out = Command::new("make")
+            .arg("-C")
+            .arg(&fw)
+            .args(["all", "harness"])
+            .output()
+            .map_err(|e| format!("cannot run make: {e}"))?;
+        if !out.status.success() {
+            return Err(format!(
+                "make -C firmware all harness failed:\n{}{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            ));
+        }
+        Ok((fw.join("build/smarod.elf"), fw.join("build/smarod-harness")))
+    });
+    match r {
+        Ok(p) => p.clone(),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+struct Emulator {
+    child: Child,
+    stdin: ChildStdin,
+    stdout: BufReader<ChildStdout>,
+    pty: String,
+}
+
+impl Emulator {
+    fn start() -> Self {
+        let (elf, harness) = build_firmware();
+        let mut child = Command::new(harness)
+            .arg(elf)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let stdin = child.stdin.take().unwrap();
+        let mut stdout = BufReader::new(child.stdout.take().unwrap());
+        let mut line = String::new();
+        stdout.read_line(&mut line).unwrap();
+        let pty = line.strip_prefix("pty ").unwrap_or_else(|| panic!("harness said {line:?}"));
+        let pty = pty.trim().to_string();
+        let mut emu = Self { child, stdin, stdout, pty };
+        for ch in 0..3 {
+            emu.cmd(&format!("hx {ch} 0"));
+        }
+        emu
+    }
+
+    fn cmd(&mut self, c: &str) -> String {
+        writeln!(self.stdin, "{c}").unwrap();
+        self.stdin.flush().unwrap();
+        let mut line = String::new();
+        self.stdout.read_line(&mut line).unwrap();
+        line.trim().to_string()
+    }
+
+    fn set_counts(&mut self, counts: [i32; 3]) {
+        for (ch, c) in counts.iter().enumerate() {
+            assert_eq!(self.cmd(&format!("hx {ch} {c}")), "ok");
+        }
+    }
+
+    /// Duty measured on the three spring pins and the pump pin since the last call.
+    fn pwm(&mut self) -> ([f64; 3], f64) {
+        let line = self.cmd("pwm");
+        let v: Vec<f64> = line.split_whitespace().skip(1).map(|s| s.parse().unwrap()).collect();
+        ([v[0], v[1], v[2]], v[3])
+    }
+
+    fn robot(&self, config: ArduinoConfig) -> ArduinoRobot {
+        // The firmware needs a moment after power-on; hello retries cover it.
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            match ArduinoRobot::open(&self.pty, config.clone()) {
+                Ok(r) => return r,
+                Err(e) if Instant::now() > deadline => panic!("cannot open the emulator: {e}"),
+                Err(_) => std::thread::sleep(Duration::from_millis(100)),
+            }
+        }
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        let _ = writeln!(self.stdin, "quit");
+        let _ = self.stdin.flush();
+        let deadline = Instant::now() + Duration::from_secs(1);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Generous timeouts: simavr may run slower than real time on a loaded machine.
+fn test_config() -> ArduinoConfig {
+    ArduinoConfig {
+        response_timeout: Duration::from_millis(1500),
+        telemetry_timeout: Duration::from_millis(500),
+        ..ArduinoConfig::default()
+    }
+}
+
+/// Keeps the watchdog fed for `d` of wall time.
+fn hold(robot: &mut ArduinoRobot, d: Duration) {
+    let t = robot.now_s() + d.as_secs_f64();
+    robot.wait_until(t).unwrap();
+}
+
+#[test]
+fn hello_reports_firmware_and_protocol_version() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    let h = robot.hello().unwrap();
+    assert_eq!(h.firmware_version, [0, 1, 0]);
+    assert_eq!(h.protocol_version, 1);
+    assert_eq!(h.channels, 3);
+    assert_eq!(h.telemetry_hz, 50);
+    assert_eq!(h.watchdog_ms, 250);
+    assert_eq!(h.duty_cap, 9000);
+    // A fresh EEPROM holds no calibration.
+    assert_eq!(h.calibration_stored, 0);
+}
+
+#[test]
+fn telemetry_arrives_at_50_hz_with_the_emulated_counts() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    emu.set_counts([120_000, -3_000, 8_388_000]);
+    let mut robot = emu.robot(test_config());
+    let first = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    let mut last = first;
+    let mut n = 0u32;
+    while n < 50 {
+        robot.heartbeat().unwrap();
+        last = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        n = robot.counters().telemetry as u32 - 1;
+    }
+    let frames = robot.counters().telemetry - 1;
+    let span_s = f64::from(last.timestamp_us.wrapping_sub(first.timestamp_us)) * 1e-6;
+    let rate_hz = frames as f64 / span_s;
+    assert!((rate_hz - 50.0).abs() < 0.5, "telemetry at {rate_hz:.2} Hz (firmware clock)");
+    assert_eq!(robot.counters().telemetry_lost, 0);
+    assert_eq!(last.raw_counts, [120_000, -3_000, 8_388_000]);
+    // Default calibration: offset 0, 1 uN per count.
+    assert_eq!(last.tension_un, [120_000, -3_000, 8_388_000]);
+    assert_eq!(last.flags & StatusFlags::SENSOR_FAULT, 0);
+}
+
+#[test]
+fn measured_pwm_duty_matches_the_command_within_one_percent() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    for duties in [[0.25, 0.5, 0.75], [0.1, 0.9, 0.0], [0.0, 0.33, 0.6]] {
+        robot.set_duties(duties).unwrap();
+        hold(&mut robot, Duration::from_millis(60));
+        emu.pwm();
+        hold(&mut robot, Duration::from_millis(300));
+        let (measured, _) = emu.pwm();
+        for i in 0..3 {
+            assert!(
+                (measured[i] - duties[i]).abs() <= 0.01,
+                "spring {i}: commanded {}, measured {:.4}",
+                duties[i],
+                measured[i]
+            );
+        }
+        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        for i in 0..3 {
+            assert_eq!(t.duty[i], (duties[i] * 10_000.0).round() as u16);
+        }
+    }
+}
+
+#[test]
+fn duty_above_the_cap_is_limited_and_flagged() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    robot.set_duties([1.0, 0.95, 0.2]).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(250));
+    let (measured, _) = emu.pwm();
+    assert!((measured[0] - 0.9).abs() <= 0.01, "measured {measured:?}");
+    assert!((measured[1] - 0.9).abs() <= 0.01, "measured {measured:?}");
+    assert!((measured[2] - 0.2).abs() <= 0.01, "measured {measured:?}");
+    let m = robot.read().unwrap();
+    assert!(m.status.contains(StatusFlags::DUTY_CAPPED));
+    // Out-of-range duties never reach the line.
+    let e = robot.set_duties([1.2, 0.0, 0.0]).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::OutOfRange);
+    let e = robot.set_duties([f64::NAN, 0.0, 0.0]).unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::OutOfRange);
+}
+
+#[test]
+fn tare_zeroes_the_current_reading() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    emu.set_counts([50_000, 60_000, -70_000]);
+    let mut robot = emu.robot(test_config());
+    hold(&mut robot, Duration::from_millis(200));
+    robot.tare().unwrap();
+    let m = robot.read().unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    assert_eq!(robot.read().unwrap().tensions_n, [0.0; 3], "first read {m:?}");
+    emu.set_counts([51_000, 60_000, -69_500]);
+    hold(&mut robot, Duration::from_millis(150));
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.tension_un, [1000, 0, 500]);
+    let c = robot.calibration(0).unwrap();
+    assert_eq!(c.calibration.offset_counts, 50_000);
+    assert_eq!(c.source, 2);
+}
+
+#[test]
+fn calibration_survives_a_reset() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    emu.set_counts([10_000, 20_000, 30_000]);
+    let mut robot = emu.robot(test_config());
+    let cals = [
+        Calibration { offset_counts: 1_000, scale_un_per_count: 2.5 },
+        Calibration { offset_counts: -2_000, scale_un_per_count: 0.5 },
+        Calibration { offset_counts: 30_000, scale_un_per_count: 7.25 },
+    ];
+    for (ch, c) in cals.iter().enumerate() {
+        robot.set_calibration(ch as u8, *c).unwrap();
+    }
+    // Through the firmware's own reboot (hardware watchdog reset) ...
+    let h = robot.reboot().unwrap();
+    assert_eq!(h.reset_cause & 0x08, 0x08, "reset cause {:#x} is not the watchdog", h.reset_cause);
+    assert_eq!(h.calibration_stored, 0b111);
+    // ... and through the reset pin.
+    assert_eq!(emu.cmd("reset"), "ok");
+    std::thread::sleep(Duration::from_millis(300));
+    let h = robot.hello().unwrap();
+    assert_eq!(h.reset_cause & 0x02, 0x02, "reset cause {:#x} is not external", h.reset_cause);
+    for (ch, c) in cals.iter().enumerate() {
+        let r = robot.calibration(ch as u8).unwrap();
+        assert_eq!(r.calibration, *c);
+        assert_eq!(r.source, 1);
+    }
+    hold(&mut robot, Duration::from_millis(200));
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.tension_un, [22_500, 11_000, 0]);
+}
+
+#[test]
+fn watchdog_cuts_pwm_after_silence() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    robot.set_pump(false).unwrap();
+    robot.set_duties([0.5, 0.5, 0.5]).unwrap();
+    robot.set_pump(true).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    // Heartbeats keep it alive well past the 250 ms watchdog.
+    hold(&mut robot, Duration::from_millis(600));
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.duty, [5000; 3]);
+    assert_eq!(t.flags & StatusFlags::WATCHDOG_TRIPPED, 0);
+    let (alive, pump) = emu.pwm();
+    assert!(alive.iter().all(|d| (d - 0.5).abs() < 0.01), "{alive:?}");
+    assert!(pump > 0.99);
+    let t_last_cmd = t.timestamp_us;
+    // Silence: read telemetry only, send nothing.
+    let mut tripped_at = None;
+    let deadline = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < deadline {
+        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        if t.flags & StatusFlags::WATCHDOG_TRIPPED != 0 {
+            assert_eq!(t.duty, [0; 3]);
+            tripped_at = Some(t.timestamp_us);
+            break;
+        }
+    }
+    let tripped_at = tripped_at.expect("the watchdog never tripped");
+    let after_ms = f64::from(tripped_at.wrapping_sub(t_last_cmd)) * 1e-3;
+    // The last command was sent before `t` was stamped, so the trip comes <= 250 ms + one
+    // telemetry period after it.
+    assert!(after_ms <= 250.0 + 20.0 + 1.0, "tripped {after_ms:.1} ms after the last frame");
+    emu.pwm();
+    std::thread::sleep(Duration::from_millis(200));
+    let (off, pump) = emu.pwm();
+    assert_eq!(off, [0.0; 3]);
+    assert_eq!(pump, 0.0);
+    // A new duty command re-arms it.
+    robot.set_duties([0.2, 0.0, 0.0]).unwrap();
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.flags & StatusFlags::WATCHDOG_TRIPPED, 0);
+    assert_eq!(t.duty, [2000, 0, 0]);
+}
+
+#[test]
+fn heat_limit_switches_a_spring_off() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut cfg = test_config();
+    cfg.firmware = Some(FirmwareConfig { max_heat_ms: 300, ..FirmwareConfig::default() });
+    let mut robot = emu.robot(cfg);
+    robot.set_duties([0.8, 0.3, 0.0]).unwrap();
+    hold(&mut robot, Duration::from_millis(600));
+    let m = robot.read().unwrap();
+    assert!(m.status.contains(StatusFlags::HEAT_LIMIT));
+    let t = robot.latest_telemetry().unwrap();
+    assert_eq!(t.duty, [0, 3000, 0], "spring 1 above the 50 % threshold is off, 2 is not");
+    assert_eq!(t.channel_faults & 0x70, 0x10);
+    // Commanding a duty below the threshold re-arms the spring.
+    robot.set_duties([0.2, 0.3, 0.0]).unwrap();
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.duty, [2000, 3000, 0]);
+    assert_eq!(t.flags & StatusFlags::HEAT_LIMIT, 0);
+}
+
+#[test]
+fn stalled_load_cell_is_a_sensor_fault() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    hold(&mut robot, Duration::from_millis(100));
+    assert!(!robot.read().unwrap().status.contains(StatusFlags::SENSOR_FAULT));
+    assert_eq!(emu.cmd("hxstall 1 1"), "ok");
+    hold(&mut robot, Duration::from_millis(400));
+    let m = robot.read().unwrap();
+    assert!(m.status.contains(StatusFlags::SENSOR_FAULT));
+    assert_eq!(robot.latest_telemetry().unwrap().channel_faults & 0x07, 0b010);
+    // A tare of the stalled cell is refused with a sensor fault.
+    let e = robot.tare().unwrap_err();
+    assert_eq!(e.kind(), ErrorKind::SensorFault);
+}
+
+fn wire(req: Request, seq: u8) -> Vec<u8> {
+    let mut p = [0u8; MAX_PAYLOAD];
+    let n = req.encode(seq, &mut p);
+    let mut w = [0u8; MAX_WIRE];
+    let len = frame::encode(&p[..n], &mut w).unwrap();
+    w[..len].to_vec()
+}
+
+#[test]
+fn garbage_on_the_line_is_counted_and_survived() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    let before = robot.firmware_stats().unwrap();
+    let mut rng = 0x1234_5678_u32;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 17;
+        rng ^= rng << 5;
+        rng
+    };
+    let good = wire(Request::SetDuties([1000, 2000, 3000]), 201);
+    let mut expected_bad = 0u32;
+    // 40 frames with one bit flipped (in the body, not the delimiter).
+    for _ in 0..40 {
+        let mut f = good.clone();
+        let i = (next() as usize) % (f.len() - 1);
+        f[i] ^= 1 << (next() % 8);
+        if f[i] == 0 {
+            f[i] = 0x55; // a flip that made a delimiter would split the frame: keep one frame
+        }
+        robot.write_raw(&f).unwrap();
+        expected_bad += 1;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // 20 truncated frames (cut before their end, then a delimiter).
+    for k in 0..20 {
+        let cut = 1 + k % (good.len() - 2);
+        let mut f = good[..cut].to_vec();
+        f.push(0);
+        robot.write_raw(&f).unwrap();
+        expected_bad += 1;
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // 10 oversized frames.
+    for _ in 0..10 {
+        let mut f: Vec<u8> = (0..100).map(|_| (next() % 255 + 1) as u8).collect();
+        f.push(0);
+        robot.write_raw(&f).unwrap();
+        expected_bad += 1;
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // 2000 random bytes (zeros included), in bursts.
+    for _ in 0..20 {
+        let f: Vec<u8> = (0..100).map(|_| next() as u8).collect();
+        robot.write_raw(&f).unwrap();
+        std::thread::sleep(Duration::from_millis(12));
+    }
+    robot.write_raw(&[0]).unwrap();
+    // Intact frames the firmware must refuse with the right code.
+    // An intact frame of an unknown protocol version (seq 200, far from the robot's own).
+    let mut p = [0u8; MAX_PAYLOAD];
+    let n = Request::Hello.encode(200, &mut p);
+    p[0] = 7;
+    let mut w = [0u8; MAX_WIRE];
+    let len = frame::encode(&p[..n], &mut w).unwrap();
+    let bad_version = w[..len].to_vec();
+    robot.write_raw(&bad_version).unwrap();
+    // Still alive, and every malformed frame was counted.
+    std::thread::sleep(Duration::from_millis(200));
+    let h = robot.hello().unwrap();
+    assert_eq!(h.protocol_version, 1);
+    let after = robot.firmware_stats().unwrap();
+    let counted = after.rx_errors() - before.rx_errors();
+    assert!(
+        counted >= expected_bad,
+        "firmware counted {counted} bad frames, {expected_bad} were sent (+ random bytes): {after:?}"
+    );
+    assert!(after.rx_crc - before.rx_crc >= 30, "{after:?}");
+    assert!(after.rx_oversize - before.rx_oversize >= 10, "{after:?}");
+    assert!(after.rx_rejected > before.rx_rejected, "{after:?}");
+    assert_eq!(after.rx_overflow, 0, "the receive buffer overflowed: {after:?}");
+    // The host saw the NACKs and resynchronised: a request right after the garbage works.
+    assert!(robot.counters().nacks > 0);
+    let e = robot.request(Request::SetDuties([20_000, 0, 0])).unwrap_err();
+    assert!(matches!(e, ArduinoError::Nack { code: NackCode::OutOfRange, .. }), "{e}");
+    robot.set_duties([0.1, 0.1, 0.1]).unwrap();
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.duty, [1000; 3]);
+}
+
+#[test]
+fn reopening_the_port_after_it_closed_works() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    robot.set_duties([0.1, 0.0, 0.0]).unwrap();
+    drop(robot);
+    let mut robot = emu.robot(test_config());
+    robot.set_duties([0.2, 0.0, 0.0]).unwrap();
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.duty[0], 2000);
+}
