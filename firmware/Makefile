@@ -19,7 +19,7 @@ AVR_CXXFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -std=gnu++11 -Wall -Wextra -We
 AVR_LDFLAGS  := -mmcu=$(MCU) -Wl,--gc-sections -flto -Os
 
 HOST_CXX      ?= g++
-HOST_CXXFLAGS := -std=c++11 -O1 -g -Wall -Wextra -Werror -I$(SRC_DIR)
+HOST_CXXFLAGS := -std=c++11 -O1 -g -Wall -Wextra -Werror -I$(SRC_DIR) -Ihost-tests
 HOST_SRC      := $(CORE_SRC) host-tests/board_fake.cpp host-tests/json.cpp host-tests/test_main.cpp
 
 CC             ?= cc
