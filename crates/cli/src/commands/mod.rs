@@ -1,0 +1,26 @@
+//! Subcommands. Each file holds a clap `Args` struct and a `run` function; results go to
+//! stdout (a table, or one JSON object with `--json`), errors to stderr with exit 2 (bad
+//! input) or 1 (runtime failure).
+
+use crate::error::CliResult;
+
+pub mod common;
+pub mod fk;
+pub mod ik;
+
+/// Every `smarod` subcommand.
+#[derive(Debug, clap::Subcommand)]
+pub enum Command {
+    /// Shape sensing: the robot's shape and tip for three tendon tensions.
+    Fk(fk::Args),
+    /// Inverse kinematics: the tendon tensions for a target tip position.
+    Ik(ik::Args),
+}
+
+/// Runs one subcommand.
+pub fn run(command: Command) -> CliResult {
+    match command {
+        Command::Fk(a) => fk::run(a),
+        Command::Ik(a) => ik::run(a),
+    }
+}
