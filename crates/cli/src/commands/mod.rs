@@ -6,7 +6,9 @@ use crate::error::CliResult;
 
 pub mod common;
 pub mod fk;
+pub mod hello;
 pub mod ik;
+pub mod ports;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -15,6 +17,10 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Lists the serial ports of this machine.
+    Ports(ports::Args),
+    /// Prints the identity of the Arduino firmware on a serial port.
+    Hello(hello::Args),
 }
 
 /// Runs one subcommand.
@@ -22,5 +28,7 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::Ports(a) => ports::run(a),
+        Command::Hello(a) => hello::run(a),
     }
 }

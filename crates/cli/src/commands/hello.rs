@@ -1,0 +1,75 @@
+//! `smarod hello --port PATH`: the firmware's identity.
+
+use super::common::print_json;
+use crate::error::{CliError, CliResult};
+use serde_json::json;
+use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
+
+/// Says hello to the Arduino firmware and prints its identity.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Serial port of the Arduino (e.g. /dev/ttyACM0; `smarod ports` lists them).
+    #[arg(long)]
+    pub port: String,
+    /// How long to wait for the answer, milliseconds (1–10000).
+    #[arg(long, default_value_t = 1000)]
+    pub timeout_ms: u64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn reset_causes(mcusr: u8) -> Vec<&'static str> {
+    let names = [(1, "power-on"), (2, "external"), (4, "brown-out"), (8, "watchdog")];
+    names.iter().filter(|(bit, _)| mcusr & bit != 0).map(|(_, n)| *n).collect()
+}
+
+/// Runs `smarod hello`.
+pub fn run(args: Args) -> CliResult {
+    if !(1..=10_000).contains(&args.timeout_ms) {
+        return Err(CliError::BadInput(format!(
+            "--timeout-ms {} is out of range: must be within 1..=10000",
+            args.timeout_ms
+        )));
+    }
+    let config = ArduinoConfig {
+        response_timeout: std::time::Duration::from_millis(args.timeout_ms),
+        ..ArduinoConfig::default()
+    };
+    let mut robot =
+        ArduinoRobot::open(&args.port, config).map_err(|e| CliError::Runtime(e.to_string()))?;
+    let h = robot.identity();
+    let stats = robot.firmware_stats().map_err(|e| CliError::Runtime(e.to_string()))?;
+    let [major, minor, patch] = h.firmware_version;
+    let version = format!("{major}.{minor}.{patch}");
+    let stored = [0u8, 1, 2].map(|i| h.calibration_stored & (1 << i) != 0);
+    if args.json {
+        return print_json(&json!({
+            "port": args.port,
+            "firmware_version": version,
+            "protocol_version": h.protocol_version,
+            "channels": h.channels,
+            "telemetry_hz": h.telemetry_hz,
+            "watchdog_ms": h.watchdog_ms,
+            "duty_cap_percent": f64::from(h.duty_cap) / 100.0,
+            "reset_cause": reset_causes(h.reset_cause),
+            "calibration_stored": stored,
+            "firmware_rx_frames": stats.rx_frames,
+            "firmware_rx_errors": stats.rx_errors(),
+        }));
+    }
+    println!("port                {}", args.port);
+    println!("firmware            {version}");
+    println!("protocol version    {}", h.protocol_version);
+    println!("channels            {}", h.channels);
+    println!("telemetry           {} Hz", h.telemetry_hz);
+    println!("command watchdog    {} ms", h.watchdog_ms);
+    println!("duty cap            {:.2} %", f64::from(h.duty_cap) / 100.0);
+    println!("reset cause         {}", reset_causes(h.reset_cause).join(", "));
+    println!(
+        "calibration stored  {}",
+        stored.map(|s| if s { "yes" } else { "no" }).join(" ")
+    );
+    println!("rx frames / errors  {} / {}", stats.rx_frames, stats.rx_errors());
+    Ok(())
+}
