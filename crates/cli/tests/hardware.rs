@@ -1,21 +1,31 @@
 //! `smarod ports` and `smarod hello`, the latter against the real firmware in simavr
 //! (firmware/harness; built with `make -C firmware`, see crates/hal-arduino/tests/emulator.rs).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 fn smarod(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_smarod")).args(args).output().expect("run smarod")
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .expect("run smarod")
 }
 
 #[test]
 fn ports_json_lists_the_ports_it_counts() {
     let out = smarod(&["ports", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["count"].as_u64().unwrap() as usize, v["ports"].as_array().unwrap().len());
+    assert_eq!(
+        v["count"].as_u64().unwrap() as usize,
+        v["ports"].as_array().unwrap().len()
+    );
 }
 
 #[test]
@@ -35,7 +45,11 @@ fn hello_timeout_out_of_range_is_bad_input() {
 #[test]
 fn hello_prints_the_emulated_firmware_identity() {
     let fw = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../firmware");
-    let make = Command::new("make").arg("-C").arg(&fw).args(["all", "harness"]).output();
+    let make = Command::new("make")
+        .arg("-C")
+        .arg(&fw)
+        .args(["all", "harness"])
+        .output();
     let make = make.expect("make is needed (scripts/install-firmware-deps)");
     assert!(
         make.status.success(),
@@ -52,13 +66,19 @@ fn hello_prints_the_emulated_firmware_identity() {
         .unwrap();
     let mut stdin = child.stdin.take().unwrap();
     let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     let pty = line.trim().strip_prefix("pty ").unwrap().to_string();
     std::thread::sleep(std::time::Duration::from_millis(200));
     let out = smarod(&["hello", "--port", &pty, "--json", "--timeout-ms", "2000"]);
     let _ = writeln!(stdin, "quit");
     let _ = child.wait();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["firmware_version"], "0.1.0");
     assert_eq!(v["protocol_version"], 1);

@@ -74,8 +74,14 @@ impl HardwareError for ArduinoError {
             ArduinoError::Open { .. } | ArduinoError::Io { .. } => ErrorKind::LinkLost,
             ArduinoError::Timeout { .. } => ErrorKind::Timeout,
             ArduinoError::OutOfRange { .. } => ErrorKind::OutOfRange,
-            ArduinoError::Nack { code: NackCode::OutOfRange, .. } => ErrorKind::OutOfRange,
-            ArduinoError::Nack { code: NackCode::SensorFault, .. } => ErrorKind::SensorFault,
+            ArduinoError::Nack {
+                code: NackCode::OutOfRange,
+                ..
+            } => ErrorKind::OutOfRange,
+            ArduinoError::Nack {
+                code: NackCode::SensorFault,
+                ..
+            } => ErrorKind::SensorFault,
             _ => ErrorKind::Other,
         }
     }

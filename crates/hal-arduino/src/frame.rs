@@ -134,7 +134,12 @@ impl<const N: usize> Default for FrameAccumulator<N> {
 impl<const N: usize> FrameAccumulator<N> {
     /// An empty accumulator.
     pub const fn new() -> Self {
-        Self { buf: [0; N], len: 0, overflow: false, payload_len: 0 }
+        Self {
+            buf: [0; N],
+            len: 0,
+            overflow: false,
+            payload_len: 0,
+        }
     }
 
     /// Drops a partial frame.
@@ -199,7 +204,10 @@ impl<const N: usize> FrameAccumulator<N> {
                     };
                 }
                 Event::Error(error) => {
-                    return FeedResult::Error { error, remaining: &input[i + 1..] };
+                    return FeedResult::Error {
+                        error,
+                        remaining: &input[i + 1..],
+                    };
                 }
             }
         }

@@ -47,5 +47,8 @@ pub use robot::{ArduinoConfig, ArduinoRobot, Counters};
 pub fn list_ports() -> Result<Vec<String>, ArduinoError> {
     serialport::available_ports()
         .map(|ports| ports.into_iter().map(|p| p.port_name).collect())
-        .map_err(|source| ArduinoError::Open { path: String::from("(port enumeration)"), source })
+        .map_err(|source| ArduinoError::Open {
+            path: String::from("(port enumeration)"),
+            source,
+        })
 }

@@ -155,7 +155,12 @@ pub struct FirmwareConfig {
 
 impl Default for FirmwareConfig {
     fn default() -> Self {
-        Self { watchdog_ms: 250, duty_cap: 9000, max_heat_ms: 20_000, heat_threshold: 5000 }
+        Self {
+            watchdog_ms: 250,
+            duty_cap: 9000,
+            max_heat_ms: 20_000,
+            heat_threshold: 5000,
+        }
     }
 }
 
@@ -332,7 +337,10 @@ impl fmt::Display for MessageError {
             }
             Self::UnknownType(t) => write!(f, "unknown message type 0x{t:02x}"),
             Self::BadLength { msg_type, len } => {
-                write!(f, "body of {len} bytes does not fit message type 0x{msg_type:02x}")
+                write!(
+                    f,
+                    "body of {len} bytes does not fit message type 0x{msg_type:02x}"
+                )
             }
         }
     }
@@ -362,7 +370,14 @@ fn split(payload: &[u8]) -> Result<(u8, u8, &[u8]), MessageError> {
 }
 
 fn want(msg_type: u8, body: &[u8], len: usize) -> Result<(), MessageError> {
-    if body.len() == len { Ok(()) } else { Err(MessageError::BadLength { msg_type, len: body.len() }) }
+    if body.len() == len {
+        Ok(())
+    } else {
+        Err(MessageError::BadLength {
+            msg_type,
+            len: body.len(),
+        })
+    }
 }
 
 /// A payload builder over a fixed buffer.
@@ -423,7 +438,10 @@ impl Request {
             Request::Tare { mask } => {
                 w.u8(mask);
             }
-            Request::SetCalibration { channel, calibration } => {
+            Request::SetCalibration {
+                channel,
+                calibration,
+            } => {
                 w.u8(channel)
                     .u32(calibration.offset_counts as u32)
                     .u32(calibration.scale_un_per_count.to_bits());
@@ -435,7 +453,10 @@ impl Request {
                 w.u8(u8::from(on));
             }
             Request::SetConfig(c) => {
-                w.u16(c.watchdog_ms).u16(c.duty_cap).u32(c.max_heat_ms).u16(c.heat_threshold);
+                w.u16(c.watchdog_ms)
+                    .u16(c.duty_cap)
+                    .u32(c.max_heat_ms)
+                    .u16(c.heat_threshold);
             }
         }
         w.len
@@ -598,7 +619,10 @@ impl Response {
             ACK => want(t, b, 1).map(|_| Response::Ack { ref_type: b[0] })?,
             NACK => {
                 want(t, b, 2)?;
-                Response::Nack { ref_type: b[0], code: NackCode::from_u8(b[1]) }
+                Response::Nack {
+                    ref_type: b[0],
+                    code: NackCode::from_u8(b[1]),
+                }
             }
             TELEMETRY => {
                 want(t, b, 37)?;

@@ -114,7 +114,10 @@ fn open_port(path: &str, baud: u32) -> Result<Box<dyn SerialPort>, ArduinoError>
     serialport::new(path, baud)
         .timeout(Duration::from_millis(10))
         .open()
-        .map_err(|source| ArduinoError::Open { path: path.to_string(), source })
+        .map_err(|source| ArduinoError::Open {
+            path: path.to_string(),
+            source,
+        })
 }
 
 impl ArduinoRobot {
@@ -205,7 +208,10 @@ impl ArduinoRobot {
         channel: u8,
         calibration: Calibration,
     ) -> Result<(), ArduinoError> {
-        self.request_ack(Request::SetCalibration { channel, calibration })
+        self.request_ack(Request::SetCalibration {
+            channel,
+            calibration,
+        })
     }
 
     /// One cell's calibration as the firmware holds it.
@@ -254,7 +260,10 @@ impl ArduinoRobot {
         let n = req.encode(seq, &mut payload);
         let mut wire = [0u8; MAX_WIRE];
         let Some(w) = frame::encode(&payload[..n], &mut wire) else {
-            return Err(ArduinoError::Unexpected { request: req.msg_type(), msg_type: 0 });
+            return Err(ArduinoError::Unexpected {
+                request: req.msg_type(),
+                msg_type: 0,
+            });
         };
         self.write_raw(&wire[..w])?;
         let deadline = Instant::now() + self.config.response_timeout;
@@ -273,7 +282,10 @@ impl ArduinoRobot {
                 }
                 if let Response::Nack { ref_type, code } = resp {
                     if ref_type == req.msg_type() {
-                        return Err(ArduinoError::Nack { msg_type: ref_type, code });
+                        return Err(ArduinoError::Nack {
+                            msg_type: ref_type,
+                            code,
+                        });
                     }
                     continue;
                 }
@@ -307,7 +319,10 @@ impl ArduinoRobot {
     }
 
     fn unexpected(&self, req: Request, resp: &Response) -> ArduinoError {
-        ArduinoError::Unexpected { request: req.msg_type(), msg_type: resp.msg_type() }
+        ArduinoError::Unexpected {
+            request: req.msg_type(),
+            msg_type: resp.msg_type(),
+        }
     }
 
     fn next_seq(&mut self) -> u8 {
@@ -349,7 +364,11 @@ impl ArduinoRobot {
             let n = match port.read(&mut buf) {
                 Ok(0) => 0,
                 Ok(n) => n,
-                Err(e) if e.kind() == IoErrorKind::TimedOut || e.kind() == IoErrorKind::WouldBlock => 0,
+                Err(e)
+                    if e.kind() == IoErrorKind::TimedOut || e.kind() == IoErrorKind::WouldBlock =>
+                {
+                    0
+                }
                 Err(e) if e.kind() == IoErrorKind::Interrupted => 0,
                 Err(source) => {
                     self.port = None;
@@ -465,7 +484,10 @@ impl ArduinoRobot {
         }
         match self.latest {
             Some((t, _)) => Ok(t),
-            None => Err(ArduinoError::Timeout { what: "telemetry", timeout_ms: 0 }),
+            None => Err(ArduinoError::Timeout {
+                what: "telemetry",
+                timeout_ms: 0,
+            }),
         }
     }
 
@@ -473,7 +495,11 @@ impl ArduinoRobot {
         let mut out = [0u16; 3];
         for (o, &d) in out.iter_mut().zip(duties.iter()) {
             if !(0.0..=1.0).contains(&d) {
-                return Err(ArduinoError::OutOfRange { what: "duty", value: d, limit: "[0, 1]" });
+                return Err(ArduinoError::OutOfRange {
+                    what: "duty",
+                    value: d,
+                    limit: "[0, 1]",
+                });
             }
             *o = (d * f64::from(DUTY_FULL)).round() as u16;
         }
@@ -528,7 +554,10 @@ impl Hardware for ArduinoRobot {
                 self.heartbeat()?;
                 continue;
             }
-            let until_beat = self.config.heartbeat_interval.saturating_sub(self.last_sent.elapsed());
+            let until_beat = self
+                .config
+                .heartbeat_interval
+                .saturating_sub(self.last_sent.elapsed());
             let step = Duration::from_secs_f64((time_s - now).max(0.0)).min(until_beat);
             self.poll(step.max(Duration::from_millis(1)))?;
         }

@@ -1,8 +1,11 @@
 //! Property tests of the codec: no input panics the decoder, encode → decode is the identity.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use proptest::prelude::*;
 use smarod_hal_arduino::cobs;
-use smarod_hal_arduino::frame::{self, Event, FrameAccumulator, MAX_PAYLOAD, MAX_WIRE, MIN_PAYLOAD};
+use smarod_hal_arduino::frame::{
+    self, Event, FrameAccumulator, MAX_PAYLOAD, MAX_WIRE, MIN_PAYLOAD,
+};
 use smarod_hal_arduino::message::{Request, Response};
 
 proptest! {

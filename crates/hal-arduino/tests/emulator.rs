@@ -4,6 +4,7 @@
 //! The tests build the firmware and the harness with `make -C firmware` themselves. Without
 //! the AVR toolchain or simavr they FAIL with the command that installs them
 //! (`scripts/install-firmware-deps`); they never pass silently.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
@@ -44,11 +45,15 @@ fn build_firmware() -> (PathBuf, PathBuf) {
                 ));
             }
         }
-        let simavr = Command::new("pkg-config").args(["--exists", "simavr"]).status();
+        let simavr = Command::new("pkg-config")
+            .args(["--exists", "simavr"])
+            .status();
         if !simavr.map(|s| s.success()).unwrap_or(false) {
-            return Err("pkg-config finds no simavr: apt-get install simavr libsimavr-dev \
+            return Err(
+                "pkg-config finds no simavr: apt-get install simavr libsimavr-dev \
                         libelf-dev (or run scripts/install-firmware-deps)"
-                .into());
+                    .into(),
+            );
         }
         let fw = repo_root().join("firmware");
         let out = Command::new("make")
@@ -93,9 +98,16 @@ impl Emulator {
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
         stdout.read_line(&mut line).unwrap();
-        let pty = line.strip_prefix("pty ").unwrap_or_else(|| panic!("harness said {line:?}"));
+        let pty = line
+            .strip_prefix("pty ")
+            .unwrap_or_else(|| panic!("harness said {line:?}"));
         let pty = pty.trim().to_string();
-        let mut emu = Self { child, stdin, stdout, pty };
+        let mut emu = Self {
+            child,
+            stdin,
+            stdout,
+            pty,
+        };
         for ch in 0..3 {
             emu.cmd(&format!("hx {ch} 0"));
         }
@@ -119,7 +131,11 @@ impl Emulator {
     /// Duty measured on the three spring pins and the pump pin since the last call.
     fn pwm(&mut self) -> ([f64; 3], f64) {
         let line = self.cmd("pwm");
-        let v: Vec<f64> = line.split_whitespace().skip(1).map(|s| s.parse().unwrap()).collect();
+        let v: Vec<f64> = line
+            .split_whitespace()
+            .skip(1)
+            .map(|s| s.parse().unwrap())
+            .collect();
         ([v[0], v[1], v[2]], v[3])
     }
 
@@ -200,7 +216,10 @@ fn telemetry_arrives_at_50_hz_with_the_emulated_counts() {
     let frames = robot.counters().telemetry - 1;
     let span_s = f64::from(last.timestamp_us.wrapping_sub(first.timestamp_us)) * 1e-6;
     let rate_hz = frames as f64 / span_s;
-    assert!((rate_hz - 50.0).abs() < 0.5, "telemetry at {rate_hz:.2} Hz (firmware clock)");
+    assert!(
+        (rate_hz - 50.0).abs() < 0.5,
+        "telemetry at {rate_hz:.2} Hz (firmware clock)"
+    );
     assert_eq!(robot.counters().telemetry_lost, 0);
     assert_eq!(last.raw_counts, [120_000, -3_000, 8_388_000]);
     // Default calibration: offset 0, 1 uN per count.
@@ -266,7 +285,11 @@ fn tare_zeroes_the_current_reading() {
     robot.tare().unwrap();
     let m = robot.read().unwrap();
     hold(&mut robot, Duration::from_millis(60));
-    assert_eq!(robot.read().unwrap().tensions_n, [0.0; 3], "first read {m:?}");
+    assert_eq!(
+        robot.read().unwrap().tensions_n,
+        [0.0; 3],
+        "first read {m:?}"
+    );
     emu.set_counts([51_000, 60_000, -69_500]);
     hold(&mut robot, Duration::from_millis(150));
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
@@ -283,22 +306,41 @@ fn calibration_survives_a_reset() {
     emu.set_counts([10_000, 20_000, 30_000]);
     let mut robot = emu.robot(test_config());
     let cals = [
-        Calibration { offset_counts: 1_000, scale_un_per_count: 2.5 },
-        Calibration { offset_counts: -2_000, scale_un_per_count: 0.5 },
-        Calibration { offset_counts: 30_000, scale_un_per_count: 7.25 },
+        Calibration {
+            offset_counts: 1_000,
+            scale_un_per_count: 2.5,
+        },
+        Calibration {
+            offset_counts: -2_000,
+            scale_un_per_count: 0.5,
+        },
+        Calibration {
+            offset_counts: 30_000,
+            scale_un_per_count: 7.25,
+        },
     ];
     for (ch, c) in cals.iter().enumerate() {
         robot.set_calibration(ch as u8, *c).unwrap();
     }
     // Through the firmware's own reboot (hardware watchdog reset) ...
     let h = robot.reboot().unwrap();
-    assert_eq!(h.reset_cause & 0x08, 0x08, "reset cause {:#x} is not the watchdog", h.reset_cause);
+    assert_eq!(
+        h.reset_cause & 0x08,
+        0x08,
+        "reset cause {:#x} is not the watchdog",
+        h.reset_cause
+    );
     assert_eq!(h.calibration_stored, 0b111);
     // ... and through the reset pin.
     assert_eq!(emu.cmd("reset"), "ok");
     std::thread::sleep(Duration::from_millis(300));
     let h = robot.hello().unwrap();
-    assert_eq!(h.reset_cause & 0x02, 0x02, "reset cause {:#x} is not external", h.reset_cause);
+    assert_eq!(
+        h.reset_cause & 0x02,
+        0x02,
+        "reset cause {:#x} is not external",
+        h.reset_cause
+    );
     for (ch, c) in cals.iter().enumerate() {
         let r = robot.calibration(ch as u8).unwrap();
         assert_eq!(r.calibration, *c);
@@ -343,7 +385,10 @@ fn watchdog_cuts_pwm_after_silence() {
     let after_ms = f64::from(tripped_at.wrapping_sub(t_last_cmd)) * 1e-3;
     // The last command was sent before `t` was stamped, so the trip comes <= 250 ms + one
     // telemetry period after it.
-    assert!(after_ms <= 250.0 + 20.0 + 1.0, "tripped {after_ms:.1} ms after the last frame");
+    assert!(
+        after_ms <= 250.0 + 20.0 + 1.0,
+        "tripped {after_ms:.1} ms after the last frame"
+    );
     emu.pwm();
     std::thread::sleep(Duration::from_millis(200));
     let (off, pump) = emu.pwm();
@@ -361,14 +406,21 @@ fn heat_limit_switches_a_spring_off() {
     let _g = serial();
     let emu = Emulator::start();
     let mut cfg = test_config();
-    cfg.firmware = Some(FirmwareConfig { max_heat_ms: 300, ..FirmwareConfig::default() });
+    cfg.firmware = Some(FirmwareConfig {
+        max_heat_ms: 300,
+        ..FirmwareConfig::default()
+    });
     let mut robot = emu.robot(cfg);
     robot.set_duties([0.8, 0.3, 0.0]).unwrap();
     hold(&mut robot, Duration::from_millis(600));
     let m = robot.read().unwrap();
     assert!(m.status.contains(StatusFlags::HEAT_LIMIT));
     let t = robot.latest_telemetry().unwrap();
-    assert_eq!(t.duty, [0, 3000, 0], "spring 1 above the 50 % threshold is off, 2 is not");
+    assert_eq!(
+        t.duty,
+        [0, 3000, 0],
+        "spring 1 above the 50 % threshold is off, 2 is not"
+    );
     assert_eq!(t.channel_faults & 0x70, 0x10);
     // Commanding a duty below the threshold re-arms the spring.
     robot.set_duties([0.2, 0.3, 0.0]).unwrap();
@@ -383,12 +435,21 @@ fn stalled_load_cell_is_a_sensor_fault() {
     let mut emu = Emulator::start();
     let mut robot = emu.robot(test_config());
     hold(&mut robot, Duration::from_millis(100));
-    assert!(!robot.read().unwrap().status.contains(StatusFlags::SENSOR_FAULT));
+    assert!(
+        !robot
+            .read()
+            .unwrap()
+            .status
+            .contains(StatusFlags::SENSOR_FAULT)
+    );
     assert_eq!(emu.cmd("hxstall 1 1"), "ok");
     hold(&mut robot, Duration::from_millis(400));
     let m = robot.read().unwrap();
     assert!(m.status.contains(StatusFlags::SENSOR_FAULT));
-    assert_eq!(robot.latest_telemetry().unwrap().channel_faults & 0x07, 0b010);
+    assert_eq!(
+        robot.latest_telemetry().unwrap().channel_faults & 0x07,
+        0b010
+    );
     // A tare of the stalled cell is refused with a sensor fault.
     let e = robot.tare().unwrap_err();
     assert_eq!(e.kind(), ErrorKind::SensorFault);
@@ -475,11 +536,25 @@ fn garbage_on_the_line_is_counted_and_survived() {
     assert!(after.rx_crc - before.rx_crc >= 30, "{after:?}");
     assert!(after.rx_oversize - before.rx_oversize >= 10, "{after:?}");
     assert!(after.rx_rejected > before.rx_rejected, "{after:?}");
-    assert_eq!(after.rx_overflow, 0, "the receive buffer overflowed: {after:?}");
+    assert_eq!(
+        after.rx_overflow, 0,
+        "the receive buffer overflowed: {after:?}"
+    );
     // The host saw the NACKs and resynchronised: a request right after the garbage works.
     assert!(robot.counters().nacks > 0);
-    let e = robot.request(Request::SetDuties([20_000, 0, 0])).unwrap_err();
-    assert!(matches!(e, ArduinoError::Nack { code: NackCode::OutOfRange, .. }), "{e}");
+    let e = robot
+        .request(Request::SetDuties([20_000, 0, 0]))
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ArduinoError::Nack {
+                code: NackCode::OutOfRange,
+                ..
+            }
+        ),
+        "{e}"
+    );
     robot.set_duties([0.1, 0.1, 0.1]).unwrap();
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
     assert_eq!(t.duty, [1000; 3]);

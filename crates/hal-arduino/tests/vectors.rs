@@ -1,22 +1,29 @@
 //! The shared byte-exact vectors (docs/protocol-vectors.json), also read by the firmware's
 //! host tests: both sides must encode and decode every frame identically.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use serde_json::Value;
 use smarod_hal_arduino::cobs;
 use smarod_hal_arduino::frame::{self, Event, FrameAccumulator, MAX_PAYLOAD, MAX_WIRE};
 use smarod_hal_arduino::message::{
-    Calibration, CalibrationReply, FirmwareConfig, HelloReply, NackCode, Request, Response,
-    Stats, Telemetry,
+    Calibration, CalibrationReply, FirmwareConfig, HelloReply, NackCode, Request, Response, Stats,
+    Telemetry,
 };
 
 fn vectors() -> Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/protocol-vectors.json");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/protocol-vectors.json"
+    );
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 fn hex(v: &Value) -> Vec<u8> {
     let s = v.as_str().unwrap();
-    (0..s.len()).step_by(2).map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap()).collect()
+    (0..s.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&s[i..i + 2], 16).unwrap())
+        .collect()
 }
 
 fn u(m: &Value, k: &str) -> u64 {
@@ -35,7 +42,9 @@ fn request_from(name: &str, m: &Value) -> Request {
         "hello" => Request::Hello,
         "set_duties" => Request::SetDuties(arr::<3>(m, "duty").map(|d| d as u16)),
         "heartbeat" => Request::Heartbeat,
-        "tare" => Request::Tare { mask: u(m, "mask") as u8 },
+        "tare" => Request::Tare {
+            mask: u(m, "mask") as u8,
+        },
         "set_calibration" => Request::SetCalibration {
             channel: u(m, "channel") as u8,
             calibration: Calibration {
@@ -43,7 +52,9 @@ fn request_from(name: &str, m: &Value) -> Request {
                 scale_un_per_count: m["scale_un_per_count"].as_f64().unwrap() as f32,
             },
         },
-        "get_calibration" => Request::GetCalibration { channel: u(m, "channel") as u8 },
+        "get_calibration" => Request::GetCalibration {
+            channel: u(m, "channel") as u8,
+        },
         "set_pump" => Request::SetPump(u(m, "on") == 1),
         "set_config" => Request::SetConfig(FirmwareConfig {
             watchdog_ms: u(m, "watchdog_ms") as u16,
@@ -87,7 +98,9 @@ fn response_from(name: &str, m: &Value) -> Response {
             tx_dropped: u(m, "tx_dropped") as u32,
             rx_overflow: u(m, "rx_overflow") as u32,
         }),
-        "ack" => Response::Ack { ref_type: u(m, "ref_type") as u8 },
+        "ack" => Response::Ack {
+            ref_type: u(m, "ref_type") as u8,
+        },
         "nack" => Response::Nack {
             ref_type: u(m, "ref_type") as u8,
             code: NackCode::from_u8(u(m, "code") as u8),
@@ -151,7 +164,11 @@ fn every_frame_vector_encodes_and_decodes_byte_exact() {
         let mut w = [0u8; MAX_WIRE];
         let n = frame::encode(&payload, &mut w).unwrap();
         assert_eq!(&w[..n], &wire[..], "{name}: encoded frame");
-        assert_eq!(decode_all(&wire), vec![Ok(payload.clone())], "{name}: decoded frame");
+        assert_eq!(
+            decode_all(&wire),
+            vec![Ok(payload.clone())],
+            "{name}: decoded frame"
+        );
         // Message layer both ways.
         let seq = u(f, "seq") as u8;
         let mut p = [0u8; MAX_PAYLOAD];
@@ -203,7 +220,11 @@ fn every_malformed_vector_gives_the_listed_error_and_answer() {
             }
         }
         if let Some(then) = m.get("then_payload") {
-            assert_eq!(frames.get(1), Some(&Ok(hex(then))), "{name}: no resynchronisation");
+            assert_eq!(
+                frames.get(1),
+                Some(&Ok(hex(then))),
+                "{name}: no resynchronisation"
+            );
         }
         // The firmware's answer: NACK frames whose codes are the ones listed.
         if !m["response"].is_null() {

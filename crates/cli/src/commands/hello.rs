@@ -20,8 +20,17 @@ pub struct Args {
 }
 
 fn reset_causes(mcusr: u8) -> Vec<&'static str> {
-    let names = [(1, "power-on"), (2, "external"), (4, "brown-out"), (8, "watchdog")];
-    names.iter().filter(|(bit, _)| mcusr & bit != 0).map(|(_, n)| *n).collect()
+    let names = [
+        (1, "power-on"),
+        (2, "external"),
+        (4, "brown-out"),
+        (8, "watchdog"),
+    ];
+    names
+        .iter()
+        .filter(|(bit, _)| mcusr & bit != 0)
+        .map(|(_, n)| *n)
+        .collect()
 }
 
 /// Runs `smarod hello`.
@@ -39,7 +48,9 @@ pub fn run(args: Args) -> CliResult {
     let mut robot =
         ArduinoRobot::open(&args.port, config).map_err(|e| CliError::Runtime(e.to_string()))?;
     let h = robot.identity();
-    let stats = robot.firmware_stats().map_err(|e| CliError::Runtime(e.to_string()))?;
+    let stats = robot
+        .firmware_stats()
+        .map_err(|e| CliError::Runtime(e.to_string()))?;
     let [major, minor, patch] = h.firmware_version;
     let version = format!("{major}.{minor}.{patch}");
     let stored = [0u8, 1, 2].map(|i| h.calibration_stored & (1 << i) != 0);
@@ -65,11 +76,18 @@ pub fn run(args: Args) -> CliResult {
     println!("telemetry           {} Hz", h.telemetry_hz);
     println!("command watchdog    {} ms", h.watchdog_ms);
     println!("duty cap            {:.2} %", f64::from(h.duty_cap) / 100.0);
-    println!("reset cause         {}", reset_causes(h.reset_cause).join(", "));
+    println!(
+        "reset cause         {}",
+        reset_causes(h.reset_cause).join(", ")
+    );
     println!(
         "calibration stored  {}",
         stored.map(|s| if s { "yes" } else { "no" }).join(" ")
     );
-    println!("rx frames / errors  {} / {}", stats.rx_frames, stats.rx_errors());
+    println!(
+        "rx frames / errors  {} / {}",
+        stats.rx_frames,
+        stats.rx_errors()
+    );
     Ok(())
 }
