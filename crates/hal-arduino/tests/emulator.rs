@@ -177,10 +177,24 @@ fn test_config() -> ArduinoConfig {
     }
 }
 
-/// Keeps the watchdog fed for `d` of wall time.
+/// Keeps the watchdog fed (heartbeats) until `d` has passed on the firmware's clock, which
+/// lags the wall clock when simavr cannot keep up on a loaded machine.
 fn hold(robot: &mut ArduinoRobot, d: Duration) {
-    let t = robot.now_s() + d.as_secs_f64();
-    robot.wait_until(t).unwrap();
+    let start = robot
+        .next_telemetry(Duration::from_secs(2))
+        .unwrap()
+        .timestamp_us;
+    loop {
+        let t = robot.now_s() + 0.02;
+        robot.wait_until(t).unwrap();
+        let now = robot
+            .next_telemetry(Duration::from_secs(2))
+            .unwrap()
+            .timestamp_us;
+        if u128::from(now.wrapping_sub(start)) >= d.as_micros() {
+            return;
+        }
+    }
 }
 
 #[test]
@@ -216,6 +230,7 @@ fn telemetry_arrives_at_50_hz_with_the_emulated_counts() {
     let frames = robot.counters().telemetry - 1;
     let span_s = f64::from(last.timestamp_us.wrapping_sub(first.timestamp_us)) * 1e-6;
     let rate_hz = frames as f64 / span_s;
+    eprintln!("measured: telemetry {rate_hz:.3} Hz over {frames} frames");
     assert!(
         (rate_hz - 50.0).abs() < 0.5,
         "telemetry at {rate_hz:.2} Hz (firmware clock)"
@@ -238,6 +253,7 @@ fn measured_pwm_duty_matches_the_command_within_one_percent() {
         emu.pwm();
         hold(&mut robot, Duration::from_millis(300));
         let (measured, _) = emu.pwm();
+        eprintln!("measured: duty {duties:?} -> {measured:?}");
         for i in 0..3 {
             assert!(
                 (measured[i] - duties[i]).abs() <= 0.01,
@@ -383,6 +399,7 @@ fn watchdog_cuts_pwm_after_silence() {
     }
     let tripped_at = tripped_at.expect("the watchdog never tripped");
     let after_ms = f64::from(tripped_at.wrapping_sub(t_last_cmd)) * 1e-3;
+    eprintln!("measured: watchdog flag {after_ms:.1} ms after the last pre-silence telemetry");
     // The last command was sent before `t` was stamped, so the trip comes <= 250 ms + one
     // telemetry period after it.
     assert!(
@@ -529,6 +546,10 @@ fn garbage_on_the_line_is_counted_and_survived() {
     assert_eq!(h.protocol_version, 1);
     let after = robot.firmware_stats().unwrap();
     let counted = after.rx_errors() - before.rx_errors();
+    eprintln!(
+        "measured: {expected_bad} malformed frames + 2000 random bytes -> {counted} counted: {after:?}; host {:?}",
+        robot.counters()
+    );
     assert!(
         counted >= expected_bad,
         "firmware counted {counted} bad frames, {expected_bad} were sent (+ random bytes): {after:?}"
