@@ -58,3 +58,26 @@ flash: $(BUILD)/smarod.hex
 
 clean:
 	rm -rf $(BUILD)
+
+# Compiles the sketch the way the Arduino IDE does (Arduino AVR core from Debian's
+# arduino-core-avr; the .ino gets `#include <Arduino.h>` prepended): proves the sketch builds
+# with the core's main(), Timer0 and micros().
+ARDUINO_CORE ?= /usr/share/arduino/hardware/arduino/avr
+ARDUINO_FLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DARDUINO=10807 -DARDUINO_AVR_UNO -DARDUINO_ARCH_AVR \
+                 -Os -ffunction-sections -fdata-sections -flto \
+                 -I$(ARDUINO_CORE)/cores/arduino -I$(ARDUINO_CORE)/variants/standard
+.PHONY: arduino-sketch
+arduino-sketch:
+	@test -d $(ARDUINO_CORE)/cores/arduino || { echo "no Arduino AVR core at $(ARDUINO_CORE) (apt-get install arduino-core-avr)"; exit 1; }
+	@rm -rf $(BUILD)/sketch && mkdir -p $(BUILD)/sketch
+	@printf '#include <Arduino.h>\n#line 1 "smarod.ino"\n' > $(BUILD)/sketch/smarod.ino.cpp
+	@cat smarod/smarod.ino >> $(BUILD)/sketch/smarod.ino.cpp
+	@cd $(BUILD)/sketch && for f in $(ARDUINO_CORE)/cores/arduino/*.c; do avr-gcc $(ARDUINO_FLAGS) -std=gnu11 -c $$f -o core_$$(basename $$f).o 2>/dev/null || echo "  (core file $$(basename $$f) skipped)"; done
+	@# Core files this avr-gcc cannot build (WString needs a newer libc) are left out: the
+	@# sketch does not use them, and the link below fails if anything needed is missing.
+	@cd $(BUILD)/sketch && for f in $(ARDUINO_CORE)/cores/arduino/*.cpp; do avr-g++ $(ARDUINO_FLAGS) -std=gnu++11 -fno-exceptions -c $$f -o core_$$(basename $$f).o 2>/dev/null || echo "  (core file $$(basename $$f) skipped)"; done
+	@cd $(BUILD)/sketch && avr-gcc-ar rcs core.a core_*.o
+	avr-g++ $(ARDUINO_FLAGS) -std=gnu++11 -fno-exceptions -fno-rtti -Wall -Wextra -I$(CURDIR)/smarod \
+	  -Wl,--gc-sections -o $(BUILD)/sketch/smarod.elf $(BUILD)/sketch/smarod.ino.cpp \
+	  $(addprefix $(CURDIR)/,$(CORE_SRC) $(SRC_DIR)/board_avr.cpp) $(BUILD)/sketch/core.a
+	$(AVR_SIZE) $(BUILD)/sketch/smarod.elf
