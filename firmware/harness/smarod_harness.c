@@ -16,6 +16,8 @@
  *   reset            external reset of the MCU ("ok")
  *   time             "time US" of simulated time
  *   stats            "stats RX_BYTES TX_BYTES RESETS"
+ *   hangup           closes the pseudo-terminal (the host sees the port go away) and opens
+ *                    a new one: "pty NEWPATH"
  *   quit             stops
  * Usage: smarod-harness FIRMWARE.elf
  */
@@ -200,6 +202,19 @@ static void do_reset(void) {
     hx_reset_all();
 }
 
+static int open_pty(char *name) {
+    if (openpty(&pty_master, &pty_slave, name, NULL, NULL) != 0) {
+        perror("openpty");
+        return -1;
+    }
+    struct termios t;
+    tcgetattr(pty_slave, &t);
+    cfmakeraw(&t);
+    tcsetattr(pty_slave, TCSANOW, &t);
+    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
+    return 0;
+}
+
 static int handle_command(char *line) {
     int ch;
     long v;
@@ -224,6 +239,16 @@ static int handle_command(char *line) {
         fprintf(ctl, "time %llu\n", (unsigned long long)(avr->cycle / (FREQ_HZ / 1000000UL)));
     } else if (strncmp(line, "stats", 5) == 0) {
         fprintf(ctl, "stats %lu %lu %lu\n", rx_bytes, tx_bytes, resets);
+    } else if (strncmp(line, "hangup", 6) == 0) {
+        char name[256];
+        close(pty_master);
+        close(pty_slave);
+        in_len = 0;
+        out_len = 0;
+        if (open_pty(name) != 0) {
+            return 1;
+        }
+        fprintf(ctl, "pty %s\n", name);
     } else if (strncmp(line, "quit", 4) == 0) {
         return 1;
     } else {
@@ -316,15 +341,9 @@ int main(int argc, char **argv) {
 
     /* The pty: raw, kept open on our side too so a host can close and reopen it. */
     char name[256];
-    if (openpty(&pty_master, &pty_slave, name, NULL, NULL) != 0) {
-        perror("openpty");
+    if (open_pty(name) != 0) {
         return 1;
     }
-    struct termios t;
-    tcgetattr(pty_slave, &t);
-    cfmakeraw(&t);
-    tcsetattr(pty_slave, TCSANOW, &t);
-    fcntl(pty_master, F_SETFL, fcntl(pty_master, F_GETFL) | O_NONBLOCK);
     fcntl(STDIN_FILENO, F_SETFL, fcntl(STDIN_FILENO, F_GETFL) | O_NONBLOCK);
 
     avr_irq_t *uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);

@@ -86,3 +86,39 @@ impl HardwareError for ArduinoError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_map_to_the_kinds_the_control_loop_acts_on() {
+        let timeout = ArduinoError::Timeout {
+            what: "answer",
+            timeout_ms: 300,
+        };
+        assert_eq!(timeout.kind(), ErrorKind::Timeout);
+        let io = ArduinoError::Io {
+            path: "/dev/ttyACM0".into(),
+            source: std::io::Error::new(std::io::ErrorKind::BrokenPipe, "gone"),
+        };
+        assert_eq!(io.kind(), ErrorKind::LinkLost);
+        let range = ArduinoError::OutOfRange {
+            what: "duty",
+            value: 1.5,
+            limit: "[0, 1]",
+        };
+        assert_eq!(range.kind(), ErrorKind::OutOfRange);
+        assert_eq!(range.to_string(), "duty = 1.5 is outside [0, 1]");
+        let nack = ArduinoError::Nack {
+            msg_type: 4,
+            code: NackCode::SensorFault,
+        };
+        assert_eq!(nack.kind(), ErrorKind::SensorFault);
+        let busy = ArduinoError::Nack {
+            msg_type: 5,
+            code: NackCode::Busy,
+        };
+        assert_eq!(busy.kind(), ErrorKind::Other);
+    }
+}

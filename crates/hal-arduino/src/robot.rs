@@ -28,6 +28,9 @@ pub struct ArduinoConfig {
     pub heartbeat_interval: Duration,
     /// Reopen the port once per call after it went away.
     pub reconnect: bool,
+    /// How long [`ArduinoRobot::open`] keeps saying hello: opening the port resets an Uno
+    /// (DTR), and its bootloader takes about a second before the firmware answers.
+    pub boot_timeout: Duration,
     /// Safety limits sent to the firmware at open (its defaults when `None`).
     pub firmware: Option<FirmwareConfig>,
 }
@@ -40,6 +43,7 @@ impl Default for ArduinoConfig {
             telemetry_timeout: Duration::from_millis(300),
             heartbeat_interval: Duration::from_millis(80),
             reconnect: true,
+            boot_timeout: Duration::from_secs(3),
             firmware: None,
         }
     }
@@ -153,7 +157,19 @@ impl ArduinoRobot {
         };
         // A delimiter first: whatever half frame the line held is closed off.
         robot.write_raw(&[0])?;
-        robot.hello()?;
+        let boot_deadline = Instant::now() + robot.config.boot_timeout;
+        loop {
+            match robot.hello() {
+                Ok(_) => break,
+                Err(e @ ArduinoError::Timeout { .. }) => {
+                    if Instant::now() >= boot_deadline {
+                        return Err(e);
+                    }
+                    robot.write_raw(&[0])?;
+                }
+                Err(e) => return Err(e),
+            }
+        }
         if let Some(cfg) = robot.config.firmware {
             robot.set_config(cfg)?;
         }

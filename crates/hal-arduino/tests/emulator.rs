@@ -593,3 +593,36 @@ fn reopening_the_port_after_it_closed_works() {
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
     assert_eq!(t.duty[0], 2000);
 }
+
+#[test]
+fn robot_reconnects_after_the_port_goes_away() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    // A stable name for a changing device, as udev's /dev/serial/by-id links are.
+    let link = std::env::temp_dir().join(format!("smarod-emulator-{}", std::process::id()));
+    let _ = std::fs::remove_file(&link);
+    std::os::unix::fs::symlink(&emu.pty, &link).unwrap();
+    let mut robot = ArduinoRobot::open(link.to_str().unwrap(), test_config()).unwrap();
+    robot.set_duties([0.1, 0.0, 0.0]).unwrap();
+    // The device goes away and comes back under a new pty.
+    let line = emu.cmd("hangup");
+    let new_pty = line.strip_prefix("pty ").unwrap().to_string();
+    let mut saw_link_lost = false;
+    for _ in 0..20 {
+        match robot.read() {
+            Err(e) if e.kind() == ErrorKind::LinkLost => {
+                saw_link_lost = true;
+                break;
+            }
+            _ => std::thread::sleep(Duration::from_millis(20)),
+        }
+    }
+    assert!(saw_link_lost, "the host never noticed the port going away");
+    std::fs::remove_file(&link).unwrap();
+    std::os::unix::fs::symlink(&new_pty, &link).unwrap();
+    robot.set_duties([0.3, 0.0, 0.0]).unwrap();
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_eq!(t.duty[0], 3000);
+    assert_eq!(robot.counters().reconnects, 1);
+    let _ = std::fs::remove_file(&link);
+}
