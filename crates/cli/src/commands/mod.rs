@@ -6,8 +6,10 @@ use crate::error::CliResult;
 
 pub mod common;
 pub mod fk;
+pub mod hello;
 pub mod ik;
 pub mod plot;
+pub mod ports;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -16,6 +18,10 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Lists the serial ports of this machine.
+    Ports(ports::Args),
+    /// Prints the identity of the Arduino firmware on a serial port.
+    Hello(hello::Args),
     /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
     Plot(plot::Args),
 }
@@ -25,6 +31,8 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::Ports(a) => ports::run(a),
+        Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),
     }
 }
