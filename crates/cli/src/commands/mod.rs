@@ -6,9 +6,12 @@ use crate::error::CliResult;
 
 pub mod common;
 pub mod fk;
+pub mod hello;
 pub mod ik;
 pub mod plant_config;
 pub mod plant_step;
+pub mod plot;
+pub mod ports;
 pub mod tension_track;
 
 /// Every `smarod` subcommand.
@@ -24,6 +27,12 @@ pub enum Command {
     PlantStep(plant_step::Args),
     /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
     TensionTrack(tension_track::Args),
+    /// Lists the serial ports of this machine.
+    Ports(ports::Args),
+    /// Prints the identity of the Arduino firmware on a serial port.
+    Hello(hello::Args),
+    /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
+    Plot(plot::Args),
 }
 
 /// Runs one subcommand.
@@ -34,5 +43,8 @@ pub fn run(command: Command) -> CliResult {
         Command::PlantConfig(a) => plant_config::run(a),
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),
+        Command::Ports(a) => ports::run(a),
+        Command::Hello(a) => hello::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
