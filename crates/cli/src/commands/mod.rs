@@ -13,6 +13,7 @@ pub mod plant_step;
 pub mod plot;
 pub mod ports;
 pub mod tension_track;
+pub mod track;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -27,6 +28,8 @@ pub enum Command {
     PlantStep(plant_step::Args),
     /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
     TensionTrack(tension_track::Args),
+    /// Track a drawing with the tip (the paper's heart, letters, circle, square, or a CSV).
+    Track(track::Args),
     /// Lists the serial ports of this machine.
     Ports(ports::Args),
     /// Prints the identity of the Arduino firmware on a serial port.
@@ -43,6 +46,7 @@ pub fn run(command: Command) -> CliResult {
         Command::PlantConfig(a) => plant_config::run(a),
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),
+        Command::Track(a) => track::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),

@@ -1,0 +1,295 @@
+//! `smarod track`: the whole loop — trajectory → IK → tension controllers → duties, FK
+//! shape sensing every cycle — on the simulated plant (default) or the robot (`--port`).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::common::{ModelArgs, print_json};
+use super::plant_step::{PlantArgs, plant_error};
+use super::tension_track::ControllerArg;
+use crate::error::{CliError, CliResult};
+use serde_json::json;
+use smarod_controller::Hardware;
+use smarod_controller::log::{LogOptions, RunLog};
+use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
+use smarod_controller::track::{
+    Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
+};
+use smarod_controller::trajectory::{Drawing, ProjectionOptions, Timing, project};
+
+/// `--correction`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CorrectionArg {
+    /// No outer position loop: tensions from the IK alone.
+    Off,
+    /// Outer loop on the tip estimated from the measured tensions (shape sensing).
+    Estimated,
+    /// Outer loop on an external tracker's tip (the simulator has one).
+    Tracked,
+}
+
+/// `--model-learning`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LearnArg {
+    /// The model stays as given.
+    Off,
+    /// Fit stiffness and tip mass to the tracked tip every cycle.
+    Tracked,
+}
+
+/// Track a drawing with the tip and report the error in % of the robot length.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in drawing (heart, w, h, u, t, whut, circle, square) or a CSV file of
+    /// x_mm,y_mm[,t_s].
+    #[arg(long)]
+    pub trajectory: String,
+    /// The controller's model of the robot (`--load-g` is also put on the simulated plant).
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Tension controller per spring.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
+    pub controller: ControllerArg,
+    /// Largest tip speed along the drawing, mm/s.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub max_speed_mm_s: f64,
+    /// Tension added to all three tendons, N: holds every spring above its cold rest tension
+    /// so that the slack side can still let go by cooling.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub pretension_n: f64,
+    /// Outer position correction.
+    #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
+    pub correction: CorrectionArg,
+    /// Learn the model's stiffness and tip mass online from the tracked tip, when the
+    /// hardware has a tracker (the simulator does).
+    #[arg(long, value_enum, default_value_t = LearnArg::Off)]
+    pub model_learning: LearnArg,
+    /// Integral gain of the outer correction, 1/s.
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    pub correction_gain_per_s: f64,
+    /// Run log (MCAP). Default: track-NAME.mcap in the current folder.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Do not write a run log.
+    #[arg(long, conflicts_with = "log")]
+    pub no_log: bool,
+    /// Run on the robot at this serial port instead of the simulator.
+    #[arg(long, value_name = "PATH")]
+    pub port: Option<String>,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `smarod track`.
+pub fn run(args: Args) -> CliResult {
+    let model = &args.model;
+    let load_kg = model.load_kg()?;
+    let robot = model.robot()?;
+    let gravity = model.gravity()?;
+    if !(args.max_speed_mm_s.is_finite() && args.max_speed_mm_s > 0.0) {
+        return Err(CliError::BadInput(format!(
+            "--max-speed-mm-s {} is out of range: must be > 0 mm/s",
+            args.max_speed_mm_s
+        )));
+    }
+    let drawing = Drawing::from_name_or_file(&args.trajectory)
+        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    let timing = Timing {
+        max_speed_m_per_s: args.max_speed_mm_s * 1e-3,
+        ..Timing::default()
+    };
+    let trajectory = drawing
+        .timed(&timing)
+        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    let projected = project(
+        &trajectory,
+        &robot,
+        &ProjectionOptions {
+            load_kg,
+            gravity,
+            pretension_n: args.pretension_n,
+        },
+    )
+    .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+
+    let config = TrackConfig {
+        load_kg,
+        gravity: gravity.unit(),
+        pretension_n: args.pretension_n,
+        model_learning: (args.model_learning == LearnArg::Tracked)
+            .then(smarod_controller::track::ModelLearning::default),
+        correction: match args.correction {
+            CorrectionArg::Off => None,
+            CorrectionArg::Estimated => Some(Correction {
+                source: CorrectionSource::Estimated,
+                gain_per_s: args.correction_gain_per_s,
+                ..default_correction()
+            }),
+            CorrectionArg::Tracked => Some(Correction {
+                source: CorrectionSource::Tracked,
+                gain_per_s: args.correction_gain_per_s,
+                ..default_correction()
+            }),
+        },
+        ..TrackConfig::default()
+    };
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second handler cannot be installed (tests run commands in one process only
+        // through the binary), so a failure here only loses Ctrl-C, not the run.
+        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
+            eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
+        }
+    }
+
+    let log_path = if args.no_log {
+        None
+    } else {
+        Some(
+            args.log
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("track-{}.mcap", trajectory.name))),
+        )
+    };
+    let run_config = json!({
+        "command": "track",
+        "trajectory": args.trajectory,
+        "points": trajectory.drawing_points(),
+        "load_g": args.model.load_g,
+        "mu": args.model.mu,
+        "controller": format!("{:?}", args.controller).to_lowercase(),
+        "max_speed_mm_s": args.max_speed_mm_s,
+        "correction": format!("{:?}", args.correction).to_lowercase(),
+        "seed": args.plant.seed,
+        "plant_config": args.plant.plant_config.as_ref().map(|p| p.display().to_string()),
+        "port": args.port,
+        "track": config,
+    });
+
+    let report = match &args.port {
+        Some(port) => {
+            let mut robot_hw = smarod_hal_arduino::ArduinoRobot::open(
+                port,
+                smarod_hal_arduino::ArduinoConfig::default(),
+            )
+            .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
+            run_loop(
+                &args,
+                &robot,
+                &projected,
+                config,
+                &mut robot_hw,
+                log_path,
+                &run_config,
+                stop,
+            )?
+        }
+        None => {
+            let mut plant = args.plant.plant()?;
+            plant.set_load_kg(load_kg).map_err(plant_error)?;
+            run_loop(
+                &args,
+                &robot,
+                &projected,
+                config,
+                &mut plant,
+                log_path,
+                &run_config,
+                stop,
+            )?
+        }
+    };
+
+    if args.json {
+        return print_json(&report.summary_json());
+    }
+    print!("{}", report.table());
+    println!(
+        "{} points, {:.1} s of plant time, {} cycles, status {}",
+        report.points, report.plant_time_s, report.cycles, report.status
+    );
+    if let Some(p) = &report.log {
+        println!("log: {}", p.display());
+    }
+    Ok(())
+}
+
+fn default_correction() -> Correction {
+    Correction {
+        source: CorrectionSource::Estimated,
+        gain_per_s: 0.5,
+        max_m: 10e-3,
+    }
+}
+
+fn controllers(arg: ControllerArg) -> CliResult<[Box<dyn TensionController>; 3]> {
+    let one = || -> CliResult<Box<dyn TensionController>> {
+        Ok(match arg {
+            ControllerArg::Rbf => Box::new(
+                RbfSmc::new(RbfSmcConfig::default())
+                    .map_err(|e| CliError::Runtime(e.to_string()))?,
+            ),
+            ControllerArg::Pid => Box::new(
+                Pid::new(PidConfig::default()).map_err(|e| CliError::Runtime(e.to_string()))?,
+            ),
+        })
+    };
+    Ok([one()?, one()?, one()?])
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_loop<H: Hardware>(
+    args: &Args,
+    robot: &smarod_cosserat::Robot,
+    projected: &smarod_controller::trajectory::ProjectedTrajectory,
+    config: TrackConfig,
+    hardware: &mut H,
+    log_path: Option<PathBuf>,
+    run_config: &serde_json::Value,
+    stop: Arc<AtomicBool>,
+) -> CliResult<TrackReport> {
+    let mut tracker = Tracker::new(robot, projected, config)
+        .map_err(|e| CliError::BadInput(e.to_string()))?
+        .with_stop(stop);
+    if let Some(path) = &log_path {
+        let log = RunLog::create(path, run_config, LogOptions::default())
+            .map_err(|e| CliError::Runtime(format!("--log {}: {e}", path.display())))?;
+        tracker = tracker.with_log(log);
+    }
+    let bar = (!args.json).then(|| {
+        let bar = indicatif::ProgressBar::new(tracker.cycles());
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}%  plant {msg}  (wall {elapsed})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    });
+    if let Some(bar) = bar.clone() {
+        tracker = tracker.with_progress(move |p: &Progress| {
+            if p.cycle % 25 == 0 || p.cycle == p.cycles {
+                bar.set_position(p.cycle);
+                bar.set_message(format!(
+                    "{:.0}/{:.0} s  error {:.2} % (max {:.2} %)",
+                    p.plant_time_s, p.duration_s, p.error_pct, p.max_error_pct
+                ));
+            }
+        });
+    }
+    let mut ctl = controllers(args.controller)?;
+    let out = tracker.run(hardware, &mut ctl);
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    out.map_err(|e| match e {
+        TrackError::BadConfig { .. } => CliError::BadInput(e.to_string()),
+        other => CliError::Runtime(other.to_string()),
+    })
+}

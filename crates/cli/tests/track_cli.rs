@@ -1,0 +1,119 @@
+//! `smarod track` end to end on the simulated plant.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output};
+
+fn smarod(dir: &std::path::Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+#[test]
+fn track_json_has_the_documented_keys_and_leaves_a_log_that_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = smarod(
+        dir.path(),
+        &[
+            "track",
+            "--trajectory",
+            "circle",
+            "--max-speed-mm-s",
+            "4",
+            "--json",
+            "--log",
+            "run.mcap",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "max_error_pct",
+        "mean_error_pct",
+        "max_error_est_pct",
+        "mean_error_est_pct",
+        "points",
+        "plant_time_s",
+        "log",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["status"], "completed");
+    // The simulator has a tracker: the true-tip error is reported, and it is a real error
+    // (the plant is not the controller's model), yet bounded at this 4x speed.
+    let max_true = v["max_error_pct"].as_f64().unwrap();
+    assert!(max_true > 0.1 && max_true < 25.0, "{max_true}");
+    assert!(dir.path().join("run.mcap").exists());
+    let plot = smarod(dir.path(), &["plot", "run.mcap", "-o", "run.svg"]);
+    assert!(
+        plot.status.success(),
+        "{}",
+        String::from_utf8_lossy(&plot.stderr)
+    );
+    assert!(
+        std::fs::read_to_string(dir.path().join("run.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+}
+
+#[test]
+fn same_seed_gives_the_same_track_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = [
+        "track",
+        "--trajectory",
+        "t",
+        "--max-speed-mm-s",
+        "6",
+        "--json",
+        "--no-log",
+        "--seed",
+        "3",
+    ];
+    let a = smarod(dir.path(), &args);
+    let b = smarod(dir.path(), &args);
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn a_trajectory_with_an_unreachable_point_is_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("far.csv"),
+        "x_mm,y_mm\n0,0\n10,0\n150,0\n20,0\n",
+    )
+    .unwrap();
+    let out = smarod(
+        dir.path(),
+        &["track", "--trajectory", "far.csv", "--no-log"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("#2") && err.contains("150.00"), "{err}");
+    assert!(out.stdout.is_empty(), "nothing ran");
+}
+
+#[test]
+fn bad_track_options_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    for args in [
+        &["track", "--trajectory", "nosuch"][..],
+        &["track", "--trajectory", "heart", "--max-speed-mm-s", "-1"][..],
+        &["track", "--trajectory", "heart", "--load-g", "900"][..],
+    ] {
+        let out = smarod(dir.path(), args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr).trim().lines().count(),
+            1
+        );
+    }
+}
