@@ -128,141 +128,6 @@ pub struct Correction {
     pub max_m: f64,
 }
 
-/// Recursive least squares on the model's log bending stiffness and tip mass.
-///
-/// The residual is the tracked tip minus the forward kinematics of the measured tensions;
-/// its sensitivity to the two parameters comes from finite differences of warm-started FK.
-/// At the small bends of a drawing the two are nearly collinear; the prior keeps the fit
-/// near the nominal model along the direction the data does not see.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ModelLearning {
-    /// Prior standard deviation of ln(E/E_model).
-    pub stiffness_prior: f64,
-    /// Prior standard deviation of the tip mass, kg.
-    pub tip_mass_prior_kg: f64,
-    /// Tracker noise per axis, m.
-    pub tracker_noise_m: f64,
-    /// Forgetting time constant, s.
-    pub memory_s: f64,
-}
-
-impl Default for ModelLearning {
-    fn default() -> Self {
-        Self {
-            stiffness_prior: 0.1,
-            tip_mass_prior_kg: 0.005,
-            tracker_noise_m: 0.3e-3,
-            memory_s: 30.0,
-        }
-    }
-}
-
-/// The model learner's state.
-#[derive(Debug, Clone, Copy)]
-struct Learner {
-    config: ModelLearning,
-    nominal_e_pa: f64,
-    nominal_tip_kg: f64,
-    theta: [f64; 2],
-    p: [[f64; 2]; 2],
-}
-
-impl Learner {
-    fn new(config: ModelLearning, robot: &Robot) -> Self {
-        Self {
-            config,
-            nominal_e_pa: robot.rod.youngs_modulus_pa,
-            nominal_tip_kg: robot.tip_mass_offset_kg,
-            theta: [0.0, 0.0],
-            p: [
-                [config.stiffness_prior.powi(2), 0.0],
-                [0.0, config.tip_mass_prior_kg.powi(2)],
-            ],
-        }
-    }
-
-    fn apply(&self, robot: &mut Robot) {
-        robot.rod.youngs_modulus_pa = self.nominal_e_pa * self.theta[0].exp();
-        robot.tip_mass_offset_kg = (self.nominal_tip_kg + self.theta[1]).max(0.0);
-    }
-
-    /// One RLS step. `base` is the FK at the current model, `input`/`guess` to redo it with
-    /// perturbed parameters.
-    fn update(
-        &mut self,
-        robot: &mut Robot,
-        input: &FkInput,
-        guess: &Guess,
-        base_tip_m: [f64; 3],
-        tracked_tip_m: [f64; 3],
-        dt_s: f64,
-    ) {
-        const STEPS: [f64; 2] = [1e-3, 1e-4];
-        let mut jac = [[0.0; 2]; 3];
-        for k in 0..2 {
-            let mut trial = *self;
-            trial.theta[k] += STEPS[k];
-            let mut r = *robot;
-            trial.apply(&mut r);
-            let mut g = *guess;
-            let Ok(fk) = r.forward(input, &mut g) else {
-                return;
-            };
-            for a in 0..3 {
-                jac[a][k] = (fk.tip_position_m[a] - base_tip_m[a]) / STEPS[k];
-            }
-        }
-        let e: [f64; 3] = core::array::from_fn(|a| tracked_tip_m[a] - base_tip_m[a]);
-        // Information form: P⁻¹ += Jᵀ J / σ², θ += P Jᵀ e / σ², with forgetting toward the
-        // prior.
-        let s2 = self.config.tracker_noise_m.powi(2);
-        let forget = (-dt_s / self.config.memory_s).exp();
-        let Some(mut info) = inv2(self.p) else {
-            return;
-        };
-        let prior = [
-            1.0 / self.config.stiffness_prior.powi(2),
-            1.0 / self.config.tip_mass_prior_kg.powi(2),
-        ];
-        for i in 0..2 {
-            for j in 0..2 {
-                info[i][j] *= forget;
-                for a in 0..3 {
-                    info[i][j] += jac[a][i] * jac[a][j] / s2;
-                }
-            }
-            info[i][i] += (1.0 - forget) * prior[i];
-        }
-        let Some(p) = inv2(info) else {
-            return;
-        };
-        let mut g = [0.0; 2];
-        for i in 0..2 {
-            for a in 0..3 {
-                g[i] += jac[a][i] * e[a] / s2;
-            }
-        }
-        for i in 0..2 {
-            self.theta[i] += p[i][0] * g[0] + p[i][1] * g[1];
-        }
-        self.theta[0] = self.theta[0].clamp(-0.7, 0.7);
-        self.theta[1] = self.theta[1].clamp(-self.nominal_tip_kg, 0.05);
-        self.p = p;
-        self.apply(robot);
-    }
-}
-
-fn inv2(m: [[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
-    let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-    if !(det.is_finite() && det.abs() > 0.0) {
-        return None;
-    }
-    Some([
-        [m[1][1] / det, -m[0][1] / det],
-        [-m[1][0] / det, m[0][0] / det],
-    ])
-}
-
 /// How the loop runs.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TrackConfig {
@@ -281,14 +146,12 @@ pub struct TrackConfig {
     pub pretension_n: f64,
     /// Outer position correction, off by default.
     pub correction: Option<Correction>,
-    /// Online model learning from the tracked tip (when the hardware has a tracker): the
-    /// bending stiffness and the tip mass of the model are fitted every cycle so that the
-    /// forward kinematics of the measured tensions lands on the tracked tip; the inverse
-    /// kinematics then uses the learned model. Off by default.
-    pub model_learning: Option<ModelLearning>,
     /// Change of measured tension within one cycle, N, above which a tendon counts as
     /// paying out (falling) or pulling in (rising) for the friction model of the FK.
     pub motion_deadband_n: f64,
+    /// Change of effective tension, N, over which the friction the IK undoes turns from
+    /// pulling in to paying out.
+    pub friction_band_n: f64,
 }
 
 impl Default for TrackConfig {
@@ -301,8 +164,8 @@ impl Default for TrackConfig {
             gravity: Gravity::HANGING.unit(),
             pretension_n: 0.0,
             correction: None,
-            model_learning: None,
             motion_deadband_n: 0.002,
+            friction_band_n: 0.05,
         }
     }
 }
@@ -666,10 +529,11 @@ impl<'a> Tracker<'a> {
             log.write_reference_path(tips)?;
         }
 
-        let mut robot = *self.robot;
-        let mut learner = cfg.model_learning.map(|c| Learner::new(c, &robot));
+        let robot = self.robot;
         let mut ik_guess = Guess::default();
         let mut fk_guess = Guess::default();
+        let mut friction_sign = [1.0f64; 3];
+        let mut last_effective: [Option<f64>; 3] = [None; 3];
         let mut correction_m = [0.0f64; 2];
         let mut motion = [TendonMotion::PullIn; 3];
         let mut last_measured: Option<[f64; 3]> = None;
@@ -746,7 +610,24 @@ impl<'a> Tracker<'a> {
                     xy_mm: [target[0] * 1e3, target[1] * 1e3],
                     source,
                 })?;
-            let desired_n = ik.tensions_n;
+            // Friction seen by each tendon: pulling in, the load cell must read T·exp(μφ);
+            // paying out, T·exp(−μφ). The direction follows the change of the effective
+            // tension T through a band (as a Dahl friction model would), so the desired
+            // tension never jumps when a tendon turns.
+            let mu_phi = robot.friction.mu() * ik.bend_angle_rad;
+            let mut desired_n = ik.tensions_n;
+            if mu_phi > 0.0 {
+                for i in 0..3 {
+                    let effective = ik.tensions_n[i] * (-mu_phi).exp();
+                    if let Some(prev) = last_effective[i] {
+                        friction_sign[i] = (friction_sign[i]
+                            + (effective - prev) / cfg.friction_band_n)
+                            .clamp(-1.0, 1.0);
+                    }
+                    last_effective[i] = Some(effective);
+                    desired_n[i] = effective * (mu_phi * friction_sign[i]).exp();
+                }
+            }
 
             // Tension loops → duties.
             let mut duties = [0.0; 3];
@@ -782,16 +663,6 @@ impl<'a> Tracker<'a> {
                 Ok(fk) => {
                     estimated_tip_m = fk.tip_position_m;
                     backbone_m = fk.backbone_m.to_vec();
-                    if let (Some(l), Some(tracked)) = (learner.as_mut(), m.tracked_tip_m) {
-                        l.update(
-                            &mut robot,
-                            &fk_input,
-                            &fk_guess,
-                            fk.tip_position_m,
-                            tracked,
-                            dt,
-                        );
-                    }
                 }
                 Err(_) => {
                     fk_failures += 1;

@@ -127,8 +127,9 @@ struct Eval {
 
 impl Robot {
     /// Inverse kinematics for `input`, warm-started from `guess` (and leaving its answer
-    /// there for the next call).
+    /// there for the next call). Friction is undone for every tendon pulling in.
     pub fn inverse(&self, input: &IkInput, guess: &mut Guess) -> Result<IkSolution, Error> {
+        let motion = [TendonMotion::PullIn; 3];
         self.validate()?;
         self.check_load(input.load_kg)?;
         if !input.pretension_n.is_finite() {
@@ -337,8 +338,10 @@ impl Robot {
                 value: input.pretension_n,
             });
         }
-        let factor = self.friction.factor(TendonMotion::PullIn, phi);
-        let tensions_n = effective.map(|t| t / factor);
+        let mut tensions_n = effective;
+        for (t, m) in tensions_n.iter_mut().zip(motion) {
+            *t /= self.friction.factor(m, phi);
+        }
         let tension_limited = tensions_n.iter().any(|&t| t > self.max_tension_n);
         guess.bend_angle_rad = phi;
         Ok(IkSolution {

@@ -29,15 +29,6 @@ pub enum CorrectionArg {
     Tracked,
 }
 
-/// `--model-learning`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum LearnArg {
-    /// The model stays as given.
-    Off,
-    /// Fit stiffness and tip mass to the tracked tip every cycle.
-    Tracked,
-}
-
 /// Track a drawing with the tip and report the error in % of the robot length.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -61,10 +52,6 @@ pub struct Args {
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
     pub correction: CorrectionArg,
-    /// Learn the model's stiffness and tip mass online from the tracked tip, when the
-    /// hardware has a tracker (the simulator does).
-    #[arg(long, value_enum, default_value_t = LearnArg::Off)]
-    pub model_learning: LearnArg,
     /// Integral gain of the outer correction, 1/s.
     #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub correction_gain_per_s: f64,
@@ -120,8 +107,6 @@ pub fn run(args: Args) -> CliResult {
         load_kg,
         gravity: gravity.unit(),
         pretension_n: args.pretension_n,
-        model_learning: (args.model_learning == LearnArg::Tracked)
-            .then(smarod_controller::track::ModelLearning::default),
         correction: match args.correction {
             CorrectionArg::Off => None,
             CorrectionArg::Estimated => Some(Correction {
@@ -210,10 +195,6 @@ pub fn run(args: Args) -> CliResult {
         return print_json(&report.summary_json());
     }
     print!("{}", report.table());
-    println!(
-        "{} points, {:.1} s of plant time, {} cycles, status {}",
-        report.points, report.plant_time_s, report.cycles, report.status
-    );
     if let Some(p) = &report.log {
         println!("log: {}", p.display());
     }
