@@ -11,6 +11,7 @@
 //! assert_eq!(whut.labels, ["W", "H", "U", "T"]);
 //! ```
 
+pub mod calibrate;
 pub mod hardware;
 pub mod log;
 pub mod tension;

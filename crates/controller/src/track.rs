@@ -146,8 +146,8 @@ pub struct TrackConfig {
     pub pretension_n: f64,
     /// Outer position correction, off by default.
     pub correction: Option<Correction>,
-    /// Change of measured tension within one cycle, N, above which a tendon counts as
-    /// paying out (falling) or pulling in (rising) for the friction model of the FK.
+    /// Fall (rise) of a measured tension from its last extreme, N, after which the tendon
+    /// counts as paying out (pulling in) for the friction model of the FK.
     pub motion_deadband_n: f64,
     /// Change of effective tension, N, over which the friction the IK undoes turns from
     /// pulling in to paying out.
@@ -164,7 +164,7 @@ impl Default for TrackConfig {
             gravity: Gravity::HANGING.unit(),
             pretension_n: 0.0,
             correction: None,
-            motion_deadband_n: 0.002,
+            motion_deadband_n: 0.03,
             friction_band_n: 0.05,
         }
     }
@@ -238,6 +238,9 @@ pub enum TrackError {
         /// The solver's error.
         source: smarod_cosserat::Error,
     },
+    /// The calibration could not plan its poses.
+    #[error("calibration: {0}")]
+    Calibration(smarod_cosserat::Error),
     /// The run log failed.
     #[error(transparent)]
     Log(#[from] crate::log::LogError),
@@ -644,17 +647,27 @@ impl<'a> Tracker<'a> {
             hw.set_duties(duties).map_err(|e| hardware_error(e, t))?;
 
             // Shape sensing: forward kinematics of the measured tensions.
-            if let Some(prev) = last_measured {
-                for i in 0..3 {
-                    let change = m.tensions_n[i] - prev[i];
-                    if change > cfg.motion_deadband_n {
-                        motion[i] = TendonMotion::PullIn;
-                    } else if change < -cfg.motion_deadband_n {
-                        motion[i] = TendonMotion::PayOut;
+            // A tendon turns from pulling in to paying out (or back) once its tension has
+            // moved `motion_deadband_n` away from its last extreme, so load-cell noise does
+            // not flip the friction of the estimate.
+            match last_measured.as_mut() {
+                None => last_measured = Some(m.tensions_n),
+                Some(extreme) => {
+                    for i in 0..3 {
+                        let v = m.tensions_n[i];
+                        let pulling = motion[i] == TendonMotion::PullIn;
+                        if (pulling && v > extreme[i]) || (!pulling && v < extreme[i]) {
+                            extreme[i] = v;
+                        } else if pulling && v < extreme[i] - cfg.motion_deadband_n {
+                            motion[i] = TendonMotion::PayOut;
+                            extreme[i] = v;
+                        } else if !pulling && v > extreme[i] + cfg.motion_deadband_n {
+                            motion[i] = TendonMotion::PullIn;
+                            extreme[i] = v;
+                        }
                     }
                 }
             }
-            last_measured = Some(m.tensions_n);
             let mut fk_input = FkInput::new(m.tensions_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
             fk_input.load_kg = cfg.load_kg;
             fk_input.gravity = self.gravity;
@@ -772,7 +785,7 @@ impl<'a> Tracker<'a> {
     }
 }
 
-fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
+pub(crate) fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
     TrackError::Hardware {
         kind: e.kind(),
         time_s,

@@ -11,6 +11,7 @@ use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::Hardware;
+use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_controller::log::{LogOptions, RunLog};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
@@ -27,6 +28,15 @@ pub enum CorrectionArg {
     Estimated,
     /// Outer loop on an external tracker's tip (the simulator has one).
     Tracked,
+}
+
+/// `--calibrate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CalibrateArg {
+    /// Calibrate when the hardware reports a tracked tip.
+    Auto,
+    /// Use the model as given.
+    Off,
 }
 
 /// Track a drawing with the tip and report the error in % of the robot length.
@@ -52,6 +62,10 @@ pub struct Args {
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
     pub correction: CorrectionArg,
+    /// Calibrate the model (E, tip mass, friction) on a ring of poses before the run, when the
+    /// hardware has a tip tracker (the simulator does): `auto` does it then, `off` never.
+    #[arg(long, value_enum, default_value_t = CalibrateArg::Auto)]
+    pub calibrate: CalibrateArg,
     /// Integral gain of the outer correction, 1/s.
     #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub correction_gain_per_s: f64,
@@ -92,16 +106,14 @@ pub fn run(args: Args) -> CliResult {
     let trajectory = drawing
         .timed(&timing)
         .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
-    let projected = project(
-        &trajectory,
-        &robot,
-        &ProjectionOptions {
-            load_kg,
-            gravity,
-            pretension_n: args.pretension_n,
-        },
-    )
-    .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    let projection = ProjectionOptions {
+        load_kg,
+        gravity,
+        pretension_n: args.pretension_n,
+    };
+    // Refuse unreachable points before anything moves.
+    project(&trajectory, &robot, &projection)
+        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
 
     let config = TrackConfig {
         load_kg,
@@ -157,7 +169,7 @@ pub fn run(args: Args) -> CliResult {
         "track": config,
     });
 
-    let report = match &args.port {
+    let (report, calibration) = match &args.port {
         Some(port) => {
             let mut robot_hw = smarod_hal_arduino::ArduinoRobot::open(
                 port,
@@ -167,7 +179,8 @@ pub fn run(args: Args) -> CliResult {
             run_loop(
                 &args,
                 &robot,
-                &projected,
+                &trajectory,
+                &projection,
                 config,
                 &mut robot_hw,
                 log_path,
@@ -181,7 +194,8 @@ pub fn run(args: Args) -> CliResult {
             run_loop(
                 &args,
                 &robot,
-                &projected,
+                &trajectory,
+                &projection,
                 config,
                 &mut plant,
                 log_path,
@@ -192,13 +206,44 @@ pub fn run(args: Args) -> CliResult {
     };
 
     if args.json {
-        return print_json(&report.summary_json());
+        let mut summary = report.summary_json();
+        if let Some(obj) = summary.as_object_mut() {
+            obj.insert("calibration".into(), calibration_json(calibration.as_ref()));
+        }
+        return print_json(&summary);
+    }
+    if let Some(c) = &calibration {
+        println!(
+            "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3}; tip residual {:.2} -> {:.2} mm rms",
+            c.samples.len(),
+            c.duration_s,
+            c.youngs_modulus_pa * 1e-9,
+            c.tip_mass_offset_kg * 1e3,
+            c.friction_mu,
+            c.rms_before_m * 1e3,
+            c.rms_after_m * 1e3
+        );
     }
     print!("{}", report.table());
     if let Some(p) = &report.log {
         println!("log: {}", p.display());
     }
     Ok(())
+}
+
+fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
+    match c {
+        None => serde_json::Value::Null,
+        Some(c) => json!({
+            "youngs_modulus_pa": c.youngs_modulus_pa,
+            "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
+            "friction_mu": c.friction_mu,
+            "rms_before_mm": c.rms_before_m * 1e3,
+            "rms_after_mm": c.rms_after_m * 1e3,
+            "samples": c.samples.len(),
+            "duration_s": c.duration_s,
+        }),
+    }
 }
 
 fn default_correction() -> Correction {
@@ -228,14 +273,44 @@ fn controllers(arg: ControllerArg) -> CliResult<[Box<dyn TensionController>; 3]>
 fn run_loop<H: Hardware>(
     args: &Args,
     robot: &smarod_cosserat::Robot,
-    projected: &smarod_controller::trajectory::ProjectedTrajectory,
-    config: TrackConfig,
+    trajectory: &smarod_controller::trajectory::Trajectory,
+    projection: &ProjectionOptions,
+    mut config: TrackConfig,
     hardware: &mut H,
     log_path: Option<PathBuf>,
     run_config: &serde_json::Value,
     stop: Arc<AtomicBool>,
-) -> CliResult<TrackReport> {
-    let mut tracker = Tracker::new(robot, projected, config)
+) -> CliResult<(TrackReport, Option<Calibration>)> {
+    let mut ctl = controllers(args.controller)?;
+    let runtime = |e: TrackError| CliError::Runtime(e.to_string());
+    let mut robot = *robot;
+    let mut calibration = None;
+    if args.calibrate == CalibrateArg::Auto {
+        let first = hardware
+            .read()
+            .map_err(|e| CliError::Runtime(format!("reading the hardware: {e}")))?;
+        if first.tracked_tip_m.is_some() {
+            let (fitted, c) = calibrate(
+                hardware,
+                &mut ctl,
+                &robot,
+                projection.load_kg,
+                projection.gravity,
+                &CalibrationConfig {
+                    pretension_n: args.pretension_n,
+                    ..CalibrationConfig::default()
+                },
+            )
+            .map_err(runtime)?;
+            robot = fitted;
+            calibration = Some(c);
+            // The last pose leaves springs hot: give them time to cool to the first point.
+            config.lead_in_s = config.lead_in_s.max(30.0);
+        }
+    }
+    let projected = project(trajectory, &robot, projection)
+        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    let mut tracker = Tracker::new(&robot, &projected, config)
         .map_err(|e| CliError::BadInput(e.to_string()))?
         .with_stop(stop);
     if let Some(path) = &log_path {
@@ -264,13 +339,13 @@ fn run_loop<H: Hardware>(
             }
         });
     }
-    let mut ctl = controllers(args.controller)?;
     let out = tracker.run(hardware, &mut ctl);
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    out.map_err(|e| match e {
+    let report = out.map_err(|e| match e {
         TrackError::BadConfig { .. } => CliError::BadInput(e.to_string()),
         other => CliError::Runtime(other.to_string()),
-    })
+    })?;
+    Ok((report, calibration))
 }
