@@ -1,27 +1,41 @@
 //! Python bindings of smarod: `import smarod`.
 //!
 //! This crate builds the native module `smarod._native` (PyO3, built by maturin); the
-//! pure-Python package in `python/smarod` wraps it with keyword arguments, docstrings and
-//! type stubs. Install it with `pip install ./crates/pybind`, then:
+//! pure-Python package in `python/smarod` re-exports it and adds `Status` and `read_log`.
+//! It is the only crate that depends on pyo3; the parallel batch code in [`batch`] is plain
+//! Rust and tested by `cargo test -p smarod-py` without Python. Install with
+//! `pip install ./crates/pybind`, then:
 //!
 //! ```python
 //! import smarod
-//! print(smarod.__version__)
+//! robot = smarod.Robot.paper()
+//! shape = robot.forward([2.0, 0.0, 0.0])          # tensions in N
+//! print(shape.tip_mm, shape.iterations)
+//! ik = robot.inverse([20.0, -10.0])               # tip XY target in mm
+//! print(ik.tensions_n, ik.reachable)
 //! ```
-use pyo3::prelude::*;
 
-/// Native core of the `smarod` Python package (use `smarod`, not this module).
-#[pymodule]
+pub mod batch;
+mod errors;
+mod robot;
+
+/// Native core of the `smarod` Python package (import `smarod`, not this module).
+#[pyo3::pymodule]
 mod _native {
-    use pyo3::prelude::*;
+    #[pymodule_export]
+    use crate::errors::SolveError;
+    #[pymodule_export]
+    use crate::robot::{ForwardBatch, ForwardResult, InverseBatch, InverseResult, PyRobot};
 
     /// Version of the Rust crates the module was built from.
     #[pymodule_export]
     const VERSION: &str = env!("CARGO_PKG_VERSION");
 
-    /// Euclidean norm of three numbers (proves the build; removed once the rod model lands).
-    #[pyfunction]
-    fn norm3(x: f64, y: f64, z: f64) -> f64 {
-        (x * x + y * y + z * z).sqrt()
-    }
+    /// Largest tension an SMA spring gives, N.
+    #[pymodule_export]
+    const MAX_TENSION_N: f64 = smarod_cosserat::MAX_TENSION_N;
+
+    /// Largest carried mass the load cells read, g.
+    #[pymodule_export]
+    const MAX_LOAD_G: f64 = smarod_cosserat::MAX_LOAD_KG * crate::robot::G_PER_KG;
 }

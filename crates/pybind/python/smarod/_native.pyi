@@ -1,0 +1,142 @@
+"""Type stubs of the native module `smarod._native` (built from crates/pybind/src)."""
+
+from collections.abc import Sequence
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+_F64 = npt.NDArray[np.float64]
+_ArrayLike = npt.ArrayLike
+_Motion = Literal["pull_in", "pay_out"]
+
+VERSION: str
+MAX_TENSION_N: float
+MAX_LOAD_G: float
+
+class SolveError(Exception):
+    """The rod model found no solution: not converged, singular Jacobian, unreachable target."""
+
+class ForwardResult:
+    @property
+    def tip_mm(self) -> _F64: ...
+    @property
+    def rotation(self) -> _F64: ...
+    @property
+    def backbone_mm(self) -> _F64: ...
+    @property
+    def tendon_lengths_mm(self) -> _F64: ...
+    @property
+    def effective_tensions_n(self) -> _F64: ...
+    @property
+    def base_moment_nm(self) -> _F64: ...
+    @property
+    def bend_angle_rad(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def residual(self) -> float: ...
+
+class InverseResult:
+    @property
+    def tensions_n(self) -> _F64: ...
+    @property
+    def moment_nm(self) -> _F64: ...
+    @property
+    def tip_mm(self) -> _F64: ...
+    @property
+    def rotation(self) -> _F64: ...
+    @property
+    def reachable(self) -> bool: ...
+    @property
+    def distance_mm(self) -> float: ...
+    @property
+    def bend_angle_rad(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def residual(self) -> float: ...
+
+class ForwardBatch:
+    tensions_n: _F64
+    tip_mm: _F64
+    bend_angle_rad: _F64
+    iterations: npt.NDArray[np.uint32]
+    residual: _F64
+    status: npt.NDArray[np.uint8]
+    ok: npt.NDArray[np.bool_]
+    errors: dict[int, str]
+    rows: int
+    def __len__(self) -> int: ...
+
+class InverseBatch:
+    tensions_n: _F64
+    tip_mm: _F64
+    reachable: npt.NDArray[np.bool_]
+    distance_mm: _F64
+    iterations: npt.NDArray[np.uint32]
+    residual: _F64
+    status: npt.NDArray[np.uint8]
+    ok: npt.NDArray[np.bool_]
+    errors: dict[int, str]
+    rows: int
+    def __len__(self) -> int: ...
+
+class Robot:
+    def __init__(
+        self,
+        *,
+        length_m: float | None = None,
+        radius_m: float | None = None,
+        youngs_modulus_pa: float | None = None,
+        poisson_ratio: float | None = None,
+        density_kg_per_m3: float | None = None,
+        tendon_offset_m: float | None = None,
+        tendon_angles_deg: Sequence[float] | None = None,
+        tendon_model: Literal["section", "tip"] = "section",
+        mu: float = 0.0,
+        tip_mass_offset_kg: float = 0.0,
+    ) -> None: ...
+    @staticmethod
+    def paper() -> Robot: ...
+    def params(self) -> dict[str, object]: ...
+    def forward(
+        self,
+        tensions_n: _ArrayLike,
+        load_g: float = 0.0,
+        gravity: _ArrayLike | None = None,
+        mu: float | None = None,
+        motion: _Motion = "pull_in",
+    ) -> ForwardResult: ...
+    def inverse(
+        self,
+        target_mm: _ArrayLike,
+        load_g: float = 0.0,
+        gravity: _ArrayLike | None = None,
+        mu: float | None = None,
+        pretension_n: float = 0.0,
+    ) -> InverseResult: ...
+    def forward_batch(
+        self,
+        tensions_n: _ArrayLike,
+        loads_g: float | _ArrayLike = 0.0,
+        gravity: _ArrayLike | None = None,
+        mu: float | None = None,
+        motion: _Motion = "pull_in",
+    ) -> ForwardBatch: ...
+    def inverse_batch(
+        self,
+        targets_mm: _ArrayLike,
+        loads_g: float | _ArrayLike = 0.0,
+        gravity: _ArrayLike | None = None,
+        mu: float | None = None,
+        pretension_n: float = 0.0,
+    ) -> InverseBatch: ...
+    def workspace(
+        self,
+        grid: int = 25,
+        max_tension_n: float = 7.0,
+        load_g: float = 0.0,
+        gravity: _ArrayLike | None = None,
+        mu: float | None = None,
+    ) -> ForwardBatch: ...

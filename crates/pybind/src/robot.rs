@@ -1,0 +1,792 @@
+//! `smarod.Robot` and its results: the rod model of smarod-cosserat, numpy in, numpy out.
+//! SI inside; positions in mm and loads in g at the Python edge, as in the CLI.
+
+use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use smarod_cosserat::{
+    Error, FkInput, FkSolution, Friction, Gravity, Guess, IkInput, IkSolution, MAX_LOAD_KG,
+    MAX_TENSION_N, Robot, Target, TendonModel, TendonMotion,
+};
+
+use crate::batch::{self, Loads, Status};
+use crate::errors::{bad_input, to_py_err};
+
+/// Millimetres per metre: positions cross the Python edge in mm.
+pub const MM_PER_M: f64 = 1000.0;
+/// Grams per kilogram: loads cross the Python edge in g.
+pub const G_PER_KG: f64 = 1000.0;
+
+fn mm(v: [f64; 3]) -> [f64; 3] {
+    v.map(|x| x * MM_PER_M)
+}
+
+/// Values of a 1-D array-like that must hold exactly `N` numbers.
+fn fixed<const N: usize>(
+    name: &str,
+    a: &PyArrayLike1<'_, f64, AllowTypeChange>,
+) -> PyResult<[f64; N]> {
+    let view = a.as_array();
+    if view.len() != N {
+        return Err(bad_input(format!(
+            "{name} must hold {N} numbers, got {}",
+            view.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    for (o, v) in out.iter_mut().zip(view.iter()) {
+        *o = *v;
+    }
+    Ok(out)
+}
+
+/// A 2-D array-like with `cols` columns as rows of `N` numbers (`N` >= cols, zero padded).
+fn rows_of(
+    name: &str,
+    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+    allowed: &[usize],
+) -> PyResult<(Vec<[f64; 3]>, usize)> {
+    let view = a.as_array();
+    let cols = view.ncols();
+    if !allowed.contains(&cols) {
+        return Err(bad_input(format!(
+            "{name} must have shape (N, {}), got (N, {cols})",
+            allowed
+                .iter()
+                .map(|c| c.to_string())
+                .collect::<Vec<_>>()
+                .join(" or ")
+        )));
+    }
+    let rows = view
+        .rows()
+        .into_iter()
+        .map(|r| {
+            let mut t = [0.0; 3];
+            for (o, v) in t.iter_mut().zip(r.iter()) {
+                *o = *v;
+            }
+            t
+        })
+        .collect();
+    Ok((rows, cols))
+}
+
+fn load_kg(load_g: f64) -> PyResult<f64> {
+    let max_g = MAX_LOAD_KG * G_PER_KG;
+    if !load_g.is_finite() || !(0.0..=max_g).contains(&load_g) {
+        return Err(bad_input(format!(
+            "load_g = {load_g} g is outside the load cells' range 0..{max_g} g"
+        )));
+    }
+    Ok(load_g / G_PER_KG)
+}
+
+fn gravity_of(g: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<Gravity> {
+    let v = fixed::<3>("gravity", g)?;
+    Gravity::new(v).map_err(to_py_err)
+}
+
+fn motion_of(motion: &str) -> PyResult<[TendonMotion; 3]> {
+    match motion {
+        "pull_in" => Ok([TendonMotion::PullIn; 3]),
+        "pay_out" => Ok([TendonMotion::PayOut; 3]),
+        other => Err(bad_input(format!(
+            "motion = {other:?} is not one of \"pull_in\", \"pay_out\""
+        ))),
+    }
+}
+
+fn friction_of(mu: f64) -> PyResult<Friction> {
+    if !mu.is_finite() || mu < 0.0 {
+        return Err(bad_input(format!("mu = {mu} must be finite and >= 0")));
+    }
+    Ok(if mu == 0.0 {
+        Friction::None
+    } else {
+        Friction::Capstan { mu }
+    })
+}
+
+fn mu_of(f: &Friction) -> f64 {
+    match f {
+        Friction::Capstan { mu } => *mu,
+        _ => 0.0,
+    }
+}
+
+/// Per-row loads in kg from `float | (N,)` grams.
+#[derive(FromPyObject)]
+enum LoadsArg<'py> {
+    Same(f64),
+    PerRow(PyArrayLike1<'py, f64, AllowTypeChange>),
+}
+
+fn loads_kg(arg: &LoadsArg<'_>, rows: usize) -> PyResult<Vec<f64>> {
+    match arg {
+        LoadsArg::Same(g) => Ok(vec![load_kg(*g)?; rows]),
+        LoadsArg::PerRow(a) => {
+            let view = a.as_array();
+            if view.len() != rows {
+                return Err(bad_input(format!(
+                    "loads_g must be a number or hold one load per row ({rows}), got {}",
+                    view.len()
+                )));
+            }
+            // Checked per row by the solver: a bad load fails its row, not the batch.
+            Ok(view.iter().map(|g| g / G_PER_KG).collect())
+        }
+    }
+}
+
+/// The tendon-driven continuum robot: rod, tendons, tendon model, friction.
+///
+/// All keyword arguments are optional and default to the paper's robot (Table 2).
+#[pyclass(frozen, name = "Robot", module = "smarod")]
+#[derive(Debug, Clone)]
+pub struct PyRobot {
+    pub inner: Robot,
+}
+
+impl PyRobot {
+    /// The robot with the per-call friction `mu`, or its own when `None`.
+    fn with_mu(&self, mu: Option<f64>) -> PyResult<Robot> {
+        let mut robot = self.inner.clone();
+        if let Some(mu) = mu {
+            robot.friction = friction_of(mu)?;
+        }
+        Ok(robot)
+    }
+}
+
+fn positive(name: &str, v: f64) -> PyResult<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(bad_input(format!("{name} = {v} must be finite and > 0")))
+    }
+}
+
+#[pymethods]
+impl PyRobot {
+    #[new]
+    #[pyo3(signature = (*, length_m=None, radius_m=None, youngs_modulus_pa=None, poisson_ratio=None,
+        density_kg_per_m3=None, tendon_offset_m=None, tendon_angles_deg=None, tendon_model="section",
+        mu=0.0, tip_mass_offset_kg=0.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        length_m: Option<f64>,
+        radius_m: Option<f64>,
+        youngs_modulus_pa: Option<f64>,
+        poisson_ratio: Option<f64>,
+        density_kg_per_m3: Option<f64>,
+        tendon_offset_m: Option<f64>,
+        tendon_angles_deg: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        tendon_model: &str,
+        mu: f64,
+        tip_mass_offset_kg: f64,
+    ) -> PyResult<Self> {
+        let mut r = Robot::paper();
+        if let Some(v) = length_m {
+            r.rod.length_m = positive("length_m", v)?;
+        }
+        if let Some(v) = radius_m {
+            r.rod.radius_m = positive("radius_m", v)?;
+        }
+        if let Some(v) = youngs_modulus_pa {
+            r.rod.youngs_modulus_pa = positive("youngs_modulus_pa", v)?;
+        }
+        if let Some(v) = poisson_ratio {
+            if !(v > -1.0 && v < 0.5) {
+                return Err(bad_input(format!(
+                    "poisson_ratio = {v} must lie in (-1, 0.5)"
+                )));
+            }
+            r.rod.poisson_ratio = v;
+        }
+        if let Some(v) = density_kg_per_m3 {
+            r.rod.density_kg_per_m3 = positive("density_kg_per_m3", v)?;
+        }
+        if let Some(v) = tendon_offset_m {
+            r.tendons.offset_m = positive("tendon_offset_m", v)?;
+        }
+        if let Some(a) = tendon_angles_deg {
+            let deg = fixed::<3>("tendon_angles_deg", &a)?;
+            if deg.iter().any(|d| !d.is_finite()) {
+                return Err(bad_input(format!(
+                    "tendon_angles_deg = {deg:?} must be finite"
+                )));
+            }
+            r.tendons.angles_rad = deg.map(f64::to_radians);
+        }
+        r.tendon_model = match tendon_model {
+            "section" => TendonModel::SectionMoment,
+            "tip" => TendonModel::TipMoment,
+            other => {
+                return Err(bad_input(format!(
+                    "tendon_model = {other:?} is not one of \"section\", \"tip\""
+                )));
+            }
+        };
+        r.friction = friction_of(mu)?;
+        if !tip_mass_offset_kg.is_finite() {
+            return Err(bad_input(format!(
+                "tip_mass_offset_kg = {tip_mass_offset_kg} must be finite"
+            )));
+        }
+        r.tip_mass_offset_kg = tip_mass_offset_kg;
+        Ok(PyRobot { inner: r })
+    }
+
+    /// The robot of the paper (Table 2): L = 120 mm, r = 0.4 mm, E = 77.59 GPa, L0 = 8 mm.
+    #[staticmethod]
+    fn paper() -> Self {
+        PyRobot {
+            inner: Robot::paper(),
+        }
+    }
+
+    /// The parameters as a dict (SI units, named with their unit).
+    fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.inner;
+        let d = PyDict::new(py);
+        d.set_item("length_m", r.rod.length_m)?;
+        d.set_item("radius_m", r.rod.radius_m)?;
+        d.set_item("youngs_modulus_pa", r.rod.youngs_modulus_pa)?;
+        d.set_item("poisson_ratio", r.rod.poisson_ratio)?;
+        d.set_item("density_kg_per_m3", r.rod.density_kg_per_m3)?;
+        d.set_item("tendon_offset_m", r.tendons.offset_m)?;
+        d.set_item(
+            "tendon_angles_deg",
+            r.tendons.angles_rad.map(f64::to_degrees).to_vec(),
+        )?;
+        d.set_item(
+            "tendon_model",
+            match r.tendon_model {
+                TendonModel::TipMoment => "tip",
+                _ => "section",
+            },
+        )?;
+        d.set_item("mu", mu_of(&r.friction))?;
+        d.set_item("tip_mass_offset_kg", r.tip_mass_offset_kg)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let r = &self.inner;
+        format!(
+            "Robot(length_m={}, radius_m={}, youngs_modulus_pa={}, tendon_offset_m={}, mu={})",
+            r.rod.length_m,
+            r.rod.radius_m,
+            r.rod.youngs_modulus_pa,
+            r.tendons.offset_m,
+            mu_of(&r.friction)
+        )
+    }
+
+    /// Shape from the three load-cell tensions (N). `load_g`: carried mass; `gravity`: unit
+    /// vector in the base frame; `mu`: capstan friction (None: the robot's own).
+    #[pyo3(signature = (tensions_n, load_g=0.0, gravity=None, mu=None, motion="pull_in"))]
+    fn forward(
+        &self,
+        tensions_n: PyArrayLike1<'_, f64, AllowTypeChange>,
+        load_g: f64,
+        gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        mu: Option<f64>,
+        motion: &str,
+    ) -> PyResult<ForwardResult> {
+        let robot = self.with_mu(mu)?;
+        let input = FkInput {
+            tensions_n: fixed::<3>("tensions_n", &tensions_n)?,
+            load_kg: load_kg(load_g)?,
+            gravity: match gravity {
+                Some(g) => gravity_of(&g)?,
+                None => Gravity::HANGING,
+            },
+            motion: motion_of(motion)?,
+        };
+        robot
+            .forward(&input, &mut Guess::default())
+            .map(|sol| ForwardResult { sol })
+            .map_err(to_py_err)
+    }
+
+    /// Tensions (N) that bring the tip to `target_mm`: (x, y) on the reachable surface, or
+    /// (x, y, z). A target off the surface gives the nearest reachable point with
+    /// `reachable = False`.
+    #[pyo3(signature = (target_mm, load_g=0.0, gravity=None, mu=None, pretension_n=0.0))]
+    fn inverse(
+        &self,
+        target_mm: PyArrayLike1<'_, f64, AllowTypeChange>,
+        load_g: f64,
+        gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        mu: Option<f64>,
+        pretension_n: f64,
+    ) -> PyResult<InverseResult> {
+        let robot = self.with_mu(mu)?;
+        let target = target_of(&target_mm)?;
+        let input = IkInput {
+            target,
+            load_kg: load_kg(load_g)?,
+            gravity: match gravity {
+                Some(g) => gravity_of(&g)?,
+                None => Gravity::HANGING,
+            },
+            pretension_n: pretension_of(pretension_n)?,
+        };
+        robot
+            .inverse(&input, &mut Guess::default())
+            .map(|sol| InverseResult { sol })
+            .map_err(to_py_err)
+    }
+
+    /// Forward kinematics of every row of `tensions_n` (N, 3), in parallel with the GIL
+    /// released. `loads_g`: one mass for all rows or one per row. A failed row has NaN
+    /// results and its reason in `status` / `errors`; it never stops the batch.
+    #[pyo3(signature = (tensions_n, loads_g=LoadsArg::Same(0.0), gravity=None, mu=None, motion="pull_in"))]
+    fn forward_batch(
+        &self,
+        py: Python<'_>,
+        tensions_n: PyArrayLike2<'_, f64, AllowTypeChange>,
+        loads_g: LoadsArg<'_>,
+        gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        mu: Option<f64>,
+        motion: &str,
+    ) -> PyResult<ForwardBatch> {
+        let robot = self.with_mu(mu)?;
+        let (rows, _) = rows_of("tensions_n", &tensions_n, &[3])?;
+        let loads = loads_kg(&loads_g, rows.len())?;
+        let gravity = match gravity {
+            Some(g) => gravity_of(&g)?,
+            None => Gravity::HANGING,
+        };
+        let motion = motion_of(motion)?;
+        let results = py
+            .detach(|| batch::forward_rows(&robot, &rows, Loads::PerRow(&loads), gravity, motion));
+        ForwardBatch::build(py, rows, &results)
+    }
+
+    /// Inverse kinematics of every target row (N, 2) or (N, 3) in mm, in parallel with the
+    /// GIL released; a failed row is reported in `status` / `errors`.
+    #[pyo3(signature = (targets_mm, loads_g=LoadsArg::Same(0.0), gravity=None, mu=None, pretension_n=0.0))]
+    fn inverse_batch(
+        &self,
+        py: Python<'_>,
+        targets_mm: PyArrayLike2<'_, f64, AllowTypeChange>,
+        loads_g: LoadsArg<'_>,
+        gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        mu: Option<f64>,
+        pretension_n: f64,
+    ) -> PyResult<InverseBatch> {
+        let robot = self.with_mu(mu)?;
+        let (rows, cols) = rows_of("targets_mm", &targets_mm, &[2, 3])?;
+        let targets: Vec<Target> = rows
+            .iter()
+            .map(|r| {
+                if cols == 2 {
+                    Target::Xy([r[0] / MM_PER_M, r[1] / MM_PER_M])
+                } else {
+                    Target::Xyz(r.map(|x| x / MM_PER_M))
+                }
+            })
+            .collect();
+        let loads = loads_kg(&loads_g, rows.len())?;
+        let gravity = match gravity {
+            Some(g) => gravity_of(&g)?,
+            None => Gravity::HANGING,
+        };
+        let pretension_n = pretension_of(pretension_n)?;
+        let results = py.detach(|| {
+            batch::inverse_rows(
+                &robot,
+                &targets,
+                Loads::PerRow(&loads),
+                gravity,
+                pretension_n,
+            )
+        });
+        InverseBatch::build(py, &results)
+    }
+
+    /// The reachable surface: FK over a `grid` × `grid` lattice of the two pulled tensions
+    /// in each of the three sectors, 0..`max_tension_n`. Returns a ForwardBatch of
+    /// 3·grid² rows (`.tensions_n` holds the lattice; reshape tips to (3, grid, grid, 3)).
+    #[pyo3(signature = (grid=25, max_tension_n=MAX_TENSION_N, load_g=0.0, gravity=None, mu=None))]
+    fn workspace(
+        &self,
+        py: Python<'_>,
+        grid: usize,
+        max_tension_n: f64,
+        load_g: f64,
+        gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
+        mu: Option<f64>,
+    ) -> PyResult<ForwardBatch> {
+        if !(2..=1000).contains(&grid) {
+            return Err(bad_input(format!("grid = {grid} must lie in 2..=1000")));
+        }
+        if !(max_tension_n > 0.0 && max_tension_n <= MAX_TENSION_N) {
+            return Err(bad_input(format!(
+                "max_tension_n = {max_tension_n} N must lie in (0, {MAX_TENSION_N}] N"
+            )));
+        }
+        let robot = self.with_mu(mu)?;
+        let rows = batch::workspace_tensions(grid, max_tension_n);
+        let kg = load_kg(load_g)?;
+        let gravity = match gravity {
+            Some(g) => gravity_of(&g)?,
+            None => Gravity::HANGING,
+        };
+        let results = py.detach(|| {
+            batch::forward_rows(
+                &robot,
+                &rows,
+                Loads::Same(kg),
+                gravity,
+                [TendonMotion::PullIn; 3],
+            )
+        });
+        ForwardBatch::build(py, rows, &results)
+    }
+}
+
+fn pretension_of(pretension_n: f64) -> PyResult<f64> {
+    if !pretension_n.is_finite() || !(0.0..=MAX_TENSION_N).contains(&pretension_n) {
+        return Err(bad_input(format!(
+            "pretension_n = {pretension_n} N is outside 0..{MAX_TENSION_N} N"
+        )));
+    }
+    Ok(pretension_n)
+}
+
+fn target_of(t: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<Target> {
+    let view = t.as_array();
+    let v: Vec<f64> = view.iter().map(|x| x / MM_PER_M).collect();
+    match v.as_slice() {
+        [x, y] => Ok(Target::Xy([*x, *y])),
+        [x, y, z] => Ok(Target::Xyz([*x, *y, *z])),
+        _ => Err(bad_input(format!(
+            "target_mm must hold 2 (x, y) or 3 (x, y, z) numbers, got {}",
+            v.len()
+        ))),
+    }
+}
+
+fn array3x3<'py>(py: Python<'py>, m: &[[f64; 3]; 3]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    PyArray1::from_slice(py, m.as_flattened()).reshape([3, 3])
+}
+
+/// Result of `Robot.forward`: the shape of the robot.
+#[pyclass(frozen, name = "ForwardResult", module = "smarod")]
+#[derive(Debug)]
+pub struct ForwardResult {
+    sol: FkSolution,
+}
+
+#[pymethods]
+impl ForwardResult {
+    /// Tip position (3,), mm, base frame.
+    #[getter]
+    fn tip_mm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &mm(self.sol.tip_position_m))
+    }
+    /// Tip orientation (3, 3): columns are the tip frame's axes in the base frame.
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array3x3(py, &self.sol.tip_rotation)
+    }
+    /// Backbone polyline (K, 3), mm, from base to tip.
+    #[getter]
+    fn backbone_mm<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let flat: Vec<f64> = self
+            .sol
+            .backbone_m
+            .as_flattened()
+            .iter()
+            .map(|x| x * MM_PER_M)
+            .collect();
+        PyArray1::from_vec(py, flat).reshape([self.sol.backbone_m.len(), 3])
+    }
+    /// Path length of each tendon inside the robot (3,), mm.
+    #[getter]
+    fn tendon_lengths_mm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &mm(self.sol.tendon_lengths_m))
+    }
+    /// Tensions that reach the tip after friction (3,), N.
+    #[getter]
+    fn effective_tensions_n<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sol.effective_tensions_n)
+    }
+    /// Internal moment at the base (3,), N·m, base frame.
+    #[getter]
+    fn base_moment_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sol.base_moment_nm)
+    }
+    /// Angle between base and tip tangents, rad.
+    #[getter]
+    fn bend_angle_rad(&self) -> f64 {
+        self.sol.bend_angle_rad
+    }
+    /// Newton iterations.
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.sol.iterations
+    }
+    /// Norm of the shooting residual at the solution.
+    #[getter]
+    fn residual(&self) -> f64 {
+        self.sol.residual
+    }
+    fn __repr__(&self) -> String {
+        let t = mm(self.sol.tip_position_m);
+        format!(
+            "ForwardResult(tip_mm=[{:.3}, {:.3}, {:.3}], iterations={}, residual={:.2e})",
+            t[0], t[1], t[2], self.sol.iterations, self.sol.residual
+        )
+    }
+}
+
+/// Result of `Robot.inverse`: the tensions and the tip they give.
+#[pyclass(frozen, name = "InverseResult", module = "smarod")]
+#[derive(Debug)]
+pub struct InverseResult {
+    sol: IkSolution,
+}
+
+#[pymethods]
+impl InverseResult {
+    /// Load-cell tensions (3,), N (friction undone).
+    #[getter]
+    fn tensions_n<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sol.tensions_n)
+    }
+    /// Section-frame tendon moment (Mx, My), N·m.
+    #[getter]
+    fn moment_nm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.sol.moment_nm)
+    }
+    /// Tip position reached (3,), mm.
+    #[getter]
+    fn tip_mm<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &mm(self.sol.tip_position_m))
+    }
+    /// Tip orientation (3, 3).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        array3x3(py, &self.sol.tip_rotation)
+    }
+    /// Whether the target itself was reached (else the nearest reachable point was taken).
+    #[getter]
+    fn reachable(&self) -> bool {
+        self.sol.reachable
+    }
+    /// Distance from the target to the tip reached, mm.
+    #[getter]
+    fn distance_mm(&self) -> f64 {
+        self.sol.distance_m * MM_PER_M
+    }
+    /// Angle between base and tip tangents, rad.
+    #[getter]
+    fn bend_angle_rad(&self) -> f64 {
+        self.sol.bend_angle_rad
+    }
+    /// Newton iterations.
+    #[getter]
+    fn iterations(&self) -> u32 {
+        self.sol.iterations
+    }
+    /// Norm of the shooting residual.
+    #[getter]
+    fn residual(&self) -> f64 {
+        self.sol.residual
+    }
+    fn __repr__(&self) -> String {
+        let t = self.sol.tensions_n;
+        format!(
+            "InverseResult(tensions_n=[{:.4}, {:.4}, {:.4}], reachable={}, distance_mm={:.3})",
+            t[0],
+            t[1],
+            t[2],
+            if self.sol.reachable { "True" } else { "False" },
+            self.sol.distance_m * MM_PER_M
+        )
+    }
+}
+
+fn errors_dict<'py, T>(py: Python<'py>, results: &[Result<T, Error>]) -> PyResult<Py<PyDict>> {
+    let d = PyDict::new(py);
+    for (row, r) in results.iter().enumerate() {
+        if let Err(e) = r {
+            d.set_item(row, e.to_string())?;
+        }
+    }
+    Ok(d.unbind())
+}
+
+fn status_of<T>(r: &Result<T, Error>) -> u8 {
+    match r {
+        Ok(_) => Status::Ok as u8,
+        Err(e) => Status::of(e) as u8,
+    }
+}
+
+/// Result of `Robot.forward_batch` / `Robot.workspace`: one row per input row.
+#[pyclass(frozen, get_all, name = "ForwardBatch", module = "smarod")]
+#[derive(Debug)]
+pub struct ForwardBatch {
+    /// Input tensions (N, 3), N.
+    tensions_n: Py<PyArray2<f64>>,
+    /// Tip positions (N, 3), mm; NaN where the row failed.
+    tip_mm: Py<PyArray2<f64>>,
+    /// Bend angle per row, rad (NaN where failed).
+    bend_angle_rad: Py<PyArray1<f64>>,
+    /// Newton iterations per row (0 where failed).
+    iterations: Py<PyArray1<u32>>,
+    /// Shooting residual per row (NaN where failed).
+    residual: Py<PyArray1<f64>>,
+    /// `smarod.Status` code per row (0 = ok).
+    status: Py<PyArray1<u8>>,
+    /// True where the row was solved.
+    ok: Py<PyArray1<bool>>,
+    /// {row: message} for every failed row.
+    errors: Py<PyDict>,
+    /// Number of rows.
+    rows: usize,
+}
+
+impl ForwardBatch {
+    fn build(
+        py: Python<'_>,
+        rows: Vec<[f64; 3]>,
+        results: &[Result<batch::FkRow, Error>],
+    ) -> PyResult<Self> {
+        let n = results.len();
+        let mut tip = Vec::with_capacity(3 * n);
+        let mut bend = Vec::with_capacity(n);
+        let mut iters = Vec::with_capacity(n);
+        let mut res = Vec::with_capacity(n);
+        for r in results {
+            match r {
+                Ok(row) => {
+                    tip.extend_from_slice(&mm(row.tip_position_m));
+                    bend.push(row.bend_angle_rad);
+                    iters.push(row.iterations);
+                    res.push(row.residual);
+                }
+                Err(_) => {
+                    tip.extend_from_slice(&[f64::NAN; 3]);
+                    bend.push(f64::NAN);
+                    iters.push(0);
+                    res.push(f64::NAN);
+                }
+            }
+        }
+        let status: Vec<u8> = results.iter().map(status_of).collect();
+        let ok: Vec<bool> = results.iter().map(Result::is_ok).collect();
+        let flat_rows: Vec<f64> = rows.as_flattened().to_vec();
+        Ok(ForwardBatch {
+            tensions_n: PyArray1::from_vec(py, flat_rows).reshape([n, 3])?.unbind(),
+            tip_mm: PyArray1::from_vec(py, tip).reshape([n, 3])?.unbind(),
+            bend_angle_rad: PyArray1::from_vec(py, bend).unbind(),
+            iterations: PyArray1::from_vec(py, iters).unbind(),
+            residual: PyArray1::from_vec(py, res).unbind(),
+            status: PyArray1::from_vec(py, status).unbind(),
+            ok: PyArray1::from_vec(py, ok).unbind(),
+            errors: errors_dict(py, results)?,
+            rows: n,
+        })
+    }
+}
+
+#[pymethods]
+impl ForwardBatch {
+    fn __len__(&self) -> usize {
+        self.rows
+    }
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let failed = self.errors.bind(py).len();
+        format!("ForwardBatch(rows={}, failed={failed})", self.rows)
+    }
+}
+
+/// Result of `Robot.inverse_batch`: one row per target.
+#[pyclass(frozen, get_all, name = "InverseBatch", module = "smarod")]
+#[derive(Debug)]
+pub struct InverseBatch {
+    /// Load-cell tensions (N, 3), N; NaN where the row failed.
+    tensions_n: Py<PyArray2<f64>>,
+    /// Tip reached (N, 3), mm.
+    tip_mm: Py<PyArray2<f64>>,
+    /// Whether each target itself was reached.
+    reachable: Py<PyArray1<bool>>,
+    /// Distance from each target to the tip reached, mm.
+    distance_mm: Py<PyArray1<f64>>,
+    /// Newton iterations per row.
+    iterations: Py<PyArray1<u32>>,
+    /// Shooting residual per row.
+    residual: Py<PyArray1<f64>>,
+    /// `smarod.Status` code per row (0 = ok).
+    status: Py<PyArray1<u8>>,
+    /// True where the row was solved.
+    ok: Py<PyArray1<bool>>,
+    /// {row: message} for every failed row.
+    errors: Py<PyDict>,
+    /// Number of rows.
+    rows: usize,
+}
+
+impl InverseBatch {
+    fn build(py: Python<'_>, results: &[Result<batch::IkRow, Error>]) -> PyResult<Self> {
+        let n = results.len();
+        let mut tensions = Vec::with_capacity(3 * n);
+        let mut tip = Vec::with_capacity(3 * n);
+        let mut reachable = Vec::with_capacity(n);
+        let mut distance = Vec::with_capacity(n);
+        let mut iters = Vec::with_capacity(n);
+        let mut res = Vec::with_capacity(n);
+        for r in results {
+            match r {
+                Ok(row) => {
+                    tensions.extend_from_slice(&row.tensions_n);
+                    tip.extend_from_slice(&mm(row.tip_position_m));
+                    reachable.push(row.reachable);
+                    distance.push(row.distance_m * MM_PER_M);
+                    iters.push(row.iterations);
+                    res.push(row.residual);
+                }
+                Err(_) => {
+                    tensions.extend_from_slice(&[f64::NAN; 3]);
+                    tip.extend_from_slice(&[f64::NAN; 3]);
+                    reachable.push(false);
+                    distance.push(f64::NAN);
+                    iters.push(0);
+                    res.push(f64::NAN);
+                }
+            }
+        }
+        let status: Vec<u8> = results.iter().map(status_of).collect();
+        let ok: Vec<bool> = results.iter().map(Result::is_ok).collect();
+        Ok(InverseBatch {
+            tensions_n: PyArray1::from_vec(py, tensions).reshape([n, 3])?.unbind(),
+            tip_mm: PyArray1::from_vec(py, tip).reshape([n, 3])?.unbind(),
+            reachable: PyArray1::from_vec(py, reachable).unbind(),
+            distance_mm: PyArray1::from_vec(py, distance).unbind(),
+            iterations: PyArray1::from_vec(py, iters).unbind(),
+            residual: PyArray1::from_vec(py, res).unbind(),
+            status: PyArray1::from_vec(py, status).unbind(),
+            ok: PyArray1::from_vec(py, ok).unbind(),
+            errors: errors_dict(py, results)?,
+            rows: n,
+        })
+    }
+}
+
+#[pymethods]
+impl InverseBatch {
+    fn __len__(&self) -> usize {
+        self.rows
+    }
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let failed = self.errors.bind(py).len();
+        format!("InverseBatch(rows={}, failed={failed})", self.rows)
+    }
+}
