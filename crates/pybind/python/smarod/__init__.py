@@ -27,6 +27,8 @@ from smarod._native import (
     SolveError,
 )
 
+from smarod.log import read_log, read_log_metadata
+
 __version__: str = VERSION
 
 
@@ -55,4 +57,6 @@ __all__ = [
     "SolveError",
     "Status",
     "__version__",
+    "read_log",
+    "read_log_metadata",
 ]
