@@ -108,6 +108,15 @@ def _integrate(rod: Rod, m0, moment_t, load_kg, gravity, rtol, atol, samples=Non
     return sol
 
 
+def _fsolve(residual, x0, accept=1e-8):
+    """fsolve, judged like MATLAB's exit flag: its answer stands if the residual is small,
+    even when it stopped because the integrator's noise left it no further progress."""
+    x, info, ier, msg = fsolve(residual, x0, full_output=True, xtol=1e-10)
+    if ier != 1 and np.max(np.abs(info["fvec"])) > accept:
+        raise RuntimeError(f"fsolve did not converge: {msg}")
+    return x
+
+
 def _tendon_moment(rod: Rod, tensions_n) -> np.ndarray:
     mxy = np.asarray(tensions_n, dtype=float) @ rod.moment_arms()
     return np.array([mxy[0], mxy[1], 0.0])
@@ -146,9 +155,7 @@ def forward(
         return res
 
     x0 = np.zeros(4 if mu > 0.0 else 3)
-    x, _info, ier, msg = fsolve(residual, x0, full_output=True, xtol=1e-12)
-    if ier != 1:
-        raise RuntimeError(f"fsolve did not converge: {msg}")
+    x = _fsolve(residual, x0)
     m0, phi = unpack(x)
     moment_t = _tendon_moment(rod, tensions_n * math.exp(-mu * phi))
     sol = _integrate(rod, m0, moment_t, load_kg, gravity, rtol, atol, samples=samples)
@@ -210,9 +217,7 @@ def inverse(
         end = sol.y[:, -1]
         return list(end[12:15] / scale) + list((end[:2] - target) / length)
 
-    x, _info, ier, msg = fsolve(residual, np.zeros(5), full_output=True, xtol=1e-12)
-    if ier != 1:
-        raise RuntimeError(f"fsolve did not converge: {msg}")
+    x = _fsolve(residual, np.zeros(5))
     moment = x[3:5] * scale
     effective = allocate(rod, moment, pretension_n)
     m0 = x[:3] * scale

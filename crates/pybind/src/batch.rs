@@ -32,6 +32,8 @@ pub enum Status {
     GravityNotUnit = 6,
     /// The IK target lies off the reachable surface and no nearest point was found.
     TargetUnreachable = 7,
+    /// A robot parameter was outside its physical range.
+    InvalidParameter = 8,
     /// Any other error of the rod model.
     Other = 255,
 }
@@ -47,6 +49,7 @@ impl Status {
             Error::LoadOutOfRange { .. } => Status::LoadOutOfRange,
             Error::GravityNotUnit { .. } => Status::GravityNotUnit,
             Error::TargetUnreachable { .. } => Status::TargetUnreachable,
+            Error::InvalidParameter { .. } => Status::InvalidParameter,
             _ => Status::Other,
         }
     }
@@ -83,8 +86,10 @@ pub struct IkRow {
     pub tensions_n: [f64; 3],
     /// Tip position reached, metres.
     pub tip_position_m: [f64; 3],
-    /// Whether the target itself was reached.
+    /// Whether the target was reached with tensions in range.
     pub reachable: bool,
+    /// Whether a tension would exceed the spring's limit.
+    pub tension_limited: bool,
     /// Distance from the target to the tip reached, metres.
     pub distance_m: f64,
     /// Norm of the shooting residual.
@@ -99,6 +104,7 @@ impl From<&IkSolution> for IkRow {
             tensions_n: s.tensions_n,
             tip_position_m: s.tip_position_m,
             reachable: s.reachable,
+            tension_limited: s.tension_limited,
             distance_m: s.distance_m,
             residual: s.residual,
             iterations: s.iterations,

@@ -25,6 +25,7 @@ pub fn is_bad_input(error: &Error) -> bool {
             | Error::TensionOutOfRange { .. }
             | Error::LoadOutOfRange { .. }
             | Error::GravityNotUnit { .. }
+            | Error::InvalidParameter { .. }
     )
 }
 

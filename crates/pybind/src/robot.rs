@@ -108,13 +108,6 @@ fn friction_of(mu: f64) -> PyResult<Friction> {
     })
 }
 
-fn mu_of(f: &Friction) -> f64 {
-    match f {
-        Friction::Capstan { mu } => *mu,
-        _ => 0.0,
-    }
-}
-
 /// Per-row loads in kg from `float | (N,)` grams.
 #[derive(FromPyObject)]
 enum LoadsArg<'py> {
@@ -151,19 +144,11 @@ pub struct PyRobot {
 impl PyRobot {
     /// The robot with the per-call friction `mu`, or its own when `None`.
     fn with_mu(&self, mu: Option<f64>) -> PyResult<Robot> {
-        let mut robot = self.inner.clone();
+        let mut robot = self.inner;
         if let Some(mu) = mu {
             robot.friction = friction_of(mu)?;
         }
         Ok(robot)
-    }
-}
-
-fn positive(name: &str, v: f64) -> PyResult<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(bad_input(format!("{name} = {v} must be finite and > 0")))
     }
 }
 
@@ -172,7 +157,8 @@ impl PyRobot {
     #[new]
     #[pyo3(signature = (*, length_m=None, radius_m=None, youngs_modulus_pa=None, poisson_ratio=None,
         density_kg_per_m3=None, tendon_offset_m=None, tendon_angles_deg=None, tendon_model="section",
-        mu=0.0, tip_mass_offset_kg=0.0))]
+        mu=0.0, tip_mass_offset_kg=0.0, max_tension_n=MAX_TENSION_N, tolerance=None,
+        max_iterations=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         length_m: Option<f64>,
@@ -185,39 +171,19 @@ impl PyRobot {
         tendon_model: &str,
         mu: f64,
         tip_mass_offset_kg: f64,
+        max_tension_n: f64,
+        tolerance: Option<f64>,
+        max_iterations: Option<u32>,
     ) -> PyResult<Self> {
         let mut r = Robot::paper();
-        if let Some(v) = length_m {
-            r.rod.length_m = positive("length_m", v)?;
-        }
-        if let Some(v) = radius_m {
-            r.rod.radius_m = positive("radius_m", v)?;
-        }
-        if let Some(v) = youngs_modulus_pa {
-            r.rod.youngs_modulus_pa = positive("youngs_modulus_pa", v)?;
-        }
-        if let Some(v) = poisson_ratio {
-            if !(v > -1.0 && v < 0.5) {
-                return Err(bad_input(format!(
-                    "poisson_ratio = {v} must lie in (-1, 0.5)"
-                )));
-            }
-            r.rod.poisson_ratio = v;
-        }
-        if let Some(v) = density_kg_per_m3 {
-            r.rod.density_kg_per_m3 = positive("density_kg_per_m3", v)?;
-        }
-        if let Some(v) = tendon_offset_m {
-            r.tendons.offset_m = positive("tendon_offset_m", v)?;
-        }
+        r.rod.length_m = length_m.unwrap_or(r.rod.length_m);
+        r.rod.radius_m = radius_m.unwrap_or(r.rod.radius_m);
+        r.rod.youngs_modulus_pa = youngs_modulus_pa.unwrap_or(r.rod.youngs_modulus_pa);
+        r.rod.poisson_ratio = poisson_ratio.unwrap_or(r.rod.poisson_ratio);
+        r.rod.density_kg_per_m3 = density_kg_per_m3.unwrap_or(r.rod.density_kg_per_m3);
+        r.tendons.offset_m = tendon_offset_m.unwrap_or(r.tendons.offset_m);
         if let Some(a) = tendon_angles_deg {
-            let deg = fixed::<3>("tendon_angles_deg", &a)?;
-            if deg.iter().any(|d| !d.is_finite()) {
-                return Err(bad_input(format!(
-                    "tendon_angles_deg = {deg:?} must be finite"
-                )));
-            }
-            r.tendons.angles_rad = deg.map(f64::to_radians);
+            r.tendons.angles_rad = fixed::<3>("tendon_angles_deg", &a)?.map(f64::to_radians);
         }
         r.tendon_model = match tendon_model {
             "section" => TendonModel::SectionMoment,
@@ -229,12 +195,23 @@ impl PyRobot {
             }
         };
         r.friction = friction_of(mu)?;
-        if !tip_mass_offset_kg.is_finite() {
-            return Err(bad_input(format!(
-                "tip_mass_offset_kg = {tip_mass_offset_kg} must be finite"
-            )));
-        }
         r.tip_mass_offset_kg = tip_mass_offset_kg;
+        r.max_tension_n = max_tension_n;
+        if let Some(tol) = tolerance {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(bad_input(format!(
+                    "tolerance = {tol} must be finite and > 0"
+                )));
+            }
+            r.solver.tolerance = tol;
+        }
+        if let Some(n) = max_iterations {
+            if n == 0 {
+                return Err(bad_input("max_iterations = 0 must be at least 1".into()));
+            }
+            r.solver.max_iterations = n;
+        }
+        r.validate().map_err(to_py_err)?;
         Ok(PyRobot { inner: r })
     }
 
@@ -267,8 +244,11 @@ impl PyRobot {
                 _ => "section",
             },
         )?;
-        d.set_item("mu", mu_of(&r.friction))?;
+        d.set_item("mu", r.friction.mu())?;
         d.set_item("tip_mass_offset_kg", r.tip_mass_offset_kg)?;
+        d.set_item("max_tension_n", r.max_tension_n)?;
+        d.set_item("tolerance", r.solver.tolerance)?;
+        d.set_item("max_iterations", r.solver.max_iterations)?;
         Ok(d)
     }
 
@@ -280,7 +260,7 @@ impl PyRobot {
             r.rod.radius_m,
             r.rod.youngs_modulus_pa,
             r.tendons.offset_m,
-            mu_of(&r.friction)
+            r.friction.mu()
         )
     }
 
@@ -475,6 +455,15 @@ fn array3x3<'py>(py: Python<'py>, m: &[[f64; 3]; 3]) -> PyResult<Bound<'py, PyAr
     PyArray1::from_slice(py, m.as_flattened()).reshape([3, 3])
 }
 
+fn backbone<'py>(py: Python<'py>, points_m: &[[f64; 3]]) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let flat: Vec<f64> = points_m
+        .as_flattened()
+        .iter()
+        .map(|x| x * MM_PER_M)
+        .collect();
+    PyArray1::from_vec(py, flat).reshape([points_m.len(), 3])
+}
+
 /// Result of `Robot.forward`: the shape of the robot.
 #[pyclass(frozen, name = "ForwardResult", module = "smarod")]
 #[derive(Debug)]
@@ -497,14 +486,7 @@ impl ForwardResult {
     /// Backbone polyline (K, 3), mm, from base to tip.
     #[getter]
     fn backbone_mm<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let flat: Vec<f64> = self
-            .sol
-            .backbone_m
-            .as_flattened()
-            .iter()
-            .map(|x| x * MM_PER_M)
-            .collect();
-        PyArray1::from_vec(py, flat).reshape([self.sol.backbone_m.len(), 3])
+        backbone(py, &self.sol.backbone_m)
     }
     /// Path length of each tendon inside the robot (3,), mm.
     #[getter]
@@ -574,10 +556,20 @@ impl InverseResult {
     fn rotation<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         array3x3(py, &self.sol.tip_rotation)
     }
-    /// Whether the target itself was reached (else the nearest reachable point was taken).
+    /// Backbone polyline (K, 3), mm, from base to tip.
+    #[getter]
+    fn backbone_mm<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        backbone(py, &self.sol.backbone_m)
+    }
+    /// Whether the target was reached (within 1 µm) with tensions in range.
     #[getter]
     fn reachable(&self) -> bool {
         self.sol.reachable
+    }
+    /// Whether a tension would exceed the spring's limit.
+    #[getter]
+    fn tension_limited(&self) -> bool {
+        self.sol.tension_limited
     }
     /// Distance from the target to the tip reached, mm.
     #[getter]
@@ -716,8 +708,10 @@ pub struct InverseBatch {
     tensions_n: Py<PyArray2<f64>>,
     /// Tip reached (N, 3), mm.
     tip_mm: Py<PyArray2<f64>>,
-    /// Whether each target itself was reached.
+    /// Whether each target was reached with tensions in range.
     reachable: Py<PyArray1<bool>>,
+    /// Whether a tension would exceed the spring's limit.
+    tension_limited: Py<PyArray1<bool>>,
     /// Distance from each target to the tip reached, mm.
     distance_mm: Py<PyArray1<f64>>,
     /// Newton iterations per row.
@@ -740,6 +734,7 @@ impl InverseBatch {
         let mut tensions = Vec::with_capacity(3 * n);
         let mut tip = Vec::with_capacity(3 * n);
         let mut reachable = Vec::with_capacity(n);
+        let mut limited = Vec::with_capacity(n);
         let mut distance = Vec::with_capacity(n);
         let mut iters = Vec::with_capacity(n);
         let mut res = Vec::with_capacity(n);
@@ -749,6 +744,7 @@ impl InverseBatch {
                     tensions.extend_from_slice(&row.tensions_n);
                     tip.extend_from_slice(&mm(row.tip_position_m));
                     reachable.push(row.reachable);
+                    limited.push(row.tension_limited);
                     distance.push(row.distance_m * MM_PER_M);
                     iters.push(row.iterations);
                     res.push(row.residual);
@@ -757,6 +753,7 @@ impl InverseBatch {
                     tensions.extend_from_slice(&[f64::NAN; 3]);
                     tip.extend_from_slice(&[f64::NAN; 3]);
                     reachable.push(false);
+                    limited.push(false);
                     distance.push(f64::NAN);
                     iters.push(0);
                     res.push(f64::NAN);
@@ -769,6 +766,7 @@ impl InverseBatch {
             tensions_n: PyArray1::from_vec(py, tensions).reshape([n, 3])?.unbind(),
             tip_mm: PyArray1::from_vec(py, tip).reshape([n, 3])?.unbind(),
             reachable: PyArray1::from_vec(py, reachable).unbind(),
+            tension_limited: PyArray1::from_vec(py, limited).unbind(),
             distance_mm: PyArray1::from_vec(py, distance).unbind(),
             iterations: PyArray1::from_vec(py, iters).unbind(),
             residual: PyArray1::from_vec(py, res).unbind(),

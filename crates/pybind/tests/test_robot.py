@@ -92,5 +92,5 @@ def test_friction_takes_part_of_the_tension(robot):
 
 def test_a_carried_load_changes_the_shape(robot):
     free = robot.forward([2.0, 0.0, 0.0])
-    sideways = robot.forward([2.0, 0.0, 0.0], load_g=50.0, gravity=(-1.0, 0.0, 0.0))
+    sideways = robot.forward([2.0, 0.0, 0.0], load_g=10.0, gravity=(-1.0, 0.0, 0.0))
     assert sideways.tip_mm[0] < free.tip_mm[0] - 1.0

@@ -43,6 +43,7 @@ class Status(enum.IntEnum):
     LOAD_OUT_OF_RANGE = 5
     GRAVITY_NOT_UNIT = 6
     TARGET_UNREACHABLE = 7
+    INVALID_PARAMETER = 8
     OTHER = 255
 
 

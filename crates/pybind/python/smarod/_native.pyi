@@ -47,7 +47,11 @@ class InverseResult:
     @property
     def rotation(self) -> _F64: ...
     @property
+    def backbone_mm(self) -> _F64: ...
+    @property
     def reachable(self) -> bool: ...
+    @property
+    def tension_limited(self) -> bool: ...
     @property
     def distance_mm(self) -> float: ...
     @property
@@ -73,6 +77,7 @@ class InverseBatch:
     tensions_n: _F64
     tip_mm: _F64
     reachable: npt.NDArray[np.bool_]
+    tension_limited: npt.NDArray[np.bool_]
     distance_mm: _F64
     iterations: npt.NDArray[np.uint32]
     residual: _F64
@@ -96,6 +101,9 @@ class Robot:
         tendon_model: Literal["section", "tip"] = "section",
         mu: float = 0.0,
         tip_mass_offset_kg: float = 0.0,
+        max_tension_n: float = 7.0,
+        tolerance: float | None = None,
+        max_iterations: int | None = None,
     ) -> None: ...
     @staticmethod
     def paper() -> Robot: ...
