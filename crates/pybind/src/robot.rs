@@ -12,10 +12,16 @@ use smarod_cosserat::{
 use crate::batch::{self, Loads, Status};
 use crate::errors::{bad_input, to_py_err};
 
-/// Millimetres per metre: positions cross the Python edge in mm.
-pub const MM_PER_M: f64 = 1000.0;
-/// Grams per kilogram: loads cross the Python edge in g.
-pub const G_PER_KG: f64 = 1000.0;
+// Unit conversions at the Python edge, written exactly as the CLI writes them (multiplying by
+// 1e3 and 1e-3), so the same inputs give the same bits in both.
+/// Millimetres per metre: positions leave in mm.
+pub const MM_PER_M: f64 = 1e3;
+/// Metres per millimetre: targets arrive in mm.
+pub const M_PER_MM: f64 = 1e-3;
+/// Grams per kilogram.
+pub const G_PER_KG: f64 = 1e3;
+/// Kilograms per gram: loads arrive in g.
+pub const KG_PER_G: f64 = 1e-3;
 
 fn mm(v: [f64; 3]) -> [f64; 3] {
     v.map(|x| x * MM_PER_M)
@@ -79,7 +85,7 @@ fn load_kg(load_g: f64) -> PyResult<f64> {
             "load_g = {load_g} g is outside the load cells' range 0..{max_g} g"
         )));
     }
-    Ok(load_g / G_PER_KG)
+    Ok(load_g * KG_PER_G)
 }
 
 fn gravity_of(g: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<Gravity> {
@@ -127,7 +133,7 @@ fn loads_kg(arg: &LoadsArg<'_>, rows: usize) -> PyResult<Vec<f64>> {
                 )));
             }
             // Checked per row by the solver: a bad load fails its row, not the batch.
-            Ok(view.iter().map(|g| g / G_PER_KG).collect())
+            Ok(view.iter().map(|g| g * KG_PER_G).collect())
         }
     }
 }
@@ -364,9 +370,9 @@ impl PyRobot {
             .iter()
             .map(|r| {
                 if cols == 2 {
-                    Target::Xy([r[0] / MM_PER_M, r[1] / MM_PER_M])
+                    Target::Xy([r[0] * M_PER_MM, r[1] * M_PER_MM])
                 } else {
-                    Target::Xyz(r.map(|x| x / MM_PER_M))
+                    Target::Xyz(r.map(|x| x * M_PER_MM))
                 }
             })
             .collect();
@@ -440,7 +446,7 @@ fn pretension_of(pretension_n: f64) -> PyResult<f64> {
 
 fn target_of(t: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<Target> {
     let view = t.as_array();
-    let v: Vec<f64> = view.iter().map(|x| x / MM_PER_M).collect();
+    let v: Vec<f64> = view.iter().map(|x| x * M_PER_MM).collect();
     match v.as_slice() {
         [x, y] => Ok(Target::Xy([*x, *y])),
         [x, y, z] => Ok(Target::Xyz([*x, *y, *z])),
