@@ -32,13 +32,20 @@ FK_CASES_N = [(0.5, 0.0, 0.0), (2.0, 0.0, 0.0), (3.0, 1.0, 0.0), (0.0, 2.0, 2.0)
 IK_CASES_MM = [(20.0, 0.0), (-30.0, 25.0), (10.0, -45.0), (55.0, 5.0)]
 
 
-def median_seconds(fn, repeat: int) -> float:
-    times = []
+def median_seconds(fn, repeat: int, per_sample: int = 1) -> tuple[float, float]:
+    """Median wall and CPU seconds per call, over `repeat` samples of `per_sample` calls.
+
+    The CPU time (this process, all threads) is what the solve costs when the machine is
+    shared; the wall time is what a user waits. Both are printed.
+    """
+    wall, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        c0, t0 = time.process_time(), time.perf_counter()
+        for _ in range(per_sample):
+            fn()
+        wall.append((time.perf_counter() - t0) / per_sample)
+        cpu.append((time.process_time() - c0) / per_sample)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def rod_of(robot: "smarod.Robot") -> ref.Rod:
@@ -66,43 +73,56 @@ def main() -> None:
     robot = smarod.Robot.paper()
     rod = rod_of(robot)
     print(f"smarod {smarod.__version__}, numpy {np.__version__}, {os.cpu_count()} cores")
-    print(f"{'case':<26} {'smarod':>11} {'scipy':>11} {'ratio':>9} {'max |Δtip|':>11}")
+    print(f"load average {os.getloadavg()[0]:.1f} (per-solve medians; wall time, and CPU time in brackets)")
+    print(f"{'case':<24} {'smarod':>20} {'scipy':>20} {'ratio wall (cpu)':>18} {'max |Δ|':>10}")
+
+    def row(label, native, scipy_s, diff):
+        ratio = (scipy_s[0] / native[0], scipy_s[1] / native[1])
+        print(
+            f"{label:<24} {native[0] * 1e6:>7.1f} µs ({native[1] * 1e6:>5.1f}) "
+            f"{scipy_s[0] * 1e3:>7.1f} ms ({scipy_s[1] * 1e3:>5.1f}) "
+            f"{ratio[0]:>7.0f}x ({ratio[1]:>5.0f}x) {diff}"
+        )
+        return ratio
 
     ratios = []
     for t in FK_CASES_N:
-        native = median_seconds(lambda: robot.forward(t), args.native_repeat)
+        native = median_seconds(lambda: robot.forward(t), args.native_repeat // 20, per_sample=20)
         scipy_s = median_seconds(lambda: ref.forward(rod, t), args.scipy_repeat)
         d_mm = np.max(np.abs(robot.forward(t).tip_mm - ref.forward(rod, t).tip_m * 1e3))
-        ratios.append(scipy_s / native)
         label = "FK T=" + ",".join(f"{x:g}" for x in t) + " N"
-        print(f"{label:<26} {native * 1e6:>8.1f} µs {scipy_s * 1e3:>8.1f} ms {scipy_s / native:>8.0f}x {d_mm:>8.4f} mm")
+        ratios.append(row(label, native, scipy_s, f"{d_mm:.4f} mm"))
     for xy in IK_CASES_MM:
-        native = median_seconds(lambda: robot.inverse(xy), args.native_repeat)
+        native = median_seconds(lambda: robot.inverse(xy), args.native_repeat // 20, per_sample=20)
         scipy_s = median_seconds(lambda: ref.inverse(rod, np.asarray(xy) * 1e-3), args.scipy_repeat)
         ours, theirs = robot.inverse(xy), ref.inverse(rod, np.asarray(xy) * 1e-3)
         d_mm = np.max(np.abs(ours.tip_mm - theirs.shape.tip_m * 1e3))
         d_n = np.max(np.abs(ours.tensions_n - theirs.tensions_n))
-        ratios.append(scipy_s / native)
         label = "IK XY=" + ",".join(f"{x:g}" for x in xy) + " mm"
-        print(
-            f"{label:<26} {native * 1e6:>8.1f} µs {scipy_s * 1e3:>8.1f} ms {scipy_s / native:>8.0f}x "
-            f"{d_mm:>8.4f} mm  (|ΔT| {d_n:.4f} N)"
-        )
-    print(f"smallest ratio {min(ratios):.0f}x, median {statistics.median(ratios):.0f}x (goal >= 1000x)")
+        ratios.append(row(label, native, scipy_s, f"{d_mm:.4f} mm {d_n:.4f} N"))
+    wall_r = [r[0] for r in ratios]
+    cpu_r = [r[1] for r in ratios]
+    print(
+        f"ratio: smallest {min(wall_r):.0f}x wall ({min(cpu_r):.0f}x cpu), "
+        f"median {statistics.median(wall_r):.0f}x wall ({statistics.median(cpu_r):.0f}x cpu); goal >= 1000x"
+    )
 
     rng = np.random.default_rng(0)
     tensions = rng.uniform(0.0, 3.0, size=(args.batch_rows, 3))
     robot.forward_batch(tensions[:1000])  # warm up the thread pool
-    runs = []
+    wall, cpu = [], []
     for _ in range(5):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         batch = robot.forward_batch(tensions)
-        runs.append(time.perf_counter() - t0)
-    best = statistics.median(runs)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    w, c = statistics.median(wall), statistics.median(cpu)
+    cores = os.cpu_count() or 1
     ok = int(np.count_nonzero(batch.ok))
     print(
-        f"FK batch: {args.batch_rows} rows in {best * 1e3:.0f} ms (median of 5) = "
-        f"{args.batch_rows / best:,.0f} solves/s, {ok} converged (goal >= 200,000/s)"
+        f"FK batch of {args.batch_rows} random rows (0-3 N), median of 5: {w * 1e3:.0f} ms wall = "
+        f"{args.batch_rows / w:,.0f} solves/s; {c / args.batch_rows * 1e6:.2f} CPU-µs per solve = "
+        f"{cores * args.batch_rows / c:,.0f} solves/s on {cores} idle cores; {ok} converged; goal >= 200,000/s"
     )
 
 
