@@ -23,6 +23,10 @@ pub const G_PER_KG: f64 = 1e3;
 /// Kilograms per gram: loads arrive in g.
 pub const KG_PER_G: f64 = 1e-3;
 
+// The Python signatures spell the spring limit out as `7.0` (a literal shows in the
+// signature and the stubs); keep it equal to the model's.
+const _: () = assert!(MAX_TENSION_N == 7.0);
+
 fn mm(v: [f64; 3]) -> [f64; 3] {
     v.map(|x| x * MM_PER_M)
 }
@@ -121,10 +125,11 @@ enum LoadsArg<'py> {
     PerRow(PyArrayLike1<'py, f64, AllowTypeChange>),
 }
 
-fn loads_kg(arg: &LoadsArg<'_>, rows: usize) -> PyResult<Vec<f64>> {
+fn loads_kg(arg: Option<&LoadsArg<'_>>, rows: usize) -> PyResult<Vec<f64>> {
     match arg {
-        LoadsArg::Same(g) => Ok(vec![load_kg(*g)?; rows]),
-        LoadsArg::PerRow(a) => {
+        None => Ok(vec![0.0; rows]),
+        Some(LoadsArg::Same(g)) => Ok(vec![load_kg(*g)?; rows]),
+        Some(LoadsArg::PerRow(a)) => {
             let view = a.as_array();
             if view.len() != rows {
                 return Err(bad_input(format!(
@@ -163,7 +168,7 @@ impl PyRobot {
     #[new]
     #[pyo3(signature = (*, length_m=None, radius_m=None, youngs_modulus_pa=None, poisson_ratio=None,
         density_kg_per_m3=None, tendon_offset_m=None, tendon_angles_deg=None, tendon_model="section",
-        mu=0.0, tip_mass_offset_kg=0.0, max_tension_n=MAX_TENSION_N, tolerance=None,
+        mu=0.0, tip_mass_offset_kg=0.0, max_tension_n=7.0, tolerance=None,
         max_iterations=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -329,19 +334,19 @@ impl PyRobot {
     /// Forward kinematics of every row of `tensions_n` (N, 3), in parallel with the GIL
     /// released. `loads_g`: one mass for all rows or one per row. A failed row has NaN
     /// results and its reason in `status` / `errors`; it never stops the batch.
-    #[pyo3(signature = (tensions_n, loads_g=LoadsArg::Same(0.0), gravity=None, mu=None, motion="pull_in"))]
+    #[pyo3(signature = (tensions_n, loads_g=None, gravity=None, mu=None, motion="pull_in"))]
     fn forward_batch(
         &self,
         py: Python<'_>,
         tensions_n: PyArrayLike2<'_, f64, AllowTypeChange>,
-        loads_g: LoadsArg<'_>,
+        loads_g: Option<LoadsArg<'_>>,
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
         motion: &str,
     ) -> PyResult<ForwardBatch> {
         let robot = self.with_mu(mu)?;
         let (rows, _) = rows_of("tensions_n", &tensions_n, &[3])?;
-        let loads = loads_kg(&loads_g, rows.len())?;
+        let loads = loads_kg(loads_g.as_ref(), rows.len())?;
         let gravity = match gravity {
             Some(g) => gravity_of(&g)?,
             None => Gravity::HANGING,
@@ -354,12 +359,12 @@ impl PyRobot {
 
     /// Inverse kinematics of every target row (N, 2) or (N, 3) in mm, in parallel with the
     /// GIL released; a failed row is reported in `status` / `errors`.
-    #[pyo3(signature = (targets_mm, loads_g=LoadsArg::Same(0.0), gravity=None, mu=None, pretension_n=0.0))]
+    #[pyo3(signature = (targets_mm, loads_g=None, gravity=None, mu=None, pretension_n=0.0))]
     fn inverse_batch(
         &self,
         py: Python<'_>,
         targets_mm: PyArrayLike2<'_, f64, AllowTypeChange>,
-        loads_g: LoadsArg<'_>,
+        loads_g: Option<LoadsArg<'_>>,
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
         pretension_n: f64,
@@ -376,7 +381,7 @@ impl PyRobot {
                 }
             })
             .collect();
-        let loads = loads_kg(&loads_g, rows.len())?;
+        let loads = loads_kg(loads_g.as_ref(), rows.len())?;
         let gravity = match gravity {
             Some(g) => gravity_of(&g)?,
             None => Gravity::HANGING,
@@ -397,7 +402,7 @@ impl PyRobot {
     /// The reachable surface: FK over a `grid` × `grid` lattice of the two pulled tensions
     /// in each of the three sectors, 0..`max_tension_n`. Returns a ForwardBatch of
     /// 3·grid² rows (`.tensions_n` holds the lattice; reshape tips to (3, grid, grid, 3)).
-    #[pyo3(signature = (grid=25, max_tension_n=MAX_TENSION_N, load_g=0.0, gravity=None, mu=None))]
+    #[pyo3(signature = (grid=25, max_tension_n=7.0, load_g=0.0, gravity=None, mu=None))]
     fn workspace(
         &self,
         py: Python<'_>,
@@ -410,9 +415,10 @@ impl PyRobot {
         if !(2..=1000).contains(&grid) {
             return Err(bad_input(format!("grid = {grid} must lie in 2..=1000")));
         }
-        if !(max_tension_n > 0.0 && max_tension_n <= MAX_TENSION_N) {
+        let limit_n = self.inner.max_tension_n;
+        if !(max_tension_n > 0.0 && max_tension_n <= limit_n) {
             return Err(bad_input(format!(
-                "max_tension_n = {max_tension_n} N must lie in (0, {MAX_TENSION_N}] N"
+                "max_tension_n = {max_tension_n} N must lie in (0, {limit_n}] N"
             )));
         }
         let robot = self.with_mu(mu)?;

@@ -1,7 +1,7 @@
 """Type stubs of the native module `smarod._native` (built from crates/pybind/src)."""
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Literal, final
 
 import numpy as np
 import numpy.typing as npt
@@ -10,6 +10,18 @@ _F64 = npt.NDArray[np.float64]
 _ArrayLike = npt.ArrayLike
 _Motion = Literal["pull_in", "pay_out"]
 
+__all__ = [
+    "SolveError",
+    "ForwardBatch",
+    "ForwardResult",
+    "InverseBatch",
+    "InverseResult",
+    "Robot",
+    "VERSION",
+    "MAX_TENSION_N",
+    "MAX_LOAD_G",
+]
+
 VERSION: str
 MAX_TENSION_N: float
 MAX_LOAD_G: float
@@ -17,6 +29,7 @@ MAX_LOAD_G: float
 class SolveError(Exception):
     """The rod model found no solution: not converged, singular Jacobian, unreachable target."""
 
+@final
 class ForwardResult:
     @property
     def tip_mm(self) -> _F64: ...
@@ -37,6 +50,7 @@ class ForwardResult:
     @property
     def residual(self) -> float: ...
 
+@final
 class InverseResult:
     @property
     def tensions_n(self) -> _F64: ...
@@ -61,6 +75,7 @@ class InverseResult:
     @property
     def residual(self) -> float: ...
 
+@final
 class ForwardBatch:
     tensions_n: _F64
     tip_mm: _F64
@@ -73,6 +88,7 @@ class ForwardBatch:
     rows: int
     def __len__(self) -> int: ...
 
+@final
 class InverseBatch:
     tensions_n: _F64
     tip_mm: _F64
@@ -87,9 +103,10 @@ class InverseBatch:
     rows: int
     def __len__(self) -> int: ...
 
+@final
 class Robot:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         *,
         length_m: float | None = None,
         radius_m: float | None = None,
@@ -104,7 +121,7 @@ class Robot:
         max_tension_n: float = 7.0,
         tolerance: float | None = None,
         max_iterations: int | None = None,
-    ) -> None: ...
+    ) -> Robot: ...
     @staticmethod
     def paper() -> Robot: ...
     def params(self) -> dict[str, object]: ...
@@ -127,7 +144,7 @@ class Robot:
     def forward_batch(
         self,
         tensions_n: _ArrayLike,
-        loads_g: float | _ArrayLike = 0.0,
+        loads_g: float | _ArrayLike | None = None,
         gravity: _ArrayLike | None = None,
         mu: float | None = None,
         motion: _Motion = "pull_in",
@@ -135,7 +152,7 @@ class Robot:
     def inverse_batch(
         self,
         targets_mm: _ArrayLike,
-        loads_g: float | _ArrayLike = 0.0,
+        loads_g: float | _ArrayLike | None = None,
         gravity: _ArrayLike | None = None,
         mu: float | None = None,
         pretension_n: float = 0.0,
