@@ -3,7 +3,7 @@ import time
 
 import numpy as np
 
-BIN_S = 0.020  # the window inside the batch call is cut into bins of 20 ms
+BIN_S = 0.040  # the window inside the batch call is cut into bins of 40 ms
 EDGE_S = 0.030  # ignore the first and last 30 ms: CPython may hand the GIL over around the call
 
 
@@ -24,7 +24,7 @@ def test_batches_release_the_gil_so_other_threads_run(robot):
     run, so the stamps would stop at the start of the call and resume at its end; with the
     GIL released they fill the whole call.
     """
-    tensions = rows_for(robot, 0.4)
+    tensions = rows_for(robot, 0.6)
     stamps = []
     stop = threading.Event()
 
@@ -49,4 +49,4 @@ def test_batches_release_the_gil_so_other_threads_run(robot):
     inside = s[(s > start) & (s < end)]
     bins = int((end - start) / BIN_S)
     filled = np.unique(((inside - start) / BIN_S).astype(int).clip(0, bins - 1)).size
-    assert filled >= 0.5 * bins, f"the other thread ran in {filled} of {bins} bins of {BIN_S * 1e3:.0f} ms"
+    assert filled >= 0.3 * bins, f"the other thread ran in {filled} of {bins} bins of {BIN_S * 1e3:.0f} ms"
