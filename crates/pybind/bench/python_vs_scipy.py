@@ -107,23 +107,32 @@ def main() -> None:
         f"median {statistics.median(wall_r):.0f}x wall ({statistics.median(cpu_r):.0f}x cpu); goal >= 1000x"
     )
 
-    rng = np.random.default_rng(0)
-    tensions = rng.uniform(0.0, 3.0, size=(args.batch_rows, 3))
-    robot.forward_batch(tensions[:1000])  # warm up the thread pool
-    wall, cpu = [], []
-    for _ in range(5):
-        c0, t0 = time.process_time(), time.perf_counter()
-        batch = robot.forward_batch(tensions)
-        wall.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    w, c = statistics.median(wall), statistics.median(cpu)
     cores = os.cpu_count() or 1
-    ok = int(np.count_nonzero(batch.ok))
-    print(
-        f"FK batch of {args.batch_rows} random rows (0-3 N), median of 5: {w * 1e3:.0f} ms wall = "
-        f"{args.batch_rows / w:,.0f} solves/s; {c / args.batch_rows * 1e6:.2f} CPU-µs per solve = "
-        f"{cores * args.batch_rows / c:,.0f} solves/s on {cores} idle cores; {ok} converged; goal >= 200,000/s"
-    )
+
+    def throughput(label, rows, **kw):
+        robot.forward_batch(rows[:1000], **kw)  # warm up the thread pool
+        wall, cpu = [], []
+        for _ in range(5):
+            c0, t0 = time.process_time(), time.perf_counter()
+            batch = robot.forward_batch(rows, **kw)
+            wall.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        w, c = statistics.median(wall), statistics.median(cpu)
+        n = len(rows)
+        print(
+            f"FK batch, {label}: {n / w:,.0f} solves/s wall ({w * 1e3:.0f} ms, median of 5); "
+            f"{c / n * 1e6:.2f} CPU-µs per solve = {cores * n / c:,.0f} solves/s on {cores} idle cores; "
+            f"{int(np.count_nonzero(batch.ok))}/{n} converged"
+        )
+
+    n = args.batch_rows
+    throughput(f"{n} random rows 0-3 N, cold", np.random.default_rng(0).uniform(0.0, 3.0, size=(n, 3)))
+    # A trajectory: tensions along a closed path, about 0.2 mm of tip motion per row.
+    a = np.linspace(0.0, 2 * np.pi * (n // 1000), n, endpoint=False)
+    path = np.stack([1.5 + np.sin(a), 1.0 + 0.8 * np.cos(a), 0.3 + 0.3 * np.sin(2 * a)], axis=1)
+    throughput(f"{n} rows along a path, cold", path)
+    throughput(f"{n} rows along a path, warm_start=True", path, warm_start=True)
+    print("goal: >= 200,000 FK solves/s in a batch")
 
 
 if __name__ == "__main__":

@@ -130,6 +130,58 @@ impl Loads<'_> {
     }
 }
 
+/// Rows of one warm-started run: fixed, so the answers do not depend on the thread count.
+pub const WARM_CHUNK_ROWS: usize = 256;
+
+/// How the rows of a batch start their solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// Every row from the straight rod, exactly like a single call.
+    Cold,
+    /// Each run of [`WARM_CHUNK_ROWS`] rows in order, every row from the previous row's
+    /// answer (as the control loop does); a failed row restarts the next one cold. For rows
+    /// that follow a path this is about twice as fast; the answers agree with cold ones to
+    /// the solver's tolerance, not bit for bit.
+    Warm,
+}
+
+/// Solves `rows` with `solve`, in parallel, in row order, starting each as `start` says.
+fn run_rows<I: Sync, O: Send>(
+    rows: &[I],
+    start: Start,
+    solve: impl Fn(usize, &I, &mut Guess) -> Result<O, Error> + Sync,
+) -> Vec<Result<O, Error>> {
+    match start {
+        Start::Cold => rows
+            .par_iter()
+            .with_min_len(MIN_ROWS_PER_TASK)
+            .enumerate()
+            .map(|(row, input)| solve(row, input, &mut Guess::default()))
+            .collect(),
+        Start::Warm => {
+            let runs: Vec<Vec<Result<O, Error>>> = rows
+                .par_chunks(WARM_CHUNK_ROWS)
+                .enumerate()
+                .map(|(chunk, inputs)| {
+                    let mut guess = Guess::default();
+                    inputs
+                        .iter()
+                        .enumerate()
+                        .map(|(k, input)| {
+                            let r = solve(chunk * WARM_CHUNK_ROWS + k, input, &mut guess);
+                            if r.is_err() {
+                                guess = Guess::default();
+                            }
+                            r
+                        })
+                        .collect()
+                })
+                .collect();
+            runs.into_iter().flatten().collect()
+        }
+    }
+}
+
 /// Forward kinematics of every row of `tensions_n`, in parallel, in row order.
 pub fn forward_rows(
     robot: &Robot,
@@ -137,23 +189,17 @@ pub fn forward_rows(
     loads: Loads<'_>,
     gravity: Gravity,
     motion: [TendonMotion; 3],
+    start: Start,
 ) -> Vec<Result<FkRow, Error>> {
-    tensions_n
-        .par_iter()
-        .with_min_len(MIN_ROWS_PER_TASK)
-        .enumerate()
-        .map(|(row, t)| {
-            let input = FkInput {
-                tensions_n: *t,
-                load_kg: loads.get(row),
-                gravity,
-                motion,
-            };
-            robot
-                .forward(&input, &mut Guess::default())
-                .map(|s| FkRow::from(&s))
-        })
-        .collect()
+    run_rows(tensions_n, start, |row, t, guess| {
+        let input = FkInput {
+            tensions_n: *t,
+            load_kg: loads.get(row),
+            gravity,
+            motion,
+        };
+        robot.forward(&input, guess).map(|s| FkRow::from(&s))
+    })
 }
 
 /// Inverse kinematics of every target (metres), in parallel, in row order.
@@ -163,23 +209,17 @@ pub fn inverse_rows(
     loads: Loads<'_>,
     gravity: Gravity,
     pretension_n: f64,
+    start: Start,
 ) -> Vec<Result<IkRow, Error>> {
-    targets
-        .par_iter()
-        .with_min_len(MIN_ROWS_PER_TASK)
-        .enumerate()
-        .map(|(row, target)| {
-            let input = IkInput {
-                target: *target,
-                load_kg: loads.get(row),
-                gravity,
-                pretension_n,
-            };
-            robot
-                .inverse(&input, &mut Guess::default())
-                .map(|s| IkRow::from(&s))
-        })
-        .collect()
+    run_rows(targets, start, |row, target, guess| {
+        let input = IkInput {
+            target: *target,
+            load_kg: loads.get(row),
+            gravity,
+            pretension_n,
+        };
+        robot.inverse(&input, guess).map(|s| IkRow::from(&s))
+    })
 }
 
 /// Tension rows that span the reachable surface: for each of the three sectors (tendons
@@ -233,6 +273,7 @@ mod tests {
             Loads::PerRow(&loads),
             Gravity::HANGING,
             [TendonMotion::PullIn; 3],
+            Start::Cold,
         );
         assert_eq!(batch.len(), rows.len());
         for ((t, kg), got) in rows.iter().zip(&loads).zip(&batch) {
@@ -255,6 +296,7 @@ mod tests {
             Loads::Same(0.0),
             Gravity::HANGING,
             [TendonMotion::PullIn; 3],
+            Start::Warm,
         );
         assert!(batch[0].is_ok() && batch[3].is_ok());
         let codes: Vec<Status> = batch[1..3]
@@ -262,6 +304,43 @@ mod tests {
             .map(|r| Status::of(r.as_ref().unwrap_err()))
             .collect();
         assert_eq!(codes, [Status::NonFinite, Status::TensionOutOfRange]);
+    }
+
+    #[test]
+    fn warm_rows_agree_with_cold_rows_to_the_solver_tolerance() {
+        let robot = Robot::paper();
+        // A path: neighbouring rows are close, as in a trajectory (600 rows: three chunks).
+        let rows: Vec<[f64; 3]> = (0..600)
+            .map(|i| {
+                let a = i as f64 * 0.01;
+                [1.5 + a.sin(), 1.0 + 0.8 * a.cos(), 0.0]
+            })
+            .collect();
+        let run = |start| {
+            forward_rows(
+                &robot,
+                &rows,
+                Loads::Same(0.01),
+                Gravity::HANGING,
+                [TendonMotion::PullIn; 3],
+                start,
+            )
+        };
+        let (cold, warm) = (run(Start::Cold), run(Start::Warm));
+        let mut fewer = 0;
+        for (c, w) in cold.iter().zip(&warm) {
+            let (c, w) = (c.as_ref().unwrap(), w.as_ref().unwrap());
+            for k in 0..3 {
+                assert!((c.tip_position_m[k] - w.tip_position_m[k]).abs() < 1e-9);
+            }
+            fewer += usize::from(w.iterations < c.iterations);
+        }
+        assert!(
+            fewer > rows.len() / 2,
+            "warm starts saved iterations on {fewer} rows"
+        );
+        // Deterministic: the chunks do not depend on the thread count.
+        assert_eq!(run(Start::Warm), warm);
     }
 
     #[test]

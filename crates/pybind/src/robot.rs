@@ -9,7 +9,7 @@ use smarod_cosserat::{
     MAX_TENSION_N, Robot, Target, TendonModel, TendonMotion,
 };
 
-use crate::batch::{self, Loads, Status};
+use crate::batch::{self, Loads, Start, Status};
 use crate::errors::{bad_input, to_py_err};
 
 // Unit conversions at the Python edge, written exactly as the CLI writes them (multiplying by
@@ -163,6 +163,8 @@ impl PyRobot {
     }
 }
 
+// Python keyword arguments, not a Rust API: one per option.
+#[allow(clippy::too_many_arguments)]
 #[pymethods]
 impl PyRobot {
     #[new]
@@ -170,7 +172,6 @@ impl PyRobot {
         density_kg_per_m3=None, tendon_offset_m=None, tendon_angles_deg=None, tendon_model="section",
         mu=0.0, tip_mass_offset_kg=0.0, max_tension_n=7.0, tolerance=None,
         max_iterations=None))]
-    #[allow(clippy::too_many_arguments)]
     fn new(
         length_m: Option<f64>,
         radius_m: Option<f64>,
@@ -334,7 +335,10 @@ impl PyRobot {
     /// Forward kinematics of every row of `tensions_n` (N, 3), in parallel with the GIL
     /// released. `loads_g`: one mass for all rows or one per row. A failed row has NaN
     /// results and its reason in `status` / `errors`; it never stops the batch.
-    #[pyo3(signature = (tensions_n, loads_g=None, gravity=None, mu=None, motion="pull_in"))]
+    /// `warm_start=True` solves runs of 256 rows in order, each from the previous row's
+    /// answer: faster for rows along a path, equal to single calls to the solver tolerance
+    /// (not bit for bit); the default starts every row cold, exactly like `forward`.
+    #[pyo3(signature = (tensions_n, loads_g=None, gravity=None, mu=None, motion="pull_in", warm_start=false))]
     fn forward_batch(
         &self,
         py: Python<'_>,
@@ -343,7 +347,9 @@ impl PyRobot {
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
         motion: &str,
+        warm_start: bool,
     ) -> PyResult<ForwardBatch> {
+        let start = start_of(warm_start);
         let robot = self.with_mu(mu)?;
         let (rows, _) = rows_of("tensions_n", &tensions_n, &[3])?;
         let loads = loads_kg(loads_g.as_ref(), rows.len())?;
@@ -352,14 +358,16 @@ impl PyRobot {
             None => Gravity::HANGING,
         };
         let motion = motion_of(motion)?;
-        let results = py
-            .detach(|| batch::forward_rows(&robot, &rows, Loads::PerRow(&loads), gravity, motion));
+        let results = py.detach(|| {
+            batch::forward_rows(&robot, &rows, Loads::PerRow(&loads), gravity, motion, start)
+        });
         ForwardBatch::build(py, rows, &results)
     }
 
     /// Inverse kinematics of every target row (N, 2) or (N, 3) in mm, in parallel with the
-    /// GIL released; a failed row is reported in `status` / `errors`.
-    #[pyo3(signature = (targets_mm, loads_g=None, gravity=None, mu=None, pretension_n=0.0))]
+    /// GIL released; a failed row is reported in `status` / `errors`. `warm_start` as in
+    /// `forward_batch`.
+    #[pyo3(signature = (targets_mm, loads_g=None, gravity=None, mu=None, pretension_n=0.0, warm_start=false))]
     fn inverse_batch(
         &self,
         py: Python<'_>,
@@ -368,7 +376,9 @@ impl PyRobot {
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
         pretension_n: f64,
+        warm_start: bool,
     ) -> PyResult<InverseBatch> {
+        let start = start_of(warm_start);
         let robot = self.with_mu(mu)?;
         let (rows, cols) = rows_of("targets_mm", &targets_mm, &[2, 3])?;
         let targets: Vec<Target> = rows
@@ -394,6 +404,7 @@ impl PyRobot {
                 Loads::PerRow(&loads),
                 gravity,
                 pretension_n,
+                start,
             )
         });
         InverseBatch::build(py, &results)
@@ -402,7 +413,8 @@ impl PyRobot {
     /// The reachable surface: FK over a `grid` × `grid` lattice of the two pulled tensions
     /// in each of the three sectors, 0..`max_tension_n`. Returns a ForwardBatch of
     /// 3·grid² rows (`.tensions_n` holds the lattice; reshape tips to (3, grid, grid, 3)).
-    #[pyo3(signature = (grid=25, max_tension_n=7.0, load_g=0.0, gravity=None, mu=None))]
+    /// Neighbouring lattice rows warm-start each other unless `warm_start=False`.
+    #[pyo3(signature = (grid=25, max_tension_n=7.0, load_g=0.0, gravity=None, mu=None, warm_start=true))]
     fn workspace(
         &self,
         py: Python<'_>,
@@ -411,6 +423,7 @@ impl PyRobot {
         load_g: f64,
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
+        warm_start: bool,
     ) -> PyResult<ForwardBatch> {
         if !(2..=1000).contains(&grid) {
             return Err(bad_input(format!("grid = {grid} must lie in 2..=1000")));
@@ -435,10 +448,15 @@ impl PyRobot {
                 Loads::Same(kg),
                 gravity,
                 [TendonMotion::PullIn; 3],
+                start_of(warm_start),
             )
         });
         ForwardBatch::build(py, rows, &results)
     }
+}
+
+fn start_of(warm_start: bool) -> Start {
+    if warm_start { Start::Warm } else { Start::Cold }
 }
 
 fn pretension_of(pretension_n: f64) -> PyResult<f64> {

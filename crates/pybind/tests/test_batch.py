@@ -77,3 +77,25 @@ def test_workspace_has_three_sectors_turned_by_120_degrees(robot):
     np.testing.assert_allclose(tips[1], tips[0] @ turn.T, atol=1e-6)
     np.testing.assert_allclose(tips[2], tips[1] @ turn.T, atol=1e-6)
     assert ws.tensions_n.max() == 3.0
+
+
+def tension_path(n, loops=1):
+    """Smooth tensions along a closed path, as a trajectory gives them."""
+    a = np.linspace(0.0, 2 * np.pi * loops, n, endpoint=False)
+    return np.stack([1.5 + np.sin(a), 1.0 + 0.8 * np.cos(a), 0.3 + 0.3 * np.sin(2 * a)], axis=1)
+
+
+def test_warm_started_batches_agree_with_cold_ones_to_the_tolerance(robot):
+    rows = tension_path(1000)
+    cold = robot.forward_batch(rows)
+    warm = robot.forward_batch(rows, warm_start=True)
+    assert warm.ok.all()
+    np.testing.assert_allclose(warm.tip_mm, cold.tip_mm, atol=1e-6, rtol=0)
+    assert warm.iterations.sum() < cold.iterations.sum()
+    targets = cold.tip_mm[::10, :2]
+    ik_cold = robot.inverse_batch(targets)
+    ik_warm = robot.inverse_batch(targets, warm_start=True)
+    np.testing.assert_allclose(ik_warm.tensions_n, ik_cold.tensions_n, atol=1e-6, rtol=0)
+    # IK pulls two tendons at most: the FK rows less their common part (which bends nothing).
+    two = rows[::10] - rows[::10].min(axis=1, keepdims=True)
+    np.testing.assert_allclose(ik_warm.tensions_n, two, atol=1e-6, rtol=0)

@@ -148,6 +148,7 @@ class Robot:
         gravity: _ArrayLike | None = None,
         mu: float | None = None,
         motion: _Motion = "pull_in",
+        warm_start: bool = False,
     ) -> ForwardBatch: ...
     def inverse_batch(
         self,
@@ -156,6 +157,7 @@ class Robot:
         gravity: _ArrayLike | None = None,
         mu: float | None = None,
         pretension_n: float = 0.0,
+        warm_start: bool = False,
     ) -> InverseBatch: ...
     def workspace(
         self,
@@ -164,4 +166,5 @@ class Robot:
         load_g: float = 0.0,
         gravity: _ArrayLike | None = None,
         mu: float | None = None,
+        warm_start: bool = True,
     ) -> ForwardBatch: ...
