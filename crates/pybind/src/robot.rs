@@ -1,7 +1,10 @@
 //! `smarod.Robot` and its results: the rod model of smarod-cosserat, numpy in, numpy out.
 //! SI inside; positions in mm and loads in g at the Python edge, as in the CLI.
 
-use numpy::{AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLike2, PyArrayMethods};
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLikeDyn, PyArrayMethods,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use smarod_cosserat::{
@@ -50,24 +53,28 @@ fn fixed<const N: usize>(
     Ok(out)
 }
 
-/// A 2-D array-like with `cols` columns as rows of `N` numbers (`N` >= cols, zero padded).
+/// The rows of an (N, c) array-like, c one of `allowed`, as rows of 3 numbers (zero padded
+/// when c = 2), and c.
 fn rows_of(
     name: &str,
-    a: &PyArrayLike2<'_, f64, AllowTypeChange>,
+    a: &PyArrayLikeDyn<'_, f64, AllowTypeChange>,
     allowed: &[usize],
 ) -> PyResult<(Vec<[f64; 3]>, usize)> {
+    let shape = a.shape();
+    let want = allowed
+        .iter()
+        .map(|c| c.to_string())
+        .collect::<Vec<_>>()
+        .join(" or ");
+    let cols = match shape {
+        [_, c] if allowed.contains(c) => *c,
+        _ => {
+            return Err(bad_input(format!(
+                "{name} must have shape (N, {want}), got {shape:?}"
+            )));
+        }
+    };
     let view = a.as_array();
-    let cols = view.ncols();
-    if !allowed.contains(&cols) {
-        return Err(bad_input(format!(
-            "{name} must have shape (N, {}), got (N, {cols})",
-            allowed
-                .iter()
-                .map(|c| c.to_string())
-                .collect::<Vec<_>>()
-                .join(" or ")
-        )));
-    }
     let rows = view
         .rows()
         .into_iter()
@@ -342,7 +349,7 @@ impl PyRobot {
     fn forward_batch(
         &self,
         py: Python<'_>,
-        tensions_n: PyArrayLike2<'_, f64, AllowTypeChange>,
+        tensions_n: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         loads_g: Option<LoadsArg<'_>>,
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,
@@ -371,7 +378,7 @@ impl PyRobot {
     fn inverse_batch(
         &self,
         py: Python<'_>,
-        targets_mm: PyArrayLike2<'_, f64, AllowTypeChange>,
+        targets_mm: PyArrayLikeDyn<'_, f64, AllowTypeChange>,
         loads_g: Option<LoadsArg<'_>>,
         gravity: Option<PyArrayLike1<'_, f64, AllowTypeChange>>,
         mu: Option<f64>,

@@ -36,8 +36,12 @@ def test_wrong_shapes_are_value_errors(robot):
         robot.forward([1.0, 0.0])
     with pytest.raises(ValueError, match="2 .* or 3"):
         robot.inverse([1.0, 2.0, 3.0, 4.0])
-    with pytest.raises(ValueError, match=r"\(N, 3\), got \(N, 4\)"):
+    with pytest.raises(ValueError, match=r"shape \(N, 3\), got \[5, 4\]"):
         robot.forward_batch(np.zeros((5, 4)))
+    with pytest.raises(ValueError, match=r"shape \(N, 3\), got \[3\]"):
+        robot.forward_batch([1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"shape \(N, 2 or 3\), got \[2, 2, 2\]"):
+        robot.inverse_batch(np.zeros((2, 2, 2)))
     with pytest.raises(ValueError, match="one load per row"):
         robot.forward_batch(np.zeros((5, 3)), loads_g=np.zeros(4))
 
@@ -55,6 +59,13 @@ def test_bad_robot_parameters_are_value_errors():
         smarod.Robot(lenght_m=0.1)  # a misspelt keyword is not silently ignored
 
 
-def test_solve_error_is_a_python_exception():
+def test_non_convergence_raises_solve_error_with_the_residual():
     assert issubclass(smarod.SolveError, Exception)
     assert not issubclass(smarod.SolveError, ValueError)
+    starved = smarod.Robot(max_iterations=1)
+    with pytest.raises(smarod.SolveError, match="did not converge: residual .* after 1 iteration"):
+        starved.forward([3.0, 3.0, 0.0])
+    # In a batch the same failure is the row's status, not an exception.
+    batch = starved.forward_batch([[3.0, 3.0, 0.0], [0.0, 0.0, 0.0]])
+    assert batch.status.tolist() == [smarod.Status.NOT_CONVERGED, smarod.Status.OK]
+    assert "did not converge" in batch.errors[0]
