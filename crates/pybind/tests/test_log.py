@@ -21,8 +21,10 @@ def write_log(path, cycles=50, keep_fraction=1.0):
         for k in range(cycles):
             t_ns = k * 20_000_000
             msg = {"position_mm": [k * 1.0, -k * 0.5, 120.0 - k * 0.01], "frame_id": "base"}
+            if k % 2:
+                msg["error_mm"] = 0.5 * k  # an optional field
             w.add_message(ch_tip, log_time=t_ns, data=json.dumps(msg).encode(), publish_time=t_ns)
-            lm = {"load_g": 0.1 * k, "confident": k > 10, "nested": {"value": k}}
+            lm = {"time_s": 100.0 + k, "load_g": 0.1 * k, "confident": k > 10, "nested": {"value": k}}
             w.add_message(ch_load, log_time=t_ns, data=json.dumps(lm).encode(), publish_time=t_ns)
         w.finish()
     if keep_fraction < 1.0:
@@ -38,11 +40,15 @@ def test_read_log_gives_numpy_arrays_per_channel(tmp_path):
     tip = log["/tip/estimated"]
     assert tip["position_mm"].shape == (50, 3) and tip["position_mm"].dtype == np.float64
     np.testing.assert_allclose(tip["time_s"], np.arange(50) * 0.02)
+    np.testing.assert_array_equal(tip["log_time_s"], tip["time_s"])
+    assert np.isnan(tip["error_mm"][0::2]).all() and tip["error_mm"][3] == 1.5
     assert tip["position_mm"][10].tolist() == [10.0, -5.0, 119.9]
     assert tip["frame_id"] == ["base"] * 50  # strings stay a list
     load = log["/load/estimate"]
     assert load["confident"].dtype == bool and load["confident"].sum() == 39
     assert load["nested.value"].tolist() == list(range(50))
+    assert load["nested.value"].dtype == np.int64
+    assert load["time_s"][0] == 100.0  # the message's own time field wins over the log time
     meta = smarod.read_log_metadata(path)
     assert meta["run"]["config"] == {"seed": 7} and meta["run"]["version"] == "0.1.0"
 
@@ -51,8 +57,8 @@ def test_a_cut_log_is_read_up_to_its_last_complete_chunk(tmp_path):
     whole, cut = tmp_path / "whole.mcap", tmp_path / "cut.mcap"
     write_log(whole, cycles=400)
     write_log(cut, cycles=400, keep_fraction=0.5)
-    n_whole = len(smarod.read_log(whole)["/tip/estimated"]["time_s"])
-    n_cut = len(smarod.read_log(cut)["/tip/estimated"]["time_s"])
+    n_whole = len(smarod.read_log(whole)["/tip/estimated"]["log_time_s"])
+    n_cut = len(smarod.read_log(cut)["/tip/estimated"]["log_time_s"])
     assert n_whole == 400
     assert 100 < n_cut < 300
 

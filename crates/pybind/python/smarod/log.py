@@ -6,11 +6,12 @@ arrays, one row per message:
 
     >>> log = smarod.read_log("heart.mcap")
     >>> tip = log["/tip/estimated"]
-    >>> tip["time_s"].shape, tip["position_mm"].shape        # (K,), (K, 3)
+    >>> tip["time_s"].shape, tip["position_m"].shape        # (K,), (K, 3)
 
-Nested fields are joined with dots (`pose.position.x`). Fields whose values do not stack
-into one rectangular numeric array (strings, lists of varying length, Foxglove scene
-entities) are kept as a list with one entry per message. A file cut short (a run killed
+Nested fields are joined with dots (`pose.position.x`); an optional field missing from some
+messages is NaN there. Fields whose values do not stack into one rectangular numeric array
+(strings, lists of varying length, Foxglove scene entities) are kept as a list with one entry
+per message. A file cut short (a run killed
 mid-write) is read up to its last complete record.
 """
 
@@ -49,22 +50,31 @@ def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
 
 
 def _stack(values: list[Any]) -> Any:
-    """One numpy array if the values are numbers of one shape, else the list itself."""
-    if all(isinstance(v, bool) for v in values):
+    """One numpy array if the values are numbers of one shape, else the list itself.
+
+    Missing values (None, an optional field) become NaN when the others are numbers.
+    """
+    if values and all(isinstance(v, bool) for v in values):
         return np.asarray(values, dtype=bool)
-    try:
-        arr = np.asarray(values)
-    except ValueError:  # ragged
+    present = [v for v in values if v is not None]
+    if not present or any(isinstance(v, (str, bool, dict)) for v in present):
         return values
-    if arr.dtype.kind in "iuf" and arr.ndim >= 1:
-        return arr.astype(np.float64) if arr.dtype.kind == "f" else arr
-    return values
+    try:
+        sample = np.asarray(present[0], dtype=np.float64)
+        filled = [np.full(sample.shape, np.nan) if v is None else v for v in values]
+        arr = np.asarray(filled, dtype=np.float64)
+    except (ValueError, TypeError):  # ragged, or not numbers
+        return values
+    if all(isinstance(v, int) for v in present) and len(present) == len(values):
+        return arr.astype(np.int64)
+    return arr
 
 
 def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
     """Every channel of the MCAP file at `path`: {topic: {field: array}}.
 
-    Each channel has `time_s` (log time, seconds since the start of the run) and one entry
+    Each channel has `log_time_s` (the record's log time, seconds since the start of the
+    run), `time_s` (the message's own field, or the log time when it has none) and one entry
     per message field. Messages that are not JSON are skipped.
     """
     from mcap.records import Channel, Message
@@ -95,7 +105,8 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for cid, ch in channels.items():
         msgs = rows[cid]
-        fields: dict[str, Any] = {"time_s": np.asarray(times[cid], dtype=np.float64) * 1e-9}
+        log_time_s = np.asarray(times[cid], dtype=np.float64) * 1e-9
+        fields: dict[str, Any] = {"log_time_s": log_time_s}
         keys: list[str] = []
         for m in msgs:
             for k in m:
@@ -103,6 +114,7 @@ def read_log(path: str | os.PathLike[str]) -> dict[str, dict[str, Any]]:
                     keys.append(k)
         for k in keys:
             fields[k] = _stack([m.get(k) for m in msgs])
+        fields.setdefault("time_s", log_time_s)
         out[ch.topic] = fields
     return out
 
