@@ -8,6 +8,7 @@ pub mod common;
 pub mod fk;
 pub mod hello;
 pub mod ik;
+pub mod plot;
 pub mod ports;
 
 /// Every `smarod` subcommand.
@@ -21,6 +22,8 @@ pub enum Command {
     Ports(ports::Args),
     /// Prints the identity of the Arduino firmware on a serial port.
     Hello(hello::Args),
+    /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
+    Plot(plot::Args),
 }
 
 /// Runs one subcommand.
@@ -30,5 +33,6 @@ pub fn run(command: Command) -> CliResult {
         Command::Ik(a) => ik::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
