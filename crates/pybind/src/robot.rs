@@ -150,6 +150,9 @@ fn loads_kg(arg: Option<&LoadsArg<'_>>, rows: usize) -> PyResult<Vec<f64>> {
     }
 }
 
+/// A pickled robot: 13 numbers (see `__reduce__`), the iteration limit, the tip-moment flag.
+type PickledRobot = (Vec<f64>, u32, bool);
+
 /// The tendon-driven continuum robot: rod, tendons, tendon model, friction.
 ///
 /// All keyword arguments are optional and default to the paper's robot (Table 2).
@@ -240,6 +243,67 @@ impl PyRobot {
         PyRobot {
             inner: Robot::paper(),
         }
+    }
+
+    /// Pickling (multiprocessing, joblib): the exact parameters, angles in radians.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, PickledRobot)> {
+        let r = &slf.get().inner;
+        let state = vec![
+            r.rod.length_m,
+            r.rod.radius_m,
+            r.rod.youngs_modulus_pa,
+            r.rod.poisson_ratio,
+            r.rod.density_kg_per_m3,
+            r.tendons.offset_m,
+            r.tendons.angles_rad[0],
+            r.tendons.angles_rad[1],
+            r.tendons.angles_rad[2],
+            r.friction.mu(),
+            r.tip_mass_offset_kg,
+            r.max_tension_n,
+            r.solver.tolerance,
+        ];
+        let tip_model = r.tendon_model == TendonModel::TipMoment;
+        let rebuild = slf.get_type().getattr("_from_state")?;
+        Ok((rebuild, (state, r.solver.max_iterations, tip_model)))
+    }
+
+    /// Rebuilds a pickled robot (see `__reduce__`).
+    #[staticmethod]
+    fn _from_state(state: Vec<f64>, max_iterations: u32, tip_model: bool) -> PyResult<Self> {
+        let [l, rad, e, nu, rho, off, a0, a1, a2, mu, tip, tmax, tol] = state[..] else {
+            return Err(bad_input(format!(
+                "a pickled Robot holds 13 numbers, got {}",
+                state.len()
+            )));
+        };
+        let mut r = Robot::paper();
+        r.rod.length_m = l;
+        r.rod.radius_m = rad;
+        r.rod.youngs_modulus_pa = e;
+        r.rod.poisson_ratio = nu;
+        r.rod.density_kg_per_m3 = rho;
+        r.tendons.offset_m = off;
+        r.tendons.angles_rad = [a0, a1, a2];
+        r.friction = friction_of(mu)?;
+        r.tip_mass_offset_kg = tip;
+        r.max_tension_n = tmax;
+        r.solver.tolerance = tol;
+        r.solver.max_iterations = max_iterations;
+        r.tendon_model = if tip_model {
+            TendonModel::TipMoment
+        } else {
+            TendonModel::SectionMoment
+        };
+        r.validate().map_err(to_py_err)?;
+        Ok(PyRobot { inner: r })
+    }
+
+    fn __eq__(&self, other: &Bound<'_, PyAny>) -> bool {
+        other
+            .cast::<PyRobot>()
+            .map(|o| o.get().inner == self.inner)
+            .unwrap_or(false)
     }
 
     /// The parameters as a dict (SI units, named with their unit).

@@ -94,3 +94,12 @@ def test_a_carried_load_changes_the_shape(robot):
     free = robot.forward([2.0, 0.0, 0.0])
     sideways = robot.forward([2.0, 0.0, 0.0], load_g=10.0, gravity=(-1.0, 0.0, 0.0))
     assert sideways.tip_mm[0] < free.tip_mm[0] - 1.0
+
+
+def test_a_robot_pickles_exactly_for_multiprocessing():
+    import pickle
+
+    robot = smarod.Robot(youngs_modulus_pa=70e9, tendon_angles_deg=(10, 130, 250), mu=0.12, tendon_model="tip")
+    copy = pickle.loads(pickle.dumps(robot))
+    assert copy == robot and copy != smarod.Robot.paper()
+    assert np.array_equal(copy.forward([1.0, 2.0, 0.0]).tip_mm, robot.forward([1.0, 2.0, 0.0]).tip_mm)
