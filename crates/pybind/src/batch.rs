@@ -39,6 +39,20 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status with its Python name (`smarod.Status`), in code order.
+    pub const ALL: [(Status, &'static str); 10] = [
+        (Status::Ok, "OK"),
+        (Status::NotConverged, "NOT_CONVERGED"),
+        (Status::SingularJacobian, "SINGULAR_JACOBIAN"),
+        (Status::NonFinite, "NON_FINITE"),
+        (Status::TensionOutOfRange, "TENSION_OUT_OF_RANGE"),
+        (Status::LoadOutOfRange, "LOAD_OUT_OF_RANGE"),
+        (Status::GravityNotUnit, "GRAVITY_NOT_UNIT"),
+        (Status::TargetUnreachable, "TARGET_UNREACHABLE"),
+        (Status::InvalidParameter, "INVALID_PARAMETER"),
+        (Status::Other, "OTHER"),
+    ];
+
     /// The status of a solve that failed with `error`.
     pub fn of(error: &Error) -> Self {
         match error {

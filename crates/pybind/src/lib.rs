@@ -35,6 +35,15 @@ mod _native {
     #[pymodule_export]
     const MAX_TENSION_N: f64 = smarod_cosserat::MAX_TENSION_N;
 
+    /// The batch status codes as (name, code) pairs; `smarod.Status` is checked against them.
+    #[pyo3::pyfunction]
+    fn status_codes() -> Vec<(&'static str, u8)> {
+        crate::batch::Status::ALL
+            .iter()
+            .map(|(s, name)| (*name, *s as u8))
+            .collect()
+    }
+
     /// Largest carried mass the load cells read, g.
     #[pymodule_export]
     const MAX_LOAD_G: f64 = smarod_cosserat::MAX_LOAD_KG * crate::robot::G_PER_KG;

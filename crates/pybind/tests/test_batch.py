@@ -99,3 +99,7 @@ def test_warm_started_batches_agree_with_cold_ones_to_the_tolerance(robot):
     # IK pulls two tendons at most: the FK rows less their common part (which bends nothing).
     two = rows[::10] - rows[::10].min(axis=1, keepdims=True)
     np.testing.assert_allclose(ik_warm.tensions_n, two, atol=1e-6, rtol=0)
+
+
+def test_python_status_names_match_the_native_codes():
+    assert [(s.name, s.value) for s in smarod.Status] == smarod._native.status_codes()

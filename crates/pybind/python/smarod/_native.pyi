@@ -20,11 +20,14 @@ __all__ = [
     "VERSION",
     "MAX_TENSION_N",
     "MAX_LOAD_G",
+    "status_codes",
 ]
 
 VERSION: str
 MAX_TENSION_N: float
 MAX_LOAD_G: float
+
+def status_codes() -> list[tuple[str, int]]: ...
 
 class SolveError(Exception):
     """The rod model found no solution: not converged, singular Jacobian, unreachable target."""
