@@ -13,6 +13,7 @@
 
 pub mod hardware;
 pub mod log;
+pub mod tension;
 pub mod track;
 pub mod trajectory;
 

@@ -8,8 +8,11 @@ pub mod common;
 pub mod fk;
 pub mod hello;
 pub mod ik;
+pub mod plant_config;
+pub mod plant_step;
 pub mod plot;
 pub mod ports;
+pub mod tension_track;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -18,6 +21,12 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Print the simulated plant's default configuration (TOML).
+    PlantConfig(plant_config::Args),
+    /// Step response of one simulated spring: heat, cool, rise time and cooling constant.
+    PlantStep(plant_step::Args),
+    /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
+    TensionTrack(tension_track::Args),
     /// Lists the serial ports of this machine.
     Ports(ports::Args),
     /// Prints the identity of the Arduino firmware on a serial port.
@@ -31,6 +40,9 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::PlantConfig(a) => plant_config::run(a),
+        Command::PlantStep(a) => plant_step::run(a),
+        Command::TensionTrack(a) => tension_track::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),
