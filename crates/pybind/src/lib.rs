@@ -2,6 +2,8 @@
 //!
 //! This crate builds the native module `smarod._native` (PyO3, built by maturin); the
 //! pure-Python package in `python/smarod` re-exports it and adds `Status` and `read_log`.
+//! Besides the rod model it carries the simulated plant (`smarod.SimPlant`) for controllers
+//! written in Python.
 //! It is the only crate that depends on pyo3; the parallel batch code in [`batch`] is plain
 //! Rust and tested by `cargo test -p smarod-py` without Python. Install with
 //! `pip install ./crates/pybind`, then:
@@ -18,6 +20,7 @@
 pub mod batch;
 mod errors;
 mod robot;
+mod sim;
 
 /// Native core of the `smarod` Python package (import `smarod`, not this module).
 #[pyo3::pymodule]
@@ -26,6 +29,8 @@ mod _native {
     use crate::errors::SolveError;
     #[pymodule_export]
     use crate::robot::{ForwardBatch, ForwardResult, InverseBatch, InverseResult, PyRobot};
+    #[pymodule_export]
+    use crate::sim::{PyMeasurement, PySimPlant};
 
     /// Version of the Rust crates the module was built from.
     #[pymodule_export]

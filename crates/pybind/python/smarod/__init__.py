@@ -23,7 +23,9 @@ from smarod._native import (
     ForwardResult,
     InverseBatch,
     InverseResult,
+    Measurement,
     Robot,
+    SimPlant,
     SolveError,
 )
 
@@ -54,7 +56,9 @@ __all__ = [
     "ForwardResult",
     "InverseBatch",
     "InverseResult",
+    "Measurement",
     "Robot",
+    "SimPlant",
     "SolveError",
     "Status",
     "__version__",
