@@ -8,8 +8,8 @@ arrays, one row per message:
     >>> tip = log["/tip/estimated"]
     >>> tip["time_s"].shape, tip["position_m"].shape        # (K,), (K, 3)
 
-Nested fields are joined with dots (`pose.position.x`); an optional field missing from some
-messages is NaN there. Fields whose values do not stack into one rectangular numeric array
+Nested fields are joined with dots (`pose.position.x`); an optional number missing from some
+messages is NaN there, a missing flag is False. Fields whose values do not stack into one rectangular numeric array
 (strings, lists of varying length, Foxglove scene entities) are kept as a list with one entry
 per message. A file cut short (a run killed
 mid-write) is read up to its last complete record.
@@ -54,9 +54,10 @@ def _stack(values: list[Any]) -> Any:
 
     Missing values (None, an optional field) become NaN when the others are numbers.
     """
-    if values and all(isinstance(v, bool) for v in values):
-        return np.asarray(values, dtype=bool)
     present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        # A flag left out of a message (serialised only when set) is false there.
+        return np.asarray([bool(v) for v in values], dtype=bool)
     if not present or any(isinstance(v, (str, bool, dict)) for v in present):
         return values
     try:
