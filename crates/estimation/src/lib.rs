@@ -24,6 +24,7 @@ pub mod lm;
 pub mod robot_file;
 pub mod solve;
 pub mod synth;
+pub mod weigh;
 
 pub use identify::{Identification, IdentifyError, IdentifyOptions, Sample, identify};
 pub use robot_file::{RobotFile, RobotFileError};

@@ -177,7 +177,7 @@ impl SpringRod {
                 change = change.max((next - tensions_n[i]).abs());
                 tensions_n[i] = next;
             }
-            if change < 1e-12 {
+            if change < 1e-10 {
                 let fk = self.fk(tensions_n, load_kg, &mut guess)?;
                 return Ok((tensions_n, fk));
             }

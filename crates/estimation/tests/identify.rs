@@ -71,7 +71,11 @@ fn hanging_only_data_leaves_the_tip_mass_poorly_determined_so_the_design_adds_a_
         only.tip_mass_offset_kg.std_error,
         both.tip_mass_offset_kg.std_error,
     );
-    println!("tip mass std error: hanging only {:.3} g, with side pose {:.3} g", s_only * 1e3, s_both * 1e3);
+    println!(
+        "tip mass std error: hanging only {:.3} g, with side pose {:.3} g",
+        s_only * 1e3,
+        s_both * 1e3
+    );
     assert!(s_only > 5.0 * s_both);
     assert!((only.tip_mass_offset_kg.value - 0.003).abs() < 3.0 * s_only);
     let e = only.youngs_modulus_pa;
@@ -109,7 +113,10 @@ fn a_missing_column_is_named_with_the_header_line() {
         e,
         IdentifyError::Csv {
             line: 2,
-            message: format!("header lacks column(s) f3_n: required are {}", HEADER.replace(',', ","))
+            message: format!(
+                "header lacks column(s) f3_n: required are {}",
+                HEADER.replace(',', ",")
+            )
         }
     );
 }
@@ -118,13 +125,20 @@ fn a_missing_column_is_named_with_the_header_line() {
 fn nan_and_words_are_refused_with_their_line() {
     let text = format!("{HEADER},note\n1,0,0,0,30,0,110,a\n1,0,0,0,NaN,0,110,b\n");
     let e = parse_samples_csv(&text, Gravity::HANGING).unwrap_err();
-    assert_eq!(e.to_string(), "line 3: tip_x_mm = NaN: every value must be a finite number");
+    assert_eq!(
+        e.to_string(),
+        "line 3: tip_x_mm = NaN: every value must be a finite number"
+    );
     let text = format!("{HEADER}\n1,0,0,0,30,0,110\n\n1,0,x,0,30,0,110\n");
     let e = parse_samples_csv(&text, Gravity::HANGING).unwrap_err();
     assert_eq!(e.to_string(), "line 4: f3_n = 'x' is not a number");
     let text = format!("{HEADER}\n1,0,9,0,30,0,110\n");
     let e = parse_samples_csv(&text, Gravity::HANGING).unwrap_err();
-    assert!(e.to_string().starts_with("line 2: f3_n = 9 is out of range"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("line 2: f3_n = 9 is out of range"),
+        "{e}"
+    );
     let text = format!("{HEADER}\n1,0,0,0,30\n");
     let e = parse_samples_csv(&text, Gravity::HANGING).unwrap_err();
     assert!(e.to_string().starts_with("line 2: 5 fields"), "{e}");
