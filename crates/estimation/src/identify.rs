@@ -150,6 +150,9 @@ const NAMES: [&str; 4] = [
     "spring_stiffness_n_per_m",
 ];
 
+/// Tip position and tendon path lengths of one solved sample.
+type TipAndPaths = ([f64; 3], [f64; 3]);
+
 /// Parameter vector: [E / E_start, tip offset in g, μ, (k / 100 N/m)].
 struct Model<'a> {
     start: Robot,
@@ -178,9 +181,9 @@ impl Model<'_> {
     }
 
     /// Tip and tendon lengths of every sample.
-    fn solve(&self, p: &[f64]) -> Result<Vec<([f64; 3], [f64; 3])>, IdentifyError> {
+    fn solve(&self, p: &[f64]) -> Result<Vec<TipAndPaths>, IdentifyError> {
         let robot = self.robot(p);
-        if !(p[0] > 0.0) {
+        if p[0].is_nan() || p[0] <= 0.0 {
             return Err(IdentifyError::Model {
                 line: 0,
                 source: smarod_cosserat::Error::InvalidParameter {

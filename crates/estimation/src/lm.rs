@@ -89,20 +89,17 @@ pub fn levenberg_marquardt<E>(
                 .iter()
                 .zip(fd_steps)
                 .all(|(s, h)| s.abs() <= options.step_tolerance * h.abs());
-            match residual(&trial) {
-                Ok(rt) => {
-                    let ct = sum_sq(&rt);
-                    if ct.is_finite() && ct <= cost {
-                        p = trial;
-                        r = rt;
-                        cost = ct;
-                        lambda = (lambda * 0.3).max(1e-12);
-                        improved = true;
-                        break;
-                    }
+            // A trial outside the model's range (a solver failure) counts as no improvement.
+            if let Ok(rt) = residual(&trial) {
+                let ct = sum_sq(&rt);
+                if ct.is_finite() && ct <= cost {
+                    p = trial;
+                    r = rt;
+                    cost = ct;
+                    lambda = (lambda * 0.3).max(1e-12);
+                    improved = true;
+                    break;
                 }
-                // A trial outside the model's range (a solver failure): damp harder.
-                Err(_) => {}
             }
             lambda *= 10.0;
         }
@@ -178,7 +175,7 @@ pub(crate) fn cholesky(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
             }
             if i == j {
                 // Relative pivot test: a column that adds nothing new is singular.
-                if !(s > 1e-13 * a[i][i].abs()) || !s.is_finite() {
+                if s.is_nan() || s <= 1e-13 * a[i][i].abs() || !s.is_finite() {
                     return None;
                 }
                 l[i][i] = s.sqrt();

@@ -140,7 +140,10 @@ impl RobotFile {
             },
             tendons: TendonSection {
                 offset_m: robot.tendons.offset_m,
-                angles_deg: robot.tendons.angles_rad.map(f64::to_degrees),
+                angles_deg: robot
+                    .tendons
+                    .angles_rad
+                    .map(|a| (a.to_degrees() * 1e9).round() / 1e9),
             },
             friction: FrictionSection {
                 mu: robot.friction.mu(),

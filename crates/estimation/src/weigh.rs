@@ -335,7 +335,7 @@ fn solve_w(
             .map(|(a, b)| (a - b) / (2.0 * DW))
             .collect();
         let jj: f64 = j.iter().map(|v| v * v).sum();
-        if !(jj > 0.0) || !jj.is_finite() {
+        if jj.is_nan() || jj <= 0.0 || !jj.is_finite() {
             return Ok((w, r, j));
         }
         let step = -j.iter().zip(&r).map(|(a, b)| a * b).sum::<f64>() / jj;
@@ -467,7 +467,7 @@ pub fn estimate_load(
     }
     let dof = (r.len().saturating_sub(1)).max(1) as f64;
     let misfit = (r.iter().map(|v| v * v).sum::<f64>() / dof).sqrt();
-    if !(uncertainty_kg <= config.max_uncertainty_kg) {
+    if uncertainty_kg.is_nan() || uncertainty_kg > config.max_uncertainty_kg {
         return Err(WeighError::NotObservable {
             uncertainty_kg,
             limit_kg: config.max_uncertainty_kg,

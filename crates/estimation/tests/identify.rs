@@ -113,10 +113,7 @@ fn a_missing_column_is_named_with_the_header_line() {
         e,
         IdentifyError::Csv {
             line: 2,
-            message: format!(
-                "header lacks column(s) f3_n: required are {}",
-                HEADER.replace(',', ",")
-            )
+            message: format!("header lacks column(s) f3_n: required are {}", HEADER)
         }
     );
 }

@@ -4,6 +4,7 @@
 use crate::args::parse_list;
 use crate::error::{CliError, CliResult};
 use smarod_cosserat::{Friction, Gravity, Robot, TendonModel};
+use smarod_estimation::RobotFile;
 
 /// `--tendon-model`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -23,9 +24,13 @@ pub struct ModelArgs {
     /// Gravity direction in the base frame (unit vector). The paper's robot hangs: 0,0,1.
     #[arg(long, value_parser = parse_list::<3>, default_value = "0,0,1", allow_hyphen_values = true)]
     pub gravity: [f64; 3],
-    /// Capstan friction coefficient between tendons and disks (0 = no friction).
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    pub mu: f64,
+    /// Capstan friction coefficient between tendons and disks (0 = no friction). Default: the
+    /// robot file's μ with --robot, else 0. Given explicitly, it overrides the file.
+    #[arg(long, allow_hyphen_values = true)]
+    pub mu: Option<f64>,
+    /// Robot parameters (TOML, as written by `smarod identify --write`); default: the paper's.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<std::path::PathBuf>,
     /// How the tendon tension loads the rod.
     #[arg(long, value_enum, default_value_t = TendonModelArg::Section)]
     pub tendon_model: TendonModelArg,
@@ -34,18 +39,24 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The robot these options describe.
     pub fn robot(&self) -> CliResult<Robot> {
-        if !self.mu.is_finite() || self.mu < 0.0 {
-            return Err(CliError::BadInput(format!(
-                "--mu {} is out of range: the friction coefficient must be finite and >= 0",
-                self.mu
-            )));
-        }
-        let mut robot = Robot::paper();
-        robot.friction = if self.mu > 0.0 {
-            Friction::Capstan { mu: self.mu }
-        } else {
-            Friction::None
+        let mut robot = match &self.robot {
+            Some(path) => load_robot_file(path)?
+                .robot()
+                .map_err(|e| CliError::BadInput(format!("--robot {}: {e}", path.display())))?,
+            None => Robot::paper(),
         };
+        if let Some(mu) = self.mu {
+            if !mu.is_finite() || mu < 0.0 {
+                return Err(CliError::BadInput(format!(
+                    "--mu {mu} is out of range: the friction coefficient must be finite and >= 0"
+                )));
+            }
+            robot.friction = if mu > 0.0 {
+                Friction::Capstan { mu }
+            } else {
+                Friction::None
+            };
+        }
         robot.tendon_model = match self.tendon_model {
             TendonModelArg::Section => TendonModel::SectionMoment,
             TendonModelArg::Tip => TendonModel::TipMoment,
@@ -74,6 +85,14 @@ impl ModelArgs {
         }
         Ok(self.load_g * 1e-3)
     }
+}
+
+/// Reads and checks a robot TOML file.
+pub fn load_robot_file(path: &std::path::Path) -> CliResult<RobotFile> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::BadInput(format!("--robot {}: cannot read: {e}", path.display())))?;
+    RobotFile::parse(&text)
+        .map_err(|e| CliError::BadInput(format!("--robot {}: {e}", path.display())))
 }
 
 /// Maps a model error to a CLI error: input problems are exit 2, solver failures exit 1.

@@ -6,6 +6,7 @@ use crate::error::CliResult;
 
 pub mod common;
 pub mod fk;
+pub mod identify;
 pub mod ik;
 
 /// Every `smarod` subcommand.
@@ -15,6 +16,8 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Parameter identification: fit E, tip mass offset, friction (and spring stiffness) to samples.
+    Identify(identify::Args),
 }
 
 /// Runs one subcommand.
@@ -22,5 +25,6 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::Identify(a) => identify::run(a),
     }
 }

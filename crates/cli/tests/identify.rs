@@ -1,0 +1,148 @@
+//! `smarod identify` and `--robot` on the real binary.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use smarod_cosserat::{Friction, Robot};
+use smarod_estimation::identify::samples_to_csv;
+use smarod_estimation::synth::{ExperimentDesign, identification_samples};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn smarod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("smarod-identify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn model_samples(path: &PathBuf) {
+    let mut truth = Robot::paper();
+    truth.rod.youngs_modulus_pa = 70.0e9;
+    truth.friction = Friction::Capstan { mu: 0.08 };
+    truth.tip_mass_offset_kg = 0.003;
+    let s = identification_samples(&truth, &ExperimentDesign::default(), 0.2e-3, 21).unwrap();
+    std::fs::write(path, samples_to_csv(&s)).unwrap();
+}
+
+#[test]
+fn identify_json_recovers_the_hidden_robot_and_writes_a_file_fk_reads() {
+    let data = temp("samples.csv");
+    let robot = temp("robot.toml");
+    model_samples(&data);
+    let out = smarod(&[
+        "identify",
+        "--data",
+        data.to_str().unwrap(),
+        "--write",
+        robot.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    let e = v["youngs_modulus_pa"].as_f64().unwrap();
+    assert!((e / 70.0e9 - 1.0).abs() < 0.01, "{e}");
+    assert!((v["tip_mass_offset_g"].as_f64().unwrap() - 3.0).abs() < 0.2);
+    assert!((v["friction_mu"].as_f64().unwrap() - 0.08).abs() < 0.01);
+    assert!((v["rms_residual_mm"].as_f64().unwrap() - 0.2).abs() < 0.03);
+    assert_eq!(v["samples"].as_u64().unwrap(), 168);
+    let ci = v["confidence_intervals"]["friction_mu"].as_array().unwrap();
+    assert!(ci[0].as_f64().unwrap() < ci[1].as_f64().unwrap());
+    assert!(v["spring_stiffness_n_per_m"].is_null());
+
+    // fk with the written robot: the softer, heavier, frictional rod bends differently, and an
+    // explicit --mu overrides the file's friction.
+    let fk = |extra: &[&str]| {
+        let mut a = vec!["fk", "--tensions", "1.5,0,0", "--json"];
+        a.extend_from_slice(extra);
+        let out = smarod(&a);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json(&out)["tip_mm"][0].as_f64().unwrap()
+    };
+    let paper = fk(&[]);
+    let fitted = fk(&["--robot", robot.to_str().unwrap()]);
+    let fitted_no_mu = fk(&["--robot", robot.to_str().unwrap(), "--mu", "0"]);
+    assert!((fitted - paper).abs() > 0.5, "{paper} {fitted}");
+    assert!(
+        fitted_no_mu > fitted,
+        "friction lowers the bend: {fitted_no_mu} {fitted}"
+    );
+    // ik accepts it too.
+    let out = smarod(&[
+        "ik",
+        "--target-mm",
+        "30,0",
+        "--robot",
+        robot.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_bad_sample_file_exits_2_naming_the_line() {
+    let data = temp("bad.csv");
+    std::fs::write(
+        &data,
+        "f1_n,f2_n,f3_n,load_g,tip_x_mm,tip_y_mm,tip_z_mm\n1,0,0,0,30,0,110\n1,0,0,0,30,nan,110\n",
+    )
+    .unwrap();
+    let out = smarod(&["identify", "--data", data.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("line 3: tip_y_mm = nan"), "{err}");
+
+    std::fs::write(&data, "f1_n,f2_n,f3_n,load_g,tip_x_mm,tip_y_mm\n").unwrap();
+    let out = smarod(&["identify", "--data", data.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("line 1: header lacks column(s) tip_z_mm")
+    );
+
+    std::fs::write(
+        &data,
+        "f1_n,f2_n,f3_n,load_g,tip_x_mm,tip_y_mm,tip_z_mm\n1,0,0,0,30,0,110\n",
+    )
+    .unwrap();
+    let out = smarod(&["identify", "--data", data.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("1 samples (last on line 2) are fewer than needed to fit 3"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_bad_robot_file_exits_2() {
+    let robot = temp("typo.toml");
+    std::fs::write(&robot, "[friction]\nmuu = 0.1\n").unwrap();
+    let out = smarod(&[
+        "fk",
+        "--tensions",
+        "1,0,0",
+        "--robot",
+        robot.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("muu"));
+}
