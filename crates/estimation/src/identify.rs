@@ -143,6 +143,9 @@ pub enum IdentifyError {
     },
 }
 
+/// Below this a tendon counts as slack in the spring rows.
+const SLACK_N: f64 = 0.05;
+
 const NAMES: [&str; 4] = [
     "youngs_modulus_pa",
     "tip_mass_offset_g",
@@ -225,7 +228,8 @@ impl Model<'_> {
             for &(a, b) in &self.pairs {
                 let (sa, sb) = (&self.samples[a], &self.samples[b]);
                 let (la, lb) = (solved[a].1, solved[b].1);
-                for i in 0..3 {
+                // A slack tendon (below 0.05 N in either sample) does not follow the spring law.
+                for i in (0..3).filter(|&i| sa.tensions_n[i].min(sb.tensions_n[i]) >= SLACK_N) {
                     let df = sb.tensions_n[i] - sa.tensions_n[i];
                     r.push((df - k * (lb[i] - la[i])) / sigma);
                 }

@@ -194,3 +194,41 @@ impl SpringRod {
         })
     }
 }
+
+/// Samples at constant heating: for each pose (the unloaded tensions), the heating is held
+/// while each load of `loads_kg` is hung on the tip; the springs (`stiffness_n_per_m`) and the
+/// rod settle together. Every pose gets its own `heat_id`. Noise: `tip_noise_m` per tip
+/// coordinate, `tension_noise_n` per tension.
+pub fn heat_group_samples(
+    truth: &Robot,
+    stiffness_n_per_m: f64,
+    poses_n: &[[f64; 3]],
+    loads_kg: &[f64],
+    (tip_noise_m, tension_noise_n): (f64, f64),
+    seed: u64,
+) -> Result<Vec<Sample>, Error> {
+    let mut noise = Noise::new(seed);
+    let plant = SpringRod {
+        robot: *truth,
+        stiffness_n_per_m,
+        gravity: Gravity::HANGING,
+    };
+    let mut out = Vec::new();
+    for (id, pose) in poses_n.iter().enumerate() {
+        let heat = plant.heating_for(*pose, 0.0)?;
+        let mut start = *pose;
+        for &load_kg in loads_kg {
+            let (f, fk) = plant.equilibrium(heat, load_kg, start)?;
+            start = f;
+            out.push(Sample {
+                line: out.len() + 2,
+                tensions_n: f.map(|v| (v + tension_noise_n * noise.normal()).max(0.0)),
+                load_kg,
+                tip_m: fk.tip_position_m.map(|v| v + tip_noise_m * noise.normal()),
+                gravity: Gravity::HANGING,
+                heat_id: Some(id as u64),
+            });
+        }
+    }
+    Ok(out)
+}

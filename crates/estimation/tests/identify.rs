@@ -181,3 +181,46 @@ fn a_written_csv_reads_back_the_same_samples() {
         assert_eq!(a.gravity, b.gravity);
     }
 }
+
+#[test]
+fn heating_groups_identify_the_spring_stiffness_within_1_percent() {
+    let truth = hidden_robot();
+    let poses = [
+        [2.0, 0.4, 0.4],
+        [0.4, 2.0, 0.4],
+        [0.4, 0.4, 2.0],
+        [1.5, 1.2, 0.4],
+        [0.4, 1.2, 1.6],
+        [1.4, 0.4, 1.4],
+    ];
+    // Tensions averaged over a settled second (0.001 N): unaveraged 0.005 N readings bias k
+    // low by about 3 % (errors in variables: the same noisy tensions give ΔF and Δℓ).
+    let options = IdentifyOptions {
+        tension_noise_n: 0.001,
+        ..IdentifyOptions::default()
+    };
+    for seed in 1..=4 {
+        let mut samples =
+            identification_samples(&truth, &ExperimentDesign::default(), 0.2e-3, 6).unwrap();
+        let groups = smarod_estimation::synth::heat_group_samples(
+            &truth,
+            90.0,
+            &poses,
+            &[0.0, 0.02, 0.05, 0.08],
+            (0.2e-3, 0.001),
+            seed,
+        )
+        .unwrap();
+        samples.extend(groups);
+        let fit = identify(&Robot::paper(), &samples, options).unwrap();
+        let k = fit.spring_stiffness_n_per_m.unwrap();
+        println!(
+            "seed {seed}: k = {:.2} ± {:.2} N/m, E {:.4e}, mu {:.4}",
+            k.value, k.std_error, fit.youngs_modulus_pa.value, fit.friction_mu.value
+        );
+        assert!((k.value - 90.0).abs() < 0.9, "{k:?}");
+        assert!((k.value - 90.0).abs() < 4.0 * k.std_error, "{k:?}");
+        assert!((fit.youngs_modulus_pa.value / 70.0e9 - 1.0).abs() < 0.01);
+        assert!((fit.friction_mu.value - 0.08).abs() < 0.01);
+    }
+}
