@@ -7,7 +7,9 @@ use crate::error::CliResult;
 pub mod common;
 pub mod fk;
 pub mod identify;
+pub mod hello;
 pub mod ik;
+pub mod ports;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -18,6 +20,10 @@ pub enum Command {
     Ik(ik::Args),
     /// Parameter identification: fit E, tip mass offset, friction (and spring stiffness) to samples.
     Identify(identify::Args),
+    /// Lists the serial ports of this machine.
+    Ports(ports::Args),
+    /// Prints the identity of the Arduino firmware on a serial port.
+    Hello(hello::Args),
 }
 
 /// Runs one subcommand.
@@ -26,5 +32,7 @@ pub fn run(command: Command) -> CliResult {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
         Command::Identify(a) => identify::run(a),
+        Command::Ports(a) => ports::run(a),
+        Command::Hello(a) => hello::run(a),
     }
 }
