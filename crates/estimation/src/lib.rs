@@ -22,6 +22,7 @@
 pub mod identify;
 pub mod lm;
 pub mod robot_file;
+pub mod routine;
 pub mod solve;
 pub mod synth;
 pub mod weigh;

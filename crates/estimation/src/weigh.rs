@@ -389,6 +389,18 @@ pub fn estimate_load(
             return Err(WeighError::InvalidConfig { name, value });
         }
     }
+    // A slack tendon reads noise about zero: a mean slightly below zero is zero.
+    let slack = |s: &Snapshot| Snapshot {
+        tensions_n: s.tensions_n.map(|f| {
+            if (-config.slack_tension_n..0.0).contains(&f) {
+                0.0
+            } else {
+                f
+            }
+        }),
+        ..*s
+    };
+    let (before, after) = (&slack(before), &slack(after));
     robot.check_tensions(before.tensions_n)?;
     robot.check_tensions(after.tensions_n)?;
     let have_tip = after.tracked_tip_m.is_some();

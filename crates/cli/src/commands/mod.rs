@@ -6,8 +6,8 @@ use crate::error::CliResult;
 
 pub mod common;
 pub mod fk;
-pub mod identify;
 pub mod hello;
+pub mod identify;
 pub mod ik;
 pub mod ports;
 
