@@ -507,3 +507,75 @@ pub fn estimate_load(
         iterations,
     })
 }
+
+/// A spring stiffness calibrated with a known mass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StiffnessCalibration {
+    /// Fitted stiffness, N/m.
+    pub stiffness_n_per_m: f64,
+    /// One standard deviation from the tension noise, N/m.
+    pub uncertainty_n_per_m: f64,
+    /// Tendons used (taut in both snapshots).
+    pub tendons_used: usize,
+}
+
+/// Calibrates the spring stiffness at the present heating from a known mass: with w known, the
+/// spring rows ΔF_i = k·Δℓ_i give k by least squares over the taut tendons (a scale's
+/// calibration weight; the same routine as weighing, with `known_load_kg` on the tip).
+pub fn calibrate_stiffness(
+    robot: &Robot,
+    config: &WeighConfig,
+    before: &Snapshot,
+    after: &Snapshot,
+    known_load_kg: f64,
+) -> Result<StiffnessCalibration, WeighError> {
+    if !(known_load_kg.is_finite() && known_load_kg > 0.0 && known_load_kg <= MAX_LOAD_KG) {
+        return Err(WeighError::InvalidConfig {
+            name: "known_load_kg",
+            value: known_load_kg,
+        });
+    }
+    robot.check_tensions(before.tensions_n)?;
+    robot.check_tensions(after.tensions_n)?;
+    let solve = |f: [f64; 3], load_kg: f64| {
+        let input = FkInput {
+            load_kg,
+            gravity: config.gravity,
+            ..FkInput::new(f)
+        };
+        forward_robust(robot, &input, &mut Guess::default())
+    };
+    let fb = solve(before.tensions_n, config.before_load_kg)?;
+    let fa = solve(after.tensions_n, config.before_load_kg + known_load_kg)?;
+    let (mut sxy, mut sxx, mut used) = (0.0, 0.0, 0);
+    for i in 0..3 {
+        if before.tensions_n[i].min(after.tensions_n[i]) < config.slack_tension_n {
+            continue;
+        }
+        let dl = fa.tendon_lengths_m[i] - fb.tendon_lengths_m[i];
+        let df = after.tensions_n[i] - before.tensions_n[i];
+        sxy += dl * df;
+        sxx += dl * dl;
+        used += 1;
+    }
+    let sigma_df = config.tension_noise_n * core::f64::consts::SQRT_2;
+    if used == 0 || sxx.sqrt() < 3.0 * sigma_df / config.spring_stiffness_n_per_m.max(1.0) {
+        return Err(WeighError::NotObservable {
+            uncertainty_kg: f64::INFINITY,
+            limit_kg: config.max_uncertainty_kg,
+        });
+    }
+    let k = sxy / sxx;
+    if !(k.is_finite() && k > 0.0) {
+        return Err(WeighError::Unexplained {
+            misfit: f64::INFINITY,
+            limit: config.max_misfit,
+            estimated_kg: known_load_kg,
+        });
+    }
+    Ok(StiffnessCalibration {
+        stiffness_n_per_m: k,
+        uncertainty_n_per_m: sigma_df / sxx.sqrt(),
+        tendons_used: used,
+    })
+}

@@ -168,3 +168,18 @@ fn asking_for_the_tracker_without_one_is_an_error() {
     let e = estimate(&b, &a, ObservationChoice::Auto).unwrap();
     assert_eq!(e.observation, Observation::Tensions);
 }
+
+#[test]
+fn a_known_mass_calibrates_the_spring_stiffness() {
+    let mut noise = Noise::new(18);
+    let (b, a) = snapshots([2.0, 0.2, 0.2], 0.05, &mut noise);
+    let cal =
+        smarod_estimation::weigh::calibrate_stiffness(&Robot::paper(), &config(), &b, &a, 0.05)
+            .unwrap();
+    println!("{cal:?}");
+    assert!(
+        (cal.stiffness_n_per_m - K).abs() < 3.0 * cal.uncertainty_n_per_m + 0.5,
+        "{cal:?}"
+    );
+    assert!(cal.uncertainty_n_per_m < 2.0);
+}
