@@ -21,7 +21,7 @@
 
 use crate::lm::cholesky;
 use crate::solve::forward_robust;
-use smarod_cosserat::{FkInput, Gravity, Guess, MAX_LOAD_KG, Robot};
+use smarod_cosserat::{FkInput, Gravity, Guess, MAX_LOAD_KG, Robot, TendonMotion};
 
 /// One settled reading.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -73,8 +73,10 @@ impl Observation {
 pub struct WeighConfig {
     /// Gravity in the base frame.
     pub gravity: Gravity,
-    /// Spring stiffness at constant heating, N/m.
-    pub spring_stiffness_n_per_m: f64,
+    /// Stiffness of each spring at its present heating, N/m (an SMA spring's rate depends on
+    /// its martensite fraction, so a hot and a cool spring differ). 0 leaves that tendon's
+    /// row out.
+    pub spring_stiffness_n_per_m: [f64; 3],
     /// Standard deviation of one snapshot tension (of the average, if averaged).
     pub tension_noise_n: f64,
     /// Standard deviation of one tracked tip coordinate.
@@ -88,6 +90,8 @@ pub struct WeighConfig {
     pub slack_tension_n: f64,
     /// Mass carried during the "before" snapshot.
     pub before_load_kg: f64,
+    /// Which way friction acts on each tendon in the two snapshots.
+    pub motion: MotionRule,
     /// Largest load reported as a number (an estimate more than 3 uncertainties above it is
     /// [`WeighError::OverRange`]).
     pub max_load_kg: f64,
@@ -101,19 +105,49 @@ impl Default for WeighConfig {
     fn default() -> Self {
         WeighConfig {
             gravity: Gravity::HANGING,
-            spring_stiffness_n_per_m: 100.0,
+            spring_stiffness_n_per_m: [100.0; 3],
             tension_noise_n: 0.005,
             tracker_noise_m: 0.2e-3,
             model_tension_n: 0.0,
             model_tip_m: 0.0,
             slack_tension_n: 0.05,
             before_load_kg: 0.0,
+            motion: MotionRule::default(),
             max_load_kg: 0.100,
             max_misfit: 5.0,
             max_uncertainty_kg: 0.010,
         }
     }
 }
+
+/// Which way friction acts (matters only with a frictional robot model).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum MotionRule {
+    /// From the readings: before the grasp, a tendon whose path is shorter than the straight
+    /// rod's was pulled in to make the bend and the others paid out; after it, a tendon whose
+    /// tension rose by more than `deadband_n` paid out (the load pulled its path longer
+    /// against its spring), one whose tension fell was pulled in, and one within the
+    /// deadband kept its direction.
+    #[default]
+    Auto,
+    /// Friction keyed on the tension change instead of the tendon's sliding direction: every
+    /// tendon counts as pulled in before the grasp (all tensions rose while heating), and
+    /// after it a tendon whose tension rose counts as pulled in, one whose tension fell as
+    /// paying out (deadband as in `Auto`). This is the convention of the simulated plant's
+    /// Dahl friction; physically a load that stretches a spring pays its tendon out.
+    TensionRise,
+    /// Given directions.
+    Fixed {
+        /// Before the grasp.
+        before: [TendonMotion; 3],
+        /// After it.
+        after: [TendonMotion; 3],
+    },
+}
+
+/// Tension change below which a tendon keeps its friction direction (the rule of
+/// [`MotionRule::Auto`]), N.
+pub const MOTION_DEADBAND_N: f64 = 0.05;
 
 /// A load estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -195,6 +229,8 @@ struct Problem<'a> {
     use_tracker: bool,
     /// Tendons whose rows are used (taut in both snapshots).
     taut: [bool; 3],
+    motion_before: [TendonMotion; 3],
+    motion_after: [TendonMotion; 3],
     guess_after: Guess,
     guess_before: Guess,
 }
@@ -225,6 +261,7 @@ impl Problem<'_> {
         let after = FkInput {
             load_kg: w + self.config.before_load_kg,
             gravity: self.config.gravity,
+            motion: self.motion_after,
             ..FkInput::new([x[3], x[4], x[5]])
         };
         let fa = forward_robust(self.robot, &after, &mut self.guess_after)?;
@@ -233,12 +270,15 @@ impl Problem<'_> {
             let before = FkInput {
                 load_kg: self.config.before_load_kg,
                 gravity: self.config.gravity,
+                motion: self.motion_before,
                 ..FkInput::new([x[0], x[1], x[2]])
             };
             let fb = forward_robust(self.robot, &before, &mut self.guess_before)?;
             let k = self.config.spring_stiffness_n_per_m;
             for i in (0..3).filter(|&i| self.taut[i]) {
-                r.push((x[3 + i] - x[i]) - k * (fa.tendon_lengths_m[i] - fb.tendon_lengths_m[i]));
+                r.push(
+                    (x[3 + i] - x[i]) - k[i] * (fa.tendon_lengths_m[i] - fb.tendon_lengths_m[i]),
+                );
             }
         }
         if self.use_tracker {
@@ -358,6 +398,59 @@ fn solve_w(
     Ok((w, r, j))
 }
 
+/// Friction directions of the two snapshots.
+fn motions(
+    robot: &Robot,
+    config: &WeighConfig,
+    before: &Snapshot,
+    after: &Snapshot,
+) -> Result<([TendonMotion; 3], [TendonMotion; 3]), WeighError> {
+    match config.motion {
+        MotionRule::Fixed { before, after } => Ok((before, after)),
+        MotionRule::TensionRise => {
+            let b = [TendonMotion::PullIn; 3];
+            let mut a = b;
+            for i in 0..3 {
+                let df = after.tensions_n[i] - before.tensions_n[i];
+                if df < -MOTION_DEADBAND_N {
+                    a[i] = TendonMotion::PayOut;
+                }
+            }
+            Ok((b, a))
+        }
+        MotionRule::Auto => {
+            if robot.friction.mu() == 0.0 {
+                return Ok(([TendonMotion::PullIn; 3], [TendonMotion::PullIn; 3]));
+            }
+            let input = FkInput {
+                load_kg: config.before_load_kg,
+                gravity: config.gravity,
+                ..FkInput::new(before.tensions_n)
+            };
+            let fk = forward_robust(robot, &input, &mut Guess::default())?;
+            let straight = robot.rod.length_m;
+            let mut b = [TendonMotion::PullIn; 3];
+            let mut a = [TendonMotion::PullIn; 3];
+            for i in 0..3 {
+                b[i] = if fk.tendon_lengths_m[i] < straight {
+                    TendonMotion::PullIn
+                } else {
+                    TendonMotion::PayOut
+                };
+                let df = after.tensions_n[i] - before.tensions_n[i];
+                a[i] = if df > MOTION_DEADBAND_N {
+                    TendonMotion::PayOut
+                } else if df < -MOTION_DEADBAND_N {
+                    TendonMotion::PullIn
+                } else {
+                    b[i]
+                };
+            }
+            Ok((b, a))
+        }
+    }
+}
+
 /// Estimates the carried mass from the `before` and `after` snapshots.
 pub fn estimate_load(
     robot: &Robot,
@@ -367,7 +460,6 @@ pub fn estimate_load(
     choice: ObservationChoice,
 ) -> Result<WeighEstimate, WeighError> {
     let positive = [
-        ("spring_stiffness_n_per_m", config.spring_stiffness_n_per_m),
         ("tension_noise_n", config.tension_noise_n),
         ("tracker_noise_m", config.tracker_noise_m),
         ("max_load_kg", config.max_load_kg),
@@ -378,6 +470,14 @@ pub fn estimate_load(
     for (name, value) in positive {
         if !(value.is_finite() && value > 0.0) {
             return Err(WeighError::InvalidConfig { name, value });
+        }
+    }
+    for value in config.spring_stiffness_n_per_m {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(WeighError::InvalidConfig {
+                name: "spring_stiffness_n_per_m",
+                value,
+            });
         }
     }
     for (name, value) in [
@@ -440,14 +540,18 @@ pub fn estimate_load(
     let mut taut = [false; 3];
     for i in 0..3 {
         taut[i] = before.tensions_n[i] >= config.slack_tension_n
-            && after.tensions_n[i] >= config.slack_tension_n;
+            && after.tensions_n[i] >= config.slack_tension_n
+            && config.spring_stiffness_n_per_m[i] > 0.0;
     }
+    let (motion_before, motion_after) = motions(robot, config, before, after)?;
     let mut p = Problem {
         robot,
         config,
         use_tensions,
         use_tracker,
         taut,
+        motion_before,
+        motion_after,
         guess_after: Guess::default(),
         guess_before: Guess::default(),
     };
@@ -508,20 +612,20 @@ pub fn estimate_load(
     })
 }
 
-/// A spring stiffness calibrated with a known mass.
+/// Spring stiffnesses calibrated with a known mass.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StiffnessCalibration {
-    /// Fitted stiffness, N/m.
-    pub stiffness_n_per_m: f64,
-    /// One standard deviation from the tension noise, N/m.
-    pub uncertainty_n_per_m: f64,
-    /// Tendons used (taut in both snapshots).
-    pub tendons_used: usize,
+    /// Stiffness of each spring, N/m; 0 where the tendon was slack or its path did not change
+    /// enough to tell.
+    pub stiffness_n_per_m: [f64; 3],
+    /// One standard deviation from the tension noise, N/m (infinite where not calibrated).
+    pub uncertainty_n_per_m: [f64; 3],
 }
 
-/// Calibrates the spring stiffness at the present heating from a known mass: with w known, the
-/// spring rows ΔF_i = k·Δℓ_i give k by least squares over the taut tendons (a scale's
-/// calibration weight; the same routine as weighing, with `known_load_kg` on the tip).
+/// Calibrates each spring's stiffness at the present heating from a known mass: with w known,
+/// k_i = ΔF_i / Δℓ_i over the model's tendon paths (a scale's calibration weight; the same
+/// routine as weighing, with `known_load_kg` on the tip). A spring whose path changes by less
+/// than 10 tension-noise steps' worth, or that is slack, is left uncalibrated (0).
 pub fn calibrate_stiffness(
     robot: &Robot,
     config: &WeighConfig,
@@ -537,45 +641,47 @@ pub fn calibrate_stiffness(
     }
     robot.check_tensions(before.tensions_n)?;
     robot.check_tensions(after.tensions_n)?;
-    let solve = |f: [f64; 3], load_kg: f64| {
+    let (motion_before, motion_after) = motions(robot, config, before, after)?;
+    let solve = |f: [f64; 3], load_kg: f64, motion: [TendonMotion; 3]| {
         let input = FkInput {
             load_kg,
             gravity: config.gravity,
+            motion,
             ..FkInput::new(f)
         };
         forward_robust(robot, &input, &mut Guess::default())
     };
-    let fb = solve(before.tensions_n, config.before_load_kg)?;
-    let fa = solve(after.tensions_n, config.before_load_kg + known_load_kg)?;
-    let (mut sxy, mut sxx, mut used) = (0.0, 0.0, 0);
+    let fb = solve(before.tensions_n, config.before_load_kg, motion_before)?;
+    let fa = solve(
+        after.tensions_n,
+        config.before_load_kg + known_load_kg,
+        motion_after,
+    )?;
+    let sigma_df = config.tension_noise_n * core::f64::consts::SQRT_2;
+    let mut k = [0.0; 3];
+    let mut sigma = [f64::INFINITY; 3];
     for i in 0..3 {
         if before.tensions_n[i].min(after.tensions_n[i]) < config.slack_tension_n {
             continue;
         }
         let dl = fa.tendon_lengths_m[i] - fb.tendon_lengths_m[i];
         let df = after.tensions_n[i] - before.tensions_n[i];
-        sxy += dl * df;
-        sxx += dl * dl;
-        used += 1;
+        let ki = df / dl;
+        // The path change must stand out of the noise (10 σ of ΔF at a 200 N/m spring).
+        if dl.abs() * 200.0 < 10.0 * sigma_df || !(ki.is_finite() && ki > 0.0) {
+            continue;
+        }
+        k[i] = ki;
+        sigma[i] = sigma_df / dl.abs();
     }
-    let sigma_df = config.tension_noise_n * core::f64::consts::SQRT_2;
-    if used == 0 || sxx.sqrt() < 3.0 * sigma_df / config.spring_stiffness_n_per_m.max(1.0) {
+    if k.iter().all(|v| *v == 0.0) {
         return Err(WeighError::NotObservable {
             uncertainty_kg: f64::INFINITY,
             limit_kg: config.max_uncertainty_kg,
         });
     }
-    let k = sxy / sxx;
-    if !(k.is_finite() && k > 0.0) {
-        return Err(WeighError::Unexplained {
-            misfit: f64::INFINITY,
-            limit: config.max_misfit,
-            estimated_kg: known_load_kg,
-        });
-    }
     Ok(StiffnessCalibration {
         stiffness_n_per_m: k,
-        uncertainty_n_per_m: sigma_df / sxx.sqrt(),
-        tendons_used: used,
+        uncertainty_n_per_m: sigma,
     })
 }

@@ -121,7 +121,7 @@ fn weigh(load_g: f64, seed: u64, choice: ObservationChoice) -> (f64, f64) {
     })
     .unwrap();
     let config = WeighConfig {
-        spring_stiffness_n_per_m: K,
+        spring_stiffness_n_per_m: [K; 3],
         tension_noise_n: rec
             .before
             .tension_noise_of_mean_n()

@@ -34,7 +34,7 @@ fn snapshots(tensions_n: [f64; 3], load_kg: f64, noise: &mut Noise) -> (Snapshot
 
 fn config() -> WeighConfig {
     WeighConfig {
-        spring_stiffness_n_per_m: K,
+        spring_stiffness_n_per_m: [K; 3],
         tension_noise_n: SIGMA_F,
         tracker_noise_m: SIGMA_TIP,
         ..WeighConfig::default()
@@ -177,9 +177,8 @@ fn a_known_mass_calibrates_the_spring_stiffness() {
         smarod_estimation::weigh::calibrate_stiffness(&Robot::paper(), &config(), &b, &a, 0.05)
             .unwrap();
     println!("{cal:?}");
-    assert!(
-        (cal.stiffness_n_per_m - K).abs() < 3.0 * cal.uncertainty_n_per_m + 0.5,
-        "{cal:?}"
-    );
-    assert!(cal.uncertainty_n_per_m < 2.0);
+    // Tendon 1 (the pulled one) is calibrated; the others went slack or moved too little.
+    let (k, sd) = (cal.stiffness_n_per_m[0], cal.uncertainty_n_per_m[0]);
+    assert!((k - K).abs() < 3.0 * sd + 0.5, "{cal:?}");
+    assert!(sd < 2.0);
 }
