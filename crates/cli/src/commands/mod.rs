@@ -9,6 +9,7 @@ pub mod fk;
 pub mod hello;
 pub mod identify;
 pub mod ik;
+pub mod plot;
 pub mod ports;
 
 /// Every `smarod` subcommand.
@@ -24,6 +25,8 @@ pub enum Command {
     Ports(ports::Args),
     /// Prints the identity of the Arduino firmware on a serial port.
     Hello(hello::Args),
+    /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
+    Plot(plot::Args),
 }
 
 /// Runs one subcommand.
@@ -34,5 +37,6 @@ pub fn run(command: Command) -> CliResult {
         Command::Identify(a) => identify::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
+        Command::Plot(a) => plot::run(a),
     }
 }
