@@ -146,3 +146,48 @@ fn a_bad_robot_file_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("muu"));
 }
+
+#[test]
+fn identify_reads_a_run_log() {
+    use smarod_controller::StatusFlags;
+    use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus};
+    let mut truth = Robot::paper();
+    truth.friction = Friction::Capstan { mu: 0.1 };
+    let design = ExperimentDesign {
+        loads: vec![([0.0, 0.0, 1.0], vec![0.0, 0.05])],
+        ..ExperimentDesign::default()
+    };
+    let samples = identification_samples(&truth, &design, 0.2e-3, 8).unwrap();
+    let path = temp("run.mcap");
+    let mut log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+    for (i, s) in samples.iter().enumerate() {
+        log.write_cycle(&CycleRecord {
+            time_s: i as f64 * 0.05,
+            desired_n: s.tensions_n,
+            measured_n: s.tensions_n,
+            status: StatusFlags::default(),
+            duties: [0.0; 3],
+            reference_tip_m: s.tip_m,
+            reference_label: None,
+            lead_in: false,
+            estimated_tip_m: s.tip_m,
+            true_tip_m: Some(s.tip_m),
+            load_kg: s.load_kg,
+            backbone_m: &[[0.0; 3]; 2],
+        })
+        .unwrap();
+    }
+    log.finish(RunStatus::Completed, &serde_json::json!({}))
+        .unwrap();
+    let out = smarod(&["identify", "--from-log", path.to_str().unwrap(), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    assert_eq!(v["samples"].as_u64().unwrap(), samples.len() as u64);
+    assert!((v["friction_mu"].as_f64().unwrap() - 0.1).abs() < 0.01);
+    let out = smarod(&["identify", "--from-log", "/nonexistent.mcap"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -113,6 +113,9 @@ pub enum IdentifyError {
         /// What is wrong.
         message: String,
     },
+    /// A run log has no usable samples.
+    #[error("{0}")]
+    Log(String),
     /// Fewer samples than fitted parameters.
     #[error(
         "{samples} samples (last on line {line}) are fewer than needed to fit {parameters} parameters: need at least {parameters}"

@@ -19,6 +19,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod from_log;
 pub mod identify;
 pub mod lm;
 pub mod robot_file;

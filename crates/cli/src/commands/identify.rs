@@ -5,8 +5,10 @@ use super::common::{load_robot_file, print_json};
 use crate::args::parse_list;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
+use smarod_controller::log::read_log;
 use smarod_cosserat::{Gravity, Robot};
 use smarod_estimation::RobotFile;
+use smarod_estimation::from_log::samples_from_log;
 use smarod_estimation::identify::{
     Estimate, IdentifyError, IdentifyOptions, identify, parse_samples_csv,
 };
@@ -17,8 +19,20 @@ use std::path::PathBuf;
 pub struct Args {
     /// Sample CSV with header f1_n,f2_n,f3_n,load_g,tip_x_mm,tip_y_mm,tip_z_mm (extra columns
     /// ignored; optional gravity_x,gravity_y,gravity_z per row and heat_id for the spring).
+    #[arg(
+        long,
+        value_name = "FILE",
+        required_unless_present = "from_log",
+        conflicts_with = "from_log"
+    )]
+    pub data: Option<PathBuf>,
+    /// MCAP run log of a simulated (or tracked) run: cycles with a tracked tip become samples
+    /// (tensions, the run's load estimate, the tracked tip).
     #[arg(long, value_name = "FILE")]
-    pub data: PathBuf,
+    pub from_log: Option<PathBuf>,
+    /// Most samples taken from a log (evenly spread over the run).
+    #[arg(long, default_value_t = 400)]
+    pub max_samples: usize,
     /// Gravity direction of every row without gravity columns (unit vector, base frame).
     #[arg(long, value_parser = parse_list::<3>, default_value = "0,0,1", allow_hyphen_values = true)]
     pub gravity: [f64; 3],
@@ -75,22 +89,44 @@ pub fn run(args: Args) -> CliResult {
             .map_err(|e| CliError::BadInput(format!("--robot {}: {e}", p.display())))?,
         None => Robot::paper(),
     };
-    let text = std::fs::read_to_string(&args.data).map_err(|e| {
-        CliError::BadInput(format!("--data {}: cannot read: {e}", args.data.display()))
-    })?;
-    let samples = parse_samples_csv(&text, gravity).map_err(|e| identify_error(&args.data, e))?;
+    let (source, samples) = match (&args.data, &args.from_log) {
+        (Some(path), _) => {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                CliError::BadInput(format!("--data {}: cannot read: {e}", path.display()))
+            })?;
+            let samples = parse_samples_csv(&text, gravity).map_err(|e| identify_error(path, e))?;
+            (path.clone(), samples)
+        }
+        (None, Some(path)) => {
+            if args.max_samples < 3 {
+                return Err(CliError::BadInput(format!(
+                    "--max-samples {} is out of range: must be >= 3",
+                    args.max_samples
+                )));
+            }
+            let log = read_log(path).map_err(|e| CliError::BadInput(e.to_string()))?;
+            let samples = samples_from_log(&log, gravity, args.max_samples)
+                .map_err(|e| CliError::BadInput(format!("--from-log {}: {e}", path.display())))?;
+            (path.clone(), samples)
+        }
+        (None, None) => {
+            return Err(CliError::BadInput(
+                "give --data FILE (CSV) or --from-log FILE (MCAP)".into(),
+            ));
+        }
+    };
     let options = IdentifyOptions {
         tip_noise_m: args.tip_noise_mm * 1e-3,
         tension_noise_n: args.tension_noise_n,
         ..IdentifyOptions::default()
     };
-    let fit = identify(&start, &samples, options).map_err(|e| identify_error(&args.data, e))?;
+    let fit = identify(&start, &samples, options).map_err(|e| identify_error(&source, e))?;
     let k = fit.spring_stiffness_n_per_m;
     if let Some(path) = &args.write {
         let file = RobotFile::from_robot(&fit.robot, k.map(|e| e.value));
         let header = format!(
             "# smarod robot, identified from {} ({} samples, rms tip residual {:.3} mm)\n",
-            args.data.display(),
+            source.display(),
             fit.samples,
             fit.rms_residual_m * 1e3
         );
