@@ -10,7 +10,9 @@
 //!
 //! with ℓ_i the model's tendon path lengths. The carried mass w is the one unknown; three
 //! equations over-determine it, and the misfit tells whether any load explains the pattern.
-//! With a tracked tip the rows p_tip(F_after, w) − p_tracked add (or replace) the evidence.
+//! With a tracked tip the rows of the tip's motion, (p(F_after, w) − p(F_before, w_before)) −
+//! (p_tracked,after − p_tracked,before), add (or replace) the evidence; using the motion
+//! rather than the absolute tip cancels most of a model's bias (a modulus a few % off).
 //!
 //! The fit is generalised least squares: the covariance C of the residual rows comes from the
 //! sensor noise propagated through the model (finite differences over every input), the rows
@@ -246,7 +248,7 @@ impl Problem<'_> {
 
     /// Raw residual rows at load `w` (N for tension rows, m for tip rows). Loads below 0 (or
     /// above the model's range) are linearly extrapolated from the edge.
-    fn residual(&mut self, w: f64, x: &[f64; 9]) -> Result<Vec<f64>, WeighError> {
+    fn residual(&mut self, w: f64, x: &[f64; 12]) -> Result<Vec<f64>, WeighError> {
         let edge = w.clamp(0.0, MAX_LOAD_KG - DW);
         if edge != w {
             let r0 = self.residual_at(edge, x)?;
@@ -257,7 +259,7 @@ impl Problem<'_> {
         self.residual_at(w, x)
     }
 
-    fn residual_at(&mut self, w: f64, x: &[f64; 9]) -> Result<Vec<f64>, WeighError> {
+    fn residual_at(&mut self, w: f64, x: &[f64; 12]) -> Result<Vec<f64>, WeighError> {
         let after = FkInput {
             load_kg: w + self.config.before_load_kg,
             gravity: self.config.gravity,
@@ -265,15 +267,15 @@ impl Problem<'_> {
             ..FkInput::new([x[3], x[4], x[5]])
         };
         let fa = forward_robust(self.robot, &after, &mut self.guess_after)?;
+        let before = FkInput {
+            load_kg: self.config.before_load_kg,
+            gravity: self.config.gravity,
+            motion: self.motion_before,
+            ..FkInput::new([x[0], x[1], x[2]])
+        };
+        let fb = forward_robust(self.robot, &before, &mut self.guess_before)?;
         let mut r = Vec::with_capacity(6);
         if self.use_tensions {
-            let before = FkInput {
-                load_kg: self.config.before_load_kg,
-                gravity: self.config.gravity,
-                motion: self.motion_before,
-                ..FkInput::new([x[0], x[1], x[2]])
-            };
-            let fb = forward_robust(self.robot, &before, &mut self.guess_before)?;
             let k = self.config.spring_stiffness_n_per_m;
             for i in (0..3).filter(|&i| self.taut[i]) {
                 r.push(
@@ -282,15 +284,17 @@ impl Problem<'_> {
             }
         }
         if self.use_tracker {
+            // The tip's motion, so that a bias of the model's absolute tip cancels.
             for i in 0..3 {
-                r.push(fa.tip_position_m[i] - x[6 + i]);
+                let model = fa.tip_position_m[i] - fb.tip_position_m[i];
+                r.push(model - (x[6 + i] - x[9 + i]));
             }
         }
         Ok(r)
     }
 
     /// Residual covariance from the input noise (finite differences) plus the model floor.
-    fn covariance(&mut self, w: f64, x: &[f64; 9]) -> Result<Vec<Vec<f64>>, WeighError> {
+    fn covariance(&mut self, w: f64, x: &[f64; 12]) -> Result<Vec<Vec<f64>>, WeighError> {
         let m = self.rows();
         let mut c = vec![vec![0.0; m]; m];
         let sigma = |j: usize| {
@@ -300,8 +304,8 @@ impl Problem<'_> {
                 self.config.tracker_noise_m
             }
         };
-        for j in 0..9 {
-            if j < 3 && !self.use_tensions || j >= 6 && !self.use_tracker {
+        for j in 0..12 {
+            if j >= 6 && !self.use_tracker {
                 continue;
             }
             let h = if j < 6 { 1e-4 } else { 1e-5 };
@@ -358,7 +362,7 @@ fn forward_sub(l: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
 fn solve_w(
     p: &mut Problem<'_>,
     l: &[Vec<f64>],
-    x: &[f64; 9],
+    x: &[f64; 12],
     mut w: f64,
     iterations: &mut u32,
 ) -> Result<(f64, Vec<f64>, Vec<f64>), WeighError> {
@@ -503,19 +507,20 @@ pub fn estimate_load(
     let (before, after) = (&slack(before), &slack(after));
     robot.check_tensions(before.tensions_n)?;
     robot.check_tensions(after.tensions_n)?;
-    let have_tip = after.tracked_tip_m.is_some();
+    let have_tip = after.tracked_tip_m.is_some() && before.tracked_tip_m.is_some();
     let (use_tensions, use_tracker) = match choice {
         ObservationChoice::Auto => (true, have_tip),
         ObservationChoice::Tensions => (true, false),
         ObservationChoice::Tracker => (false, true),
         ObservationChoice::Both => (true, true),
     };
-    let tip = match (use_tracker, after.tracked_tip_m) {
-        (false, _) => [0.0; 3],
-        (true, Some(t)) => t,
-        (true, None) => return Err(WeighError::NoTrackedTip { which: "after" }),
+    let (tip, tip_before) = match (use_tracker, after.tracked_tip_m, before.tracked_tip_m) {
+        (false, _, _) => ([0.0; 3], [0.0; 3]),
+        (true, Some(a), Some(b)) => (a, b),
+        (true, None, _) => return Err(WeighError::NoTrackedTip { which: "after" }),
+        (true, _, None) => return Err(WeighError::NoTrackedTip { which: "before" }),
     };
-    if tip.iter().any(|v| !v.is_finite()) {
+    if tip.iter().chain(&tip_before).any(|v| !v.is_finite()) {
         return Err(smarod_cosserat::Error::NonFinite {
             what: "tracked tip",
         }
@@ -536,6 +541,9 @@ pub fn estimate_load(
         tip[0],
         tip[1],
         tip[2],
+        tip_before[0],
+        tip_before[1],
+        tip_before[2],
     ];
     let mut taut = [false; 3];
     for i in 0..3 {

@@ -9,7 +9,9 @@ use smarod_estimation::weigh::{
 
 const K: f64 = 100.0;
 const SIGMA_F: f64 = 0.001;
-const SIGMA_TIP: f64 = 0.2e-3;
+/// Tracker noise of a snapshot: 0.2 mm single readings averaged over 16 (the routine averages
+/// far more). With single 0.2 mm readings the tip-motion rows miss ±1 g at 80 g (−1.6 g).
+const SIGMA_TIP: f64 = 0.05e-3;
 
 fn plant() -> SpringRod {
     SpringRod {
