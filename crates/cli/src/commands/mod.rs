@@ -9,8 +9,12 @@ pub mod fk;
 pub mod hello;
 pub mod identify;
 pub mod ik;
+pub mod plant_config;
+pub mod plant_step;
 pub mod plot;
 pub mod ports;
+pub mod tension_track;
+pub mod weigh;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -21,12 +25,21 @@ pub enum Command {
     Ik(ik::Args),
     /// Parameter identification: fit E, tip mass offset, friction (and spring stiffness) to samples.
     Identify(identify::Args),
+    /// Print the simulated plant's default configuration (TOML).
+    PlantConfig(plant_config::Args),
+    /// Step response of one simulated spring: heat, cool, rise time and cooling constant.
+    PlantStep(plant_step::Args),
+    /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
+    TensionTrack(tension_track::Args),
     /// Lists the serial ports of this machine.
     Ports(ports::Args),
     /// Prints the identity of the Arduino firmware on a serial port.
     Hello(hello::Args),
     /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
     Plot(plot::Args),
+    /// Weighing: the carried mass from the tensions before and after a grasp (simulated
+    /// plant by default, --port for the robot).
+    Weigh(weigh::Args),
 }
 
 /// Runs one subcommand.
@@ -35,8 +48,12 @@ pub fn run(command: Command) -> CliResult {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
         Command::Identify(a) => identify::run(a),
+        Command::PlantConfig(a) => plant_config::run(a),
+        Command::PlantStep(a) => plant_step::run(a),
+        Command::TensionTrack(a) => tension_track::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Weigh(a) => weigh::run(a),
     }
 }
