@@ -59,24 +59,24 @@ pub struct Args {
     pub robot: Option<PathBuf>,
     /// Spring stiffness at constant heating, N/m. Default: the robot file's, else a
     /// calibration with --calibration-g at the weighing pose.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub spring_stiffness_n_per_m: Option<f64>,
     /// Known mass for the stiffness calibration, grams.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_hyphen_values = true)]
     pub calibration_g: f64,
     /// Constant duties that bend the robot for weighing.
     #[arg(long, value_parser = parse_list::<3>, default_value = "0.45,0.15,0.15", allow_hyphen_values = true)]
     pub duties: [f64; 3],
     /// Mass put on and taken off once before calibrating and weighing (SMA shakedown), grams;
     /// 0 skips it.
-    #[arg(long, default_value_t = 100.0)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     pub shakedown_g: f64,
     /// Settling time after each load change, s (the heating settles for 4×). The simulated
     /// springs drift for minutes after a load comes off: 60 s left 7 g of drift, 200 s 0.03 g.
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_hyphen_values = true)]
     pub settle_s: f64,
     /// Averaging window of each recording, s.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     pub record_s: f64,
     /// Friction direction rule of the model: `sliding` (a tendon the load pulls longer pays
     /// out) or `tension` (a tendon whose tension rises pulls in: the simulated plant's and the
