@@ -149,6 +149,9 @@ pub struct TrackConfig {
     /// Change of measured tension within one cycle, N, above which a tendon counts as
     /// paying out (falling) or pulling in (rising) for the friction model of the FK.
     pub motion_deadband_n: f64,
+    /// Change of effective tension, N, over which the friction the IK undoes turns from
+    /// pulling in to paying out.
+    pub friction_band_n: f64,
 }
 
 impl Default for TrackConfig {
@@ -162,6 +165,7 @@ impl Default for TrackConfig {
             pretension_n: 0.0,
             correction: None,
             motion_deadband_n: 0.002,
+            friction_band_n: 0.05,
         }
     }
 }
@@ -525,8 +529,11 @@ impl<'a> Tracker<'a> {
             log.write_reference_path(tips)?;
         }
 
+        let robot = self.robot;
         let mut ik_guess = Guess::default();
         let mut fk_guess = Guess::default();
+        let mut friction_sign = [1.0f64; 3];
+        let mut last_effective: [Option<f64>; 3] = [None; 3];
         let mut correction_m = [0.0f64; 2];
         let mut motion = [TendonMotion::PullIn; 3];
         let mut last_measured: Option<[f64; 3]> = None;
@@ -588,8 +595,7 @@ impl<'a> Tracker<'a> {
                 sample.xy_m[0] + correction_m[0],
                 sample.xy_m[1] + correction_m[1],
             ];
-            let ik = self
-                .robot
+            let ik = robot
                 .inverse(
                     &IkInput {
                         target: Target::Xy(target),
@@ -604,7 +610,24 @@ impl<'a> Tracker<'a> {
                     xy_mm: [target[0] * 1e3, target[1] * 1e3],
                     source,
                 })?;
-            let desired_n = ik.tensions_n;
+            // Friction seen by each tendon: pulling in, the load cell must read T·exp(μφ);
+            // paying out, T·exp(−μφ). The direction follows the change of the effective
+            // tension T through a band (as a Dahl friction model would), so the desired
+            // tension never jumps when a tendon turns.
+            let mu_phi = robot.friction.mu() * ik.bend_angle_rad;
+            let mut desired_n = ik.tensions_n;
+            if mu_phi > 0.0 {
+                for i in 0..3 {
+                    let effective = ik.tensions_n[i] * (-mu_phi).exp();
+                    if let Some(prev) = last_effective[i] {
+                        friction_sign[i] = (friction_sign[i]
+                            + (effective - prev) / cfg.friction_band_n)
+                            .clamp(-1.0, 1.0);
+                    }
+                    last_effective[i] = Some(effective);
+                    desired_n[i] = effective * (mu_phi * friction_sign[i]).exp();
+                }
+            }
 
             // Tension loops → duties.
             let mut duties = [0.0; 3];
@@ -636,7 +659,7 @@ impl<'a> Tracker<'a> {
             fk_input.load_kg = cfg.load_kg;
             fk_input.gravity = self.gravity;
             fk_input.motion = motion;
-            match self.robot.forward(&fk_input, &mut fk_guess) {
+            match robot.forward(&fk_input, &mut fk_guess) {
                 Ok(fk) => {
                     estimated_tip_m = fk.tip_position_m;
                     backbone_m = fk.backbone_m.to_vec();
