@@ -58,3 +58,42 @@ fn weigh_refuses_bad_input_with_exit_2() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+fn track(extra: &[&str]) -> serde_json::Value {
+    let mut args = vec![
+        "track",
+        "--trajectory",
+        "circle",
+        "--load-g",
+        "10",
+        "--no-log",
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let out = smarod(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn track_adapt_weighs_the_circle_load_and_beats_assuming_none() {
+    let none = track(&["--assume-load-g", "0"]);
+    let adapt = track(&["--adapt"]);
+    let truth = track(&[]);
+    assert_eq!(none["believed_load_g"].as_f64().unwrap(), 0.0);
+    let believed = adapt["believed_load_g"].as_f64().unwrap();
+    assert!((believed - 10.0).abs() < 2.0, "weighed {believed} g");
+    let mean = |v: &serde_json::Value| v["mean_error_pct"].as_f64().unwrap();
+    println!(
+        "mean error: none {} adapt {} true {}",
+        mean(&none),
+        mean(&adapt),
+        mean(&truth)
+    );
+    assert!(mean(&adapt) < 0.5 * mean(&none));
+    assert!(mean(&adapt) < 1.1 * mean(&truth));
+}

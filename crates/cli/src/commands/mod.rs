@@ -14,8 +14,8 @@ pub mod plant_step;
 pub mod plot;
 pub mod ports;
 pub mod tension_track;
-pub mod weigh;
 pub mod track;
+pub mod weigh;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]

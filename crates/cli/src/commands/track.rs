@@ -39,6 +39,13 @@ pub struct Args {
     /// The controller's model of the robot (`--load-g` is also put on the simulated plant).
     #[command(flatten)]
     pub model: ModelArgs,
+    /// Simulation: the load the controller believes instead of --load-g (which stays on the
+    /// plant), grams.
+    #[arg(long, allow_hyphen_values = true, conflicts_with = "adapt")]
+    pub assume_load_g: Option<f64>,
+    /// Weigh first (the `smarod weigh` routine, defaults), then track with the estimate.
+    #[arg(long)]
+    pub adapt: bool,
     /// Tension controller per spring.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
@@ -75,6 +82,16 @@ pub struct Args {
 pub fn run(args: Args) -> CliResult {
     let model = &args.model;
     let load_kg = model.load_kg()?;
+    let max_g = smarod_cosserat::MAX_LOAD_KG * 1e3;
+    let mut believed_kg = match args.assume_load_g {
+        Some(g) if g.is_finite() && (0.0..=max_g).contains(&g) => g * 1e-3,
+        Some(g) => {
+            return Err(CliError::BadInput(format!(
+                "--assume-load-g {g} is out of range: must be within 0..={max_g} g"
+            )));
+        }
+        None => load_kg,
+    };
     let robot = model.robot()?;
     let gravity = model.gravity()?;
     if !(args.max_speed_mm_s.is_finite() && args.max_speed_mm_s > 0.0) {
@@ -82,6 +99,22 @@ pub fn run(args: Args) -> CliResult {
             "--max-speed-mm-s {} is out of range: must be > 0 mm/s",
             args.max_speed_mm_s
         )));
+    }
+    let mut weighed_plant = None;
+    let mut weighing = serde_json::Value::Null;
+    if args.adapt {
+        if args.port.is_some() {
+            return Err(CliError::BadInput(
+                "--adapt runs in simulation only for now (use smarod weigh --port, then --load-g)"
+                    .into(),
+            ));
+        }
+        let mut plant = args.plant.plant()?;
+        let (estimate, summary) =
+            super::weigh::weigh_plant_default(&mut plant, &robot, gravity, load_kg)?;
+        believed_kg = estimate;
+        weighing = summary;
+        weighed_plant = Some(plant);
     }
     let drawing = Drawing::from_name_or_file(&args.trajectory)
         .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
@@ -96,7 +129,7 @@ pub fn run(args: Args) -> CliResult {
         &trajectory,
         &robot,
         &ProjectionOptions {
-            load_kg,
+            load_kg: believed_kg,
             gravity,
             pretension_n: args.pretension_n,
         },
@@ -104,7 +137,7 @@ pub fn run(args: Args) -> CliResult {
     .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
 
     let config = TrackConfig {
-        load_kg,
+        load_kg: believed_kg,
         gravity: gravity.unit(),
         pretension_n: args.pretension_n,
         correction: match args.correction {
@@ -147,6 +180,9 @@ pub fn run(args: Args) -> CliResult {
         "trajectory": args.trajectory,
         "points": trajectory.drawing_points(),
         "load_g": args.model.load_g,
+        "believed_load_g": believed_kg * 1e3,
+        "adapt": args.adapt,
+        "weighing": weighing,
         "mu": args.model.mu,
         "controller": format!("{:?}", args.controller).to_lowercase(),
         "max_speed_mm_s": args.max_speed_mm_s,
@@ -176,7 +212,10 @@ pub fn run(args: Args) -> CliResult {
             )?
         }
         None => {
-            let mut plant = args.plant.plant()?;
+            let mut plant = match weighed_plant {
+                Some(p) => p,
+                None => args.plant.plant()?,
+            };
             plant.set_load_kg(load_kg).map_err(plant_error)?;
             run_loop(
                 &args,
@@ -192,7 +231,20 @@ pub fn run(args: Args) -> CliResult {
     };
 
     if args.json {
-        return print_json(&report.summary_json());
+        let mut summary = report.summary_json();
+        if let Some(obj) = summary.as_object_mut() {
+            obj.insert("true_load_g".into(), json!(args.model.load_g));
+            obj.insert("believed_load_g".into(), json!(believed_kg * 1e3));
+            obj.insert("weighing".into(), run_config["weighing"].clone());
+        }
+        return print_json(&summary);
+    }
+    if args.adapt || args.assume_load_g.is_some() {
+        println!(
+            "load            true {:.1} g, controller believes {:.2} g",
+            args.model.load_g,
+            believed_kg * 1e3
+        );
     }
     print!("{}", report.table());
     if let Some(p) = &report.log {

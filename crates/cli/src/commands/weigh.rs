@@ -422,3 +422,47 @@ fn report(args: &Args, o: &Outcome, backend: &str) -> CliResult {
     );
     Ok(())
 }
+
+/// The `smarod weigh` routine with its defaults on a simulated plant carrying nothing yet:
+/// puts `load_kg` on and returns the estimate (kg) and a JSON summary, for `track --adapt`.
+/// The load stays on the plant and the heating stays on.
+pub fn weigh_plant_default(
+    plant: &mut SimPlant,
+    robot: &Robot,
+    gravity: Gravity,
+    load_kg: f64,
+) -> CliResult<(f64, serde_json::Value)> {
+    let routine = WeighRoutine {
+        duties: [0.45, 0.15, 0.15],
+        settle_heating_s: 800.0,
+        settle_load_s: 200.0,
+        record_s: 10.0,
+        ..WeighRoutine::default()
+    };
+    let base = WeighConfig {
+        gravity,
+        ..WeighConfig::default()
+    };
+    let place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
+    let o = weigh_on(
+        plant,
+        robot,
+        base,
+        routine,
+        None,
+        0.1,
+        0.05,
+        ObservationChoice::Auto,
+        load_kg,
+        place,
+    )?;
+    let est = o
+        .result
+        .map_err(|e| CliError::Runtime(format!("--adapt: weighing gave no load: {e}")))?;
+    let summary = json!({
+        "estimated_load_g": est.estimated_load_kg * 1e3,
+        "uncertainty_g": est.uncertainty_kg * 1e3,
+        "observation": est.observation.name(),
+    });
+    Ok((est.estimated_load_kg.max(0.0), summary))
+}
