@@ -7,6 +7,7 @@ use crate::error::CliResult;
 pub mod common;
 pub mod fk;
 pub mod hello;
+pub mod identify;
 pub mod ik;
 pub mod plant_config;
 pub mod plant_step;
@@ -14,6 +15,7 @@ pub mod plot;
 pub mod ports;
 pub mod tension_track;
 pub mod track;
+pub mod weigh;
 
 /// Every `smarod` subcommand.
 #[derive(Debug, clap::Subcommand)]
@@ -22,6 +24,8 @@ pub enum Command {
     Fk(fk::Args),
     /// Inverse kinematics: the tendon tensions for a target tip position.
     Ik(ik::Args),
+    /// Parameter identification: fit E, tip mass offset, friction (and spring stiffness) to samples.
+    Identify(identify::Args),
     /// Print the simulated plant's default configuration (TOML).
     PlantConfig(plant_config::Args),
     /// Step response of one simulated spring: heat, cool, rise time and cooling constant.
@@ -36,6 +40,9 @@ pub enum Command {
     Hello(hello::Args),
     /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
     Plot(plot::Args),
+    /// Weighing: the carried mass from the tensions before and after a grasp (simulated
+    /// plant by default, --port for the robot).
+    Weigh(weigh::Args),
 }
 
 /// Runs one subcommand.
@@ -43,6 +50,7 @@ pub fn run(command: Command) -> CliResult {
     match command {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
+        Command::Identify(a) => identify::run(a),
         Command::PlantConfig(a) => plant_config::run(a),
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),
@@ -50,5 +58,6 @@ pub fn run(command: Command) -> CliResult {
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Weigh(a) => weigh::run(a),
     }
 }
