@@ -68,6 +68,10 @@ fn track(extra: &[&str]) -> serde_json::Value {
         "10",
         "--no-log",
         "--json",
+        // The pre-run calibration fits the carried load into the tip mass, which would hide
+        // what the controller believes about the load: compare the believed loads alone.
+        "--calibrate",
+        "off",
     ];
     args.extend_from_slice(extra);
     let out = smarod(&args);

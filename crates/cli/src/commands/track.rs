@@ -62,6 +62,9 @@ pub struct Args {
     /// Largest tip speed along the drawing, mm/s.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
+    /// Time the reference waits at each sharp corner, s, so the slow springs catch up.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub corner_dwell_s: f64,
     /// Tension added to all three tendons, N: holds every spring above its cold rest tension
     /// so that the slack side can still let go by cooling.
     #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
@@ -132,8 +135,15 @@ pub fn run(args: Args) -> CliResult {
     }
     let drawing = Drawing::from_name_or_file(&args.trajectory)
         .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    if !(args.corner_dwell_s.is_finite() && args.corner_dwell_s >= 0.0) {
+        return Err(CliError::BadInput(format!(
+            "--corner-dwell-s {} is out of range: must be >= 0 s",
+            args.corner_dwell_s
+        )));
+    }
     let timing = Timing {
         max_speed_m_per_s: args.max_speed_mm_s * 1e-3,
+        corner_dwell_s: args.corner_dwell_s,
         ..Timing::default()
     };
     let trajectory = drawing
