@@ -203,9 +203,6 @@ impl Robot {
         let merit = |cn: f64, e2: f64| e2 + 1e2 * cn * cn + cn;
         let mut iterations = 0;
         let mut fresh = false;
-        // Whether this solve had to build a Jacobian by finite differences (a cold or
-        // difficult solve): then a fresh one at the answer is worth leaving for the next call.
-        let mut used_fd = false;
         let mut lambda = 0.0_f64;
         let mut stall = 0;
         loop {
@@ -227,7 +224,6 @@ impl Robot {
                 Some(j) => j,
                 None => {
                     fresh = true;
-                    used_fd = true;
                     fd(&x, &cur.out)
                 }
             };
@@ -316,9 +312,6 @@ impl Robot {
             end = solved.end;
             cn = solved.residual;
             jac = None;
-        }
-        if used_fd && jac.is_some() {
-            jac = Some(fd(&x, &cur.out));
         }
         guess.ik = Some(IkGuess { x, jacobian: jac });
 

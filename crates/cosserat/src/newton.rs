@@ -73,7 +73,6 @@ pub(crate) fn solve_base_moment(
     let mut rn = r.norm();
     let mut jac = guess.jacobian;
     let mut fresh = false;
-    let mut used_fd = false;
     let mut iterations = 0;
     while rn > tolerance {
         if !rn.is_finite() {
@@ -96,7 +95,6 @@ pub(crate) fn solve_base_moment(
             Some(j) => j,
             None => {
                 fresh = true;
-                used_fd = true;
                 fd_jacobian(shot, mt, &x, &r, scale)
             }
         };
@@ -150,10 +148,6 @@ pub(crate) fn solve_base_moment(
         r = rr;
         rn = r.norm();
         core::mem::swap(backbone, &mut trial);
-    }
-    if used_fd && iterations > 0 {
-        // A cold or difficult solve: leave an exact Jacobian at the answer for the next call.
-        jac = Some(fd_jacobian(shot, mt, &x, &r, scale));
     }
     guess.x = x;
     guess.jacobian = jac;
