@@ -192,7 +192,7 @@ impl Robot {
 
         let (mut x, mut jac) = match guess.ik {
             Some(g) if g.x.iter().all(|v| v.is_finite()) => (g.x, g.jacobian),
-            _ => (V5::zeros(), None),
+            _ => (cold_start(&shot, target), None),
         };
         let tol = self.solver.tolerance;
         let max_it = self.solver.max_iterations.max(1) * 2;
@@ -351,6 +351,50 @@ impl Robot {
             iterations,
         })
     }
+}
+
+/// A cold start from the constant-curvature arc through the target's XY: the bend θ with
+/// lateral reach L(1 − cos θ)/θ = r, toward the target's azimuth ψ, so M·L/EI = θ·(−sin ψ,
+/// cos ψ); the base moment of the weights with the rod taken straight from base to tip. It
+/// saves the first Newton steps out of the straight rod and stays on the smaller-bend branch.
+fn cold_start(shot: &Shot, target: [f64; 3]) -> V5 {
+    let len = shot.length_m;
+    let r = libm::hypot(target[0], target[1]);
+    if r.is_nan() || r <= 0.0 {
+        return V5::zeros();
+    }
+    // Greatest reach of an arc: θ ≈ 2.33 rad, r/L ≈ 0.7246.
+    const THETA_MAX: f64 = 2.33;
+    let rho = (r / len).min(0.72);
+    let mut theta = 2.0 * rho;
+    for _ in 0..8 {
+        let (sn, cs) = (libm::sin(theta), libm::cos(theta));
+        let f = (1.0 - cs) / theta - rho;
+        let df = sn / theta - (1.0 - cs) / (theta * theta);
+        if df.abs() < 1e-12 {
+            break;
+        }
+        theta = (theta - f / df).clamp(1e-9, THETA_MAX);
+    }
+    let psi = libm::atan2(target[1], target[0]);
+    let (sp, cp) = (libm::sin(psi), libm::cos(psi));
+    let reach = len * (1.0 - libm::cos(theta)) / theta;
+    let tip = [reach * cp, reach * sp, len * libm::sin(theta) / theta];
+    let load: [f64; 3] =
+        core::array::from_fn(|a| shot.weight_per_length[a] * len * 0.5 + shot.tip_force[a]);
+    let m0 = [
+        tip[1] * load[2] - tip[2] * load[1],
+        tip[2] * load[0] - tip[0] * load[2],
+        tip[0] * load[1] - tip[1] * load[0],
+    ];
+    let scale = shot.moment_scale_nm();
+    V5::new(
+        m0[0] / scale,
+        m0[1] / scale,
+        m0[2] / scale,
+        -theta * sp,
+        theta * cp,
+    )
 }
 
 /// Solves the KKT system of the constrained Gauss–Newton step. For an XY target without
