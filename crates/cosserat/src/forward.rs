@@ -95,10 +95,50 @@ impl Robot {
     ///
     /// With capstan friction the bend angle φ (known only after a shot) is solved together
     /// with the base moment by a secant iteration on φ around the Newton loop.
+    ///
+    /// When Newton cannot reach the answer from the guess (a heavy load far from the straight
+    /// rod, from a cold start), the load case is approached by continuation: tensions and loads
+    /// scaled from zero in steps, each solve warm-started from the last, with more steps when a
+    /// step fails. The solver's error is returned only if that fails too.
     pub fn forward(&self, input: &FkInput, guess: &mut Guess) -> Result<FkSolution, Error> {
         self.validate()?;
         self.check_tensions(input.tensions_n)?;
         self.check_load(input.load_kg)?;
+        let first = match self.forward_from(input, guess) {
+            Ok(sol) => return Ok(sol),
+            Err(e @ (Error::NotConverged { .. } | Error::SingularJacobian)) => e,
+            Err(e) => return Err(e),
+        };
+        let mut steps = 4u32;
+        while steps <= 64 {
+            let mut g = Guess::default();
+            let mut last = None;
+            for k in 1..=steps {
+                let f = k as f64 / steps as f64;
+                let scaled = FkInput {
+                    tensions_n: input.tensions_n.map(|t| t * f),
+                    load_kg: input.load_kg * f,
+                    ..*input
+                };
+                match self.forward_from(&scaled, &mut g) {
+                    Ok(sol) => last = Some(sol),
+                    Err(_) => {
+                        last = None;
+                        break;
+                    }
+                }
+            }
+            if let Some(sol) = last {
+                *guess = g;
+                return Ok(sol);
+            }
+            steps *= 4;
+        }
+        Err(first)
+    }
+
+    /// One solve from `guess`, without continuation.
+    fn forward_from(&self, input: &FkInput, guess: &mut Guess) -> Result<FkSolution, Error> {
         let shot = Shot::new(
             self,
             input.load_kg + self.tip_mass_offset_kg,

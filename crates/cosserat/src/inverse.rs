@@ -128,7 +128,46 @@ struct Eval {
 impl Robot {
     /// Inverse kinematics for `input`, warm-started from `guess` (and leaving its answer
     /// there for the next call). Friction is undone for every tendon pulling in.
+    ///
+    /// When the solve fails from the guess (a heavy load, from a cold start), the load is
+    /// approached by continuation from zero in steps, each warm-started from the last.
     pub fn inverse(&self, input: &IkInput, guess: &mut Guess) -> Result<IkSolution, Error> {
+        let first = match self.inverse_from(input, guess) {
+            Ok(sol) => return Ok(sol),
+            Err(e @ (Error::NotConverged { .. } | Error::SingularJacobian)) => e,
+            Err(e) => return Err(e),
+        };
+        if input.load_kg <= 0.0 {
+            return Err(first);
+        }
+        let mut steps = 4u32;
+        while steps <= 64 {
+            let mut g = Guess::default();
+            let mut last = None;
+            for k in 0..=steps {
+                let scaled = IkInput {
+                    load_kg: input.load_kg * k as f64 / steps as f64,
+                    ..*input
+                };
+                match self.inverse_from(&scaled, &mut g) {
+                    Ok(sol) => last = Some(sol),
+                    Err(_) => {
+                        last = None;
+                        break;
+                    }
+                }
+            }
+            if let Some(sol) = last {
+                *guess = g;
+                return Ok(sol);
+            }
+            steps *= 4;
+        }
+        Err(first)
+    }
+
+    /// One solve from `guess`, without continuation.
+    fn inverse_from(&self, input: &IkInput, guess: &mut Guess) -> Result<IkSolution, Error> {
         let motion = [TendonMotion::PullIn; 3];
         self.validate()?;
         self.check_load(input.load_kg)?;

@@ -352,3 +352,33 @@ fn paper_table_3_self_weight_sags_like_the_robot() {
         );
     }
 }
+
+#[test]
+fn cold_start_converges_with_heavy_loads_over_the_whole_tension_range() {
+    // Newton alone from the straight rod fails on many of these (e.g. 100 g hanging with
+    // 4 N on tendon 1); the continuation in `forward` must reach them all.
+    let robot = Robot::paper();
+    for load_g in [0.0, 100.0, 300.0, 500.0] {
+        for tensions in [
+            [7.0, 0.0, 0.0],
+            [4.0, 0.0, 0.0],
+            [3.0, 3.0, 0.0],
+            [0.0, 0.0, 0.0],
+        ] {
+            for g in [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]] {
+                let input = FkInput {
+                    load_kg: load_g * 1e-3,
+                    gravity: Gravity::new(g).unwrap(),
+                    ..FkInput::new(tensions)
+                };
+                let sol = robot
+                    .forward(&input, &mut Guess::default())
+                    .unwrap_or_else(|e| panic!("{load_g} g, {tensions:?} N, g {g:?}: {e}"));
+                assert!(sol.residual < 1e-8);
+                // The tip stays on the rod's reach.
+                let p = sol.tip_position_m;
+                assert!((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() <= 0.12 + 1e-9);
+            }
+        }
+    }
+}
