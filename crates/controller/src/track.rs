@@ -165,7 +165,7 @@ impl Default for TrackConfig {
             pretension_n: 0.0,
             correction: None,
             motion_deadband_n: 0.03,
-            friction_band_n: 0.05,
+            friction_band_n: 0.15,
         }
     }
 }

@@ -192,3 +192,39 @@ fn unknown_names_and_bad_speeds_are_refused() {
         .unwrap_err();
     assert!(matches!(err, TrajectoryError::BadTiming { .. }), "{err}");
 }
+
+#[test]
+fn ease_in_starts_slow_and_reaches_full_speed_after_the_ramp() {
+    let d = Drawing::from_csv(
+        "line",
+        "0,0\n1,0\n2,0\n3,0\n4,0\n5,0\n6,0\n7,0\n8,0\n9,0\n10,0\n",
+    )
+    .unwrap();
+    let plain = d
+        .timed(&Timing {
+            max_speed_m_per_s: 1e-3,
+            ..Timing::default()
+        })
+        .unwrap();
+    let eased = d
+        .timed(&Timing {
+            max_speed_m_per_s: 1e-3,
+            ease_in_m: 4e-3,
+            ..Timing::default()
+        })
+        .unwrap();
+    // The first millimetre runs at the floor speed (a fifth of the maximum, via its midpoint
+    // at 0.5 mm: 0.125 → clamped to 0.2), the last ones at full speed.
+    let first = eased.points[1].time_s - eased.points[0].time_s;
+    assert!((first - 1.0 / 0.2).abs() < 1e-9, "{first}");
+    let last = eased.points[10].time_s - eased.points[9].time_s;
+    assert!((last - 1.0).abs() < 1e-9, "{last}");
+    assert!(eased.duration_s() > plain.duration_s() + 3.0);
+    assert!(
+        d.timed(&Timing {
+            ease_in_m: f64::NAN,
+            ..Timing::default()
+        })
+        .is_err()
+    );
+}

@@ -59,9 +59,12 @@ pub struct Args {
     /// Tension controller per spring.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
-    /// Largest tip speed along the drawing, mm/s.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    /// Largest tip speed along the drawing, mm/s (the heart then takes about 2.8 minutes).
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
+    /// Path length at the start over which the speed ramps up from a fifth of the maximum, mm.
+    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
+    pub ease_in_mm: f64,
     /// Time the reference waits at each sharp corner, s, so the slow springs catch up.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub corner_dwell_s: f64,
@@ -135,6 +138,12 @@ pub fn run(args: Args) -> CliResult {
     }
     let drawing = Drawing::from_name_or_file(&args.trajectory)
         .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    if !(args.ease_in_mm.is_finite() && args.ease_in_mm >= 0.0) {
+        return Err(CliError::BadInput(format!(
+            "--ease-in-mm {} is out of range: must be >= 0 mm",
+            args.ease_in_mm
+        )));
+    }
     if !(args.corner_dwell_s.is_finite() && args.corner_dwell_s >= 0.0) {
         return Err(CliError::BadInput(format!(
             "--corner-dwell-s {} is out of range: must be >= 0 s",
@@ -144,6 +153,7 @@ pub fn run(args: Args) -> CliResult {
     let timing = Timing {
         max_speed_m_per_s: args.max_speed_mm_s * 1e-3,
         corner_dwell_s: args.corner_dwell_s,
+        ease_in_m: args.ease_in_mm * 1e-3,
         ..Timing::default()
     };
     let trajectory = drawing
@@ -208,6 +218,8 @@ pub fn run(args: Args) -> CliResult {
         "mu": args.model.mu,
         "controller": format!("{:?}", args.controller).to_lowercase(),
         "max_speed_mm_s": args.max_speed_mm_s,
+        "ease_in_mm": args.ease_in_mm,
+        "corner_dwell_s": args.corner_dwell_s,
         "correction": format!("{:?}", args.correction).to_lowercase(),
         "seed": args.plant.seed,
         "plant_config": args.plant.plant_config.as_ref().map(|p| p.display().to_string()),

@@ -105,6 +105,10 @@ pub struct Timing {
     pub corner_dwell_s: f64,
     /// Turn angle from which a point counts as a corner, radians.
     pub corner_angle_rad: f64,
+    /// Length of path at the start over which the speed ramps up from a fifth of the
+    /// maximum, m (0: start at full speed). The springs leave the lead-in hold in their
+    /// friction's stuck state; a gentle start keeps the tip from falling behind.
+    pub ease_in_m: f64,
 }
 
 impl Default for Timing {
@@ -113,6 +117,7 @@ impl Default for Timing {
             max_speed_m_per_s: 1.0e-3,
             corner_dwell_s: 1.0,
             corner_angle_rad: 60f64.to_radians(),
+            ease_in_m: 0.0,
         }
     }
 }
@@ -217,9 +222,17 @@ impl Drawing {
                 let pts = &self.points;
                 let mut out = Vec::with_capacity(pts.len() + 16);
                 let mut t = 0.0;
+                let mut along_m = 0.0;
                 out.push(waypoint(0, &pts[0], t));
                 for i in 1..pts.len() {
-                    t += distance(pts[i - 1].xy_m, pts[i].xy_m) / timing.max_speed_m_per_s;
+                    let step_m = distance(pts[i - 1].xy_m, pts[i].xy_m);
+                    let ease = if timing.ease_in_m > 0.0 {
+                        ((along_m + 0.5 * step_m) / timing.ease_in_m).clamp(0.2, 1.0)
+                    } else {
+                        1.0
+                    };
+                    along_m += step_m;
+                    t += step_m / (timing.max_speed_m_per_s * ease);
                     out.push(waypoint(i, &pts[i], t));
                     if timing.corner_dwell_s > 0.0
                         && i + 1 < pts.len()
@@ -255,6 +268,13 @@ impl Timing {
                 name: "corner dwell (s)",
                 value: self.corner_dwell_s,
                 limit: "must be in [0, 60] s",
+            });
+        }
+        if !(self.ease_in_m.is_finite() && self.ease_in_m >= 0.0) {
+            return Err(TrajectoryError::BadTiming {
+                name: "ease-in length (m)",
+                value: self.ease_in_m,
+                limit: "must be >= 0 m",
             });
         }
         if !(self.corner_angle_rad.is_finite() && self.corner_angle_rad >= 0.0) {
