@@ -151,23 +151,7 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
             let moment = [magnitude * a.cos(), magnitude * a.sin()];
             let target =
                 allocate(&tendons, moment, config.pretension_n).map_err(TrackError::Calibration)?;
-            // From below: relax to the pretension, then pull in.
-            drive(hw, controllers, base, config.settle_s * 0.6, 0.0, &mut t)?;
-            if let Some((tn, tip)) = drive(
-                hw,
-                controllers,
-                target,
-                config.settle_s,
-                config.average_s,
-                &mut t,
-            )? {
-                samples.push(CalibrationSample {
-                    tensions_n: tn,
-                    tip_m: tip,
-                    pulling_in: true,
-                });
-            }
-            // From above: overshoot the pulled tendons, then pay out.
+            // From above: the pulled tendons overshoot, then pay out to the pose.
             let over = target.map(|v| {
                 if v > config.pretension_n + 1e-9 {
                     v + config.overshoot_n
@@ -175,20 +159,24 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
                     v
                 }
             });
-            drive(hw, controllers, over, config.settle_s * 0.6, 0.0, &mut t)?;
-            if let Some((tn, tip)) = drive(
-                hw,
-                controllers,
-                target,
-                config.settle_s,
-                config.average_s,
-                &mut t,
-            )? {
-                samples.push(CalibrationSample {
-                    tensions_n: tn,
-                    tip_m: tip,
-                    pulling_in: false,
-                });
+            // From below: relax to the pretension, then pull in to the pose.
+            for (start, pulling_in) in [(base, true), (over, false)] {
+                drive(hw, controllers, start, config.settle_s * 0.6, 0.0, &mut t)?;
+                let held = drive(
+                    hw,
+                    controllers,
+                    target,
+                    config.settle_s,
+                    config.average_s,
+                    &mut t,
+                )?;
+                if let Some((tensions_n, tip_m)) = held {
+                    samples.push(CalibrationSample {
+                        tensions_n,
+                        tip_m,
+                        pulling_in,
+                    });
+                }
             }
         }
     }
