@@ -68,6 +68,37 @@ pub struct FkSolution {
     pub iterations: u32,
 }
 
+/// Continuation from a scaled-down load case: solves at fractions `first_step/steps ..= 1`
+/// for 4, then 16, then 64 steps, each warm-started from the last, and leaves the answer's
+/// warm start in `guess`. Returns `first` (the direct solve's error) if every attempt fails.
+pub(crate) fn continuation<S>(
+    first: Error,
+    first_step: u32,
+    guess: &mut Guess,
+    mut solve: impl FnMut(f64, &mut Guess) -> Result<S, Error>,
+) -> Result<S, Error> {
+    let mut steps = 4u32;
+    while steps <= 64 {
+        let mut g = Guess::default();
+        let mut last = None;
+        for k in first_step..=steps {
+            match solve(k as f64 / steps as f64, &mut g) {
+                Ok(sol) => last = Some(sol),
+                Err(_) => {
+                    last = None;
+                    break;
+                }
+            }
+        }
+        if let Some(sol) = last {
+            *guess = g;
+            return Ok(sol);
+        }
+        steps *= 4;
+    }
+    Err(first)
+}
+
 pub(crate) fn check_finite3(v: &[f64], what: &'static str) -> Result<(), Error> {
     if v.iter().any(|x| !x.is_finite()) {
         return Err(Error::NonFinite { what });
@@ -109,32 +140,14 @@ impl Robot {
             Err(e @ (Error::NotConverged { .. } | Error::SingularJacobian)) => e,
             Err(e) => return Err(e),
         };
-        let mut steps = 4u32;
-        while steps <= 64 {
-            let mut g = Guess::default();
-            let mut last = None;
-            for k in 1..=steps {
-                let f = k as f64 / steps as f64;
-                let scaled = FkInput {
-                    tensions_n: input.tensions_n.map(|t| t * f),
-                    load_kg: input.load_kg * f,
-                    ..*input
-                };
-                match self.forward_from(&scaled, &mut g) {
-                    Ok(sol) => last = Some(sol),
-                    Err(_) => {
-                        last = None;
-                        break;
-                    }
-                }
-            }
-            if let Some(sol) = last {
-                *guess = g;
-                return Ok(sol);
-            }
-            steps *= 4;
-        }
-        Err(first)
+        continuation(first, 1, guess, |f, g| {
+            let scaled = FkInput {
+                tensions_n: input.tensions_n.map(|t| t * f),
+                load_kg: input.load_kg * f,
+                ..*input
+            };
+            self.forward_from(&scaled, g)
+        })
     }
 
     /// One solve from `guess`, without continuation.

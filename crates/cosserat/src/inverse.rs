@@ -15,7 +15,7 @@
 //! straight rod follows the branch connected to it (the smaller bend).
 
 use crate::allocate::allocate;
-use crate::forward::{Guess, check_finite3};
+use crate::forward::{Guess, check_finite3, continuation};
 use crate::newton::{BaseMomentGuess, solve_base_moment};
 use crate::rod::{BACKBONE_POINTS, Shot, ShotEnd};
 use crate::{Error, Gravity, Robot, TendonMotion};
@@ -140,30 +140,13 @@ impl Robot {
         if input.load_kg <= 0.0 {
             return Err(first);
         }
-        let mut steps = 4u32;
-        while steps <= 64 {
-            let mut g = Guess::default();
-            let mut last = None;
-            for k in 0..=steps {
-                let scaled = IkInput {
-                    load_kg: input.load_kg * k as f64 / steps as f64,
-                    ..*input
-                };
-                match self.inverse_from(&scaled, &mut g) {
-                    Ok(sol) => last = Some(sol),
-                    Err(_) => {
-                        last = None;
-                        break;
-                    }
-                }
-            }
-            if let Some(sol) = last {
-                *guess = g;
-                return Ok(sol);
-            }
-            steps *= 4;
-        }
-        Err(first)
+        continuation(first, 0, guess, |f, g| {
+            let scaled = IkInput {
+                load_kg: input.load_kg * f,
+                ..*input
+            };
+            self.inverse_from(&scaled, g)
+        })
     }
 
     /// One solve from `guess`, without continuation.
