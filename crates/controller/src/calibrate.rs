@@ -8,10 +8,10 @@
 //! stiffness, which does not. The fit is Levenberg–Marquardt over warm-started FK with
 //! finite-difference Jacobians.
 
-use crate::hardware::{Hardware, Measurement};
 use crate::track::{TensionLoop, TrackError, hardware_error};
 use serde::Serialize;
 use smarod_cosserat::{FkInput, Friction, Gravity, Guess, Robot, TendonMotion, Tendons, allocate};
+use smarod_hal::{Hardware, Measurement};
 
 /// Mean tensions (N) and tracked tip (m) over a pose's averaging window.
 type Averages = ([f64; 3], [f64; 3]);

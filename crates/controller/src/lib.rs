@@ -12,10 +12,9 @@
 //! ```
 
 pub mod calibrate;
-pub mod hardware;
 pub mod log;
 pub mod tension;
 pub mod track;
 pub mod trajectory;
 
-pub use hardware::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};
+pub use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};

@@ -30,9 +30,9 @@
 //! Metadata records: `run` (`version`, `config` as JSON) at the start, `outcome` (`status`:
 //! `completed`, `stopped`, `error` or `aborted`, and `result` as JSON) at the end.
 
-use crate::hardware::StatusFlags;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
+use smarod_hal::StatusFlags;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;

@@ -53,13 +53,13 @@
 //! # Ok(()) }
 //! ```
 
-use crate::hardware::{ErrorKind, Hardware, HardwareError, Measurement};
 use crate::log::{CycleRecord, RunLog, RunStatus};
 use crate::trajectory::ProjectedTrajectory;
 use serde::Serialize;
 use smarod_cosserat::{
     BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target, TendonMotion,
 };
+use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,6 +1,6 @@
 //! The host-side error type.
 
-use smarod_controller::{ErrorKind, HardwareError};
+use smarod_hal::{ErrorKind, HardwareError};
 
 use crate::message::NackCode;
 

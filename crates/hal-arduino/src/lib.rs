@@ -1,5 +1,5 @@
 //! The serial link to smarod's Arduino: the framed protocol of `docs/protocol.md` and
-//! [`ArduinoRobot`], which puts the real robot behind `smarod_controller::Hardware`.
+//! [`ArduinoRobot`], which puts the real robot behind `smarod_hal::Hardware`.
 //!
 //! The codec ([`cobs`], [`frame`], [`message`]) is `no_std` and allocation-free (build with
 //! `default-features = false`); the byte-exact vectors in `docs/protocol-vectors.json` are

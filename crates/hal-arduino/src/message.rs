@@ -31,7 +31,7 @@ pub mod msg_type {
     pub const TELEMETRY: u8 = 0xC0;
 }
 
-/// Telemetry status bits beyond the five of `smarod_controller::StatusFlags`.
+/// Telemetry status bits beyond the five of `smarod_hal::StatusFlags`.
 pub mod status {
     /// The pump output is on.
     pub const PUMP_ON: u16 = 1 << 8;

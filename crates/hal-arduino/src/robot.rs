@@ -1,10 +1,10 @@
-//! [`ArduinoRobot`]: the real robot behind [`smarod_controller::Hardware`].
+//! [`ArduinoRobot`]: the real robot behind [`smarod_hal::Hardware`].
 
 use std::io::{ErrorKind as IoErrorKind, Read, Write};
 use std::time::{Duration, Instant};
 
 use serialport::SerialPort;
-use smarod_controller::{Hardware, Measurement, StatusFlags};
+use smarod_hal::{Hardware, Measurement, StatusFlags};
 
 use crate::error::ArduinoError;
 use crate::frame::{self, Event, FrameAccumulator, FrameError, MAX_PAYLOAD, MAX_WIRE};
@@ -75,7 +75,7 @@ pub struct Counters {
 /// The Arduino robot on a serial port.
 ///
 /// ```no_run
-/// use smarod_controller::Hardware;
+/// use smarod_hal::Hardware;
 /// use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
 ///
 /// let mut robot = ArduinoRobot::open("/dev/ttyACM0", ArduinoConfig::default())?;

@@ -12,7 +12,7 @@ use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
-use smarod_controller::{ErrorKind, Hardware, HardwareError, StatusFlags};
+use smarod_hal::{ErrorKind, Hardware, HardwareError, StatusFlags};
 use smarod_hal_arduino::frame::{self, MAX_PAYLOAD, MAX_WIRE};
 use smarod_hal_arduino::message::{Calibration, FirmwareConfig, NackCode, Request};
 use smarod_hal_arduino::{ArduinoConfig, ArduinoError, ArduinoRobot};

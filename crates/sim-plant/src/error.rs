@@ -1,6 +1,6 @@
 //! The simulator's typed errors, with the [`ErrorKind`] the control loop reasons about.
 
-use smarod_controller::{ErrorKind, HardwareError};
+use smarod_hal::{ErrorKind, HardwareError};
 
 /// Everything that can go wrong in the simulated plant.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -2,7 +2,7 @@
 //! cooling step, a spring under a hanging weight (the paper's Figure 2B), a slow heat/cool
 //! cycle at a fixed stretch (the hysteresis loop), and a blocked-force test.
 
-use smarod_controller::Hardware;
+use smarod_hal::Hardware;
 
 use crate::config::PlantConfig;
 use crate::error::PlantError;

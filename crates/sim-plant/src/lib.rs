@@ -1,5 +1,5 @@
 //! The simulated smarod robot: three SMA springs, three HX711 load cells and the true
-//! Cosserat rod, behind the same [`Hardware`](smarod_controller::Hardware) trait as the real
+//! Cosserat rod, behind the same [`Hardware`](smarod_hal::Hardware) trait as the real
 //! Arduino robot, so every test on the simulator runs the control loop's real code path.
 //!
 //! The plant is meant to be honest: slow (convective cooling with a 10–20 s time constant),
@@ -9,7 +9,7 @@
 //! [`PlantConfig`]; a seed makes a run reproducible bit for bit; time is simulated.
 //!
 //! ```
-//! use smarod_controller::Hardware;
+//! use smarod_hal::Hardware;
 //! use smarod_sim_plant::{PlantConfig, SimPlant};
 //!
 //! let mut plant = SimPlant::new(PlantConfig::default(), 7)?;

@@ -1,7 +1,7 @@
 //! The simulated robot behind the [`Hardware`] trait: three SMA springs in series with three
 //! load cells, pulling three tendons of the true rod.
 
-use smarod_controller::{Hardware, Measurement, StatusFlags};
+use smarod_hal::{Hardware, Measurement, StatusFlags};
 
 use crate::config::PlantConfig;
 use crate::error::PlantError;

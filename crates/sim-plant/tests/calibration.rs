@@ -1,7 +1,7 @@
 //! The plant's calibration against the paper and SMA physics (issue 3).
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use smarod_controller::{ErrorKind, Hardware, HardwareError};
+use smarod_hal::{ErrorKind, Hardware, HardwareError};
 use smarod_sim_plant::experiments::{
     bench_run, hanging_extensions_m, loop_area_n_k, step_response,
 };

@@ -8,7 +8,7 @@
 //! same branch of its hysteresis as the reference. The warm-up is not scored; the window
 //! `[0, duration_s]` is scored in full. `settle_s = 0` scores from a cold spring.
 
-use crate::hardware::Hardware;
+use smarod_hal::Hardware;
 
 use super::{Clamp, TensionController, TensionError};
 

@@ -1,5 +1,8 @@
-//! The hardware interface, in the style of `embedded-hal`: each backend brings its own error
-//! type, and the control loop reasons about [`HardwareError::kind`].
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+//!
+//! Each backend brings its own error type, and the control loop reasons about
+//! [`HardwareError::kind`].
 
 use core::fmt;
 
