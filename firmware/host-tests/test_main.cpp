@@ -523,6 +523,133 @@ void test_calibration_and_telemetry() {
     end();
 }
 
+
+// Answers of one type in the bytes sent so far, with their sequence numbers in order.
+std::vector<uint8_t> answers_of(const Device &dev, uint8_t type) {
+    std::vector<uint8_t> seqs;
+    for (const std::vector<uint8_t> &p : decode_all(dev.board.tx, nullptr)) {
+        if (p.size() >= 3 && p[1] == type) {
+            seqs.push_back(p[2]);
+        }
+    }
+    return seqs;
+}
+
+std::vector<uint8_t> calibration_body(uint8_t ch, int32_t offset, float scale) {
+    std::vector<uint8_t> b(9);
+    b[0] = ch;
+    put_u32(b.data() + 1, static_cast<uint32_t>(offset));
+    put_f32(b.data() + 5, scale);
+    return b;
+}
+
+void test_issue14_fixes() {
+    begin("a_tare_never_reaches_eeprom_through_set_calibration");
+    {
+        Device dev;
+        for (int k = 0; k < 4; ++k) {
+            for (int c = 0; c < 3; ++c) {
+                dev.board.hx_value[c] = 5000 * (c + 1);
+                dev.board.hx_ready[c] = true;
+            }
+            advance_ms(dev, 13);
+        }
+        dev.feed(request(kMsgTare, 1, {0b001}));
+        CHECK(dev.app.cal[0].offset_counts == 5000 && dev.app.cal_source[0] == 2);
+        dev.feed(request(kMsgSetCalibration, 2, calibration_body(1, -300, 2.0f)));
+        CHECK(answers_of(dev, kMsgAck).size() == 2);
+        // RAM: channel 0 keeps its tare until the reset.
+        CHECK(dev.app.cal[0].offset_counts == 5000 && dev.app.cal_source[0] == 2);
+        dev.reset();
+        CHECK(dev.app.cal[0].offset_counts == 0 && dev.app.cal_source[0] == 0);
+        CHECK(dev.app.cal[1].offset_counts == -300 && dev.app.cal_source[1] == 1);
+        CHECK(dev.app.cal_stored_mask == 0b010);
+    }
+    end();
+
+    begin("pump_after_a_watchdog_trip_waits_for_set_pump_and_set_duties");
+    {
+        Device dev;
+        dev.feed(request(kMsgSetDuties, 1, duties_body(2000, 0, 0)));
+        dev.feed(request(kMsgSetPump, 2, {1}));
+        CHECK(dev.board.pump);
+        advance_ms(dev, 300);
+        CHECK(!dev.board.pump && dev.board.pwm[0] == 0 && dev.app.safety.watchdog_tripped);
+        // New duties alone bring the springs back, not the pump (the trip forgot it).
+        dev.feed(request(kMsgSetDuties, 3, duties_body(1000, 0, 0)));
+        CHECK(dev.board.pwm[0] == 1000 && !dev.board.pump);
+        advance_ms(dev, 300);
+        CHECK(dev.app.safety.watchdog_tripped);
+        // A SET_PUMP during the trip is acknowledged and takes effect with the next SET_DUTIES.
+        dev.board.tx.clear();
+        dev.feed(request(kMsgSetPump, 4, {1}));
+        CHECK(answers_of(dev, kMsgAck) == std::vector<uint8_t>({4}));
+        advance_ms(dev, 5);
+        CHECK(!dev.board.pump);
+        dev.feed(request(kMsgSetDuties, 5, duties_body(1000, 0, 0)));
+        CHECK(dev.board.pump && dev.board.pwm[0] == 1000);
+    }
+    end();
+
+    begin("thirty_hellos_back_to_back_get_thirty_answers_in_order");
+    {
+        Device dev;
+        dev.board.tx_draining = false;  // the line is busy: replies must wait in the queue
+        std::vector<uint8_t> burst;
+        for (uint8_t k = 1; k <= 30; ++k) {
+            std::vector<uint8_t> f = request(kMsgHello, k, {});
+            burst.insert(burst.end(), f.begin(), f.end());
+        }
+        dev.feed(burst);
+        CHECK(answers_of(dev, kMsgHelloReply).size() < 30);  // not all fitted at once
+        for (int i = 0; i < 100; ++i) {  // the UART drains
+            dev.board.tx_pending = 0;
+            app_poll(dev.app);
+        }
+        std::vector<uint8_t> seqs = answers_of(dev, kMsgHelloReply);
+        CHECK(seqs.size() == 30);
+        for (size_t i = 0; i < seqs.size(); ++i) {
+            CHECK(seqs[i] == i + 1);
+        }
+    }
+    end();
+
+    begin("answers_beyond_the_queue_are_counted_in_tx_dropped");
+    {
+        Device dev;
+        dev.board.tx_draining = false;
+        dev.board.tx_capacity = 0;  // nothing leaves
+        for (uint8_t k = 1; k <= 40; ++k) {
+            dev.feed(request(kMsgHeartbeat, k, {}));
+        }
+        CHECK(dev.app.reply_len == kReplyQueueLen);
+        CHECK(dev.app.stats.tx_dropped >= 40 - kReplyQueueLen);
+        dev.board.tx_capacity = 127;
+        for (int i = 0; i < 100; ++i) {
+            dev.board.tx_pending = 0;
+            app_poll(dev.app);
+        }
+        CHECK(answers_of(dev, kMsgAck).size() == kReplyQueueLen);
+    }
+    end();
+
+    begin("the_watchdog_waits_for_the_first_command");
+    {
+        Device dev;
+        advance_ms(dev, 1000);
+        CHECK(!dev.app.safety.watchdog_tripped);
+        Telemetry t;
+        CHECK(last_telemetry(dev, t) && !(t.flags & kStatusWatchdogTripped));
+        dev.feed(request(kMsgSetPump, 1, {1}));  // the first command arms it
+        CHECK(dev.board.pump);
+        advance_ms(dev, 250);
+        CHECK(dev.board.pump && !dev.app.safety.watchdog_tripped);
+        advance_ms(dev, 2);
+        CHECK(!dev.board.pump && dev.app.safety.watchdog_tripped);
+    }
+    end();
+}
+
 }  // namespace
 
 int main(int argc, char **argv) {
@@ -546,6 +673,7 @@ int main(int argc, char **argv) {
     test_vectors(v);
     test_safety();
     test_calibration_and_telemetry();
+    test_issue14_fixes();
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;
 }

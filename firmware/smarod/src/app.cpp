@@ -6,34 +6,81 @@ namespace smarod {
 
 namespace {
 
-// Sends one payload as a frame. Replies may use the whole transmit queue; telemetry leaves
-// room for them. A frame that does not fit is dropped and counted, never waited for.
-bool send(App &app, const uint8_t *payload, size_t len, bool is_telemetry) {
-    uint8_t wire[kMaxWire];
-    size_t n = frame_encode(payload, len, wire, sizeof wire);
-    if (n == 0) {
-        ++app.stats.tx_dropped;
-        return false;
-    }
-    if (is_telemetry && board_uart_tx_free() < n + kReplyReserve) {
-        ++app.stats.tx_dropped;
-        return false;
-    }
-    if (!board_uart_write(wire, n)) {
-        ++app.stats.tx_dropped;
-        return false;
-    }
-    return true;
+size_t build_hello(const App &app, uint8_t *out, uint8_t seq) {
+    HelloReply h;
+    h.fw_major = kFirmwareMajor;
+    h.fw_minor = kFirmwareMinor;
+    h.fw_patch = kFirmwarePatch;
+    h.protocol_version = kProtocolVersion;
+    h.channels = kChannels;
+    h.telemetry_hz = kTelemetryHz;
+    h.watchdog_ms = app.safety.cfg.watchdog_ms;
+    h.duty_cap = app.safety.cfg.duty_cap;
+    h.reset_cause = board_reset_cause();
+    h.calibration_stored = app.cal_stored_mask;
+    return pack_hello_reply(out, seq, h);
 }
 
-void send_ack(App &app, uint8_t seq, uint8_t type) {
-    uint8_t p[kMaxPayload];
-    send(app, p, pack_ack(p, seq, type), false);
+// The payload of a queued answer, built from the state as it is when it is sent.
+size_t build_reply(App &app, const PendingReply &r, uint8_t *out) {
+    switch (r.type) {
+    case kMsgAck:
+        return pack_ack(out, r.seq, r.a);
+    case kMsgNack:
+        return pack_nack(out, r.seq, r.a, r.b);
+    case kMsgHelloReply:
+        return build_hello(app, out, r.seq);
+    case kMsgCalibration: {
+        CalibrationReply c;
+        c.channel = r.a;
+        c.cal = app.cal[r.a];
+        c.source = app.cal_source[r.a];
+        return pack_calibration(out, r.seq, c);
+    }
+    default:
+        app.stats.rx_overflow = board_uart_rx_overflow();
+        return pack_stats(out, r.seq, app.stats);
+    }
 }
+
+// Sends queued answers, oldest first, while the transmit queue has room for the next one.
+void flush_replies(App &app) {
+    while (app.reply_len > 0) {
+        uint8_t p[kMaxPayload];
+        size_t len = build_reply(app, app.replies[app.reply_head], p);
+        uint8_t wire[kMaxWire];
+        size_t n = frame_encode(p, len, wire, sizeof wire);
+        if (n != 0) {
+            if (board_uart_tx_free() < n || !board_uart_write(wire, n)) {
+                return;  // the UART is busy: this answer waits for room
+            }
+        } else {
+            ++app.stats.tx_dropped;
+        }
+        app.reply_head = static_cast<uint8_t>((app.reply_head + 1) & (kReplyQueueLen - 1));
+        --app.reply_len;
+    }
+}
+
+// Queues one answer (and sends what fits now). Only a full queue drops it, counted.
+void queue_reply(App &app, uint8_t type, uint8_t seq, uint8_t a, uint8_t b) {
+    if (app.reply_len >= kReplyQueueLen) {
+        ++app.stats.tx_dropped;
+        return;
+    }
+    PendingReply &r = app.replies[(app.reply_head + app.reply_len) & (kReplyQueueLen - 1)];
+    r.type = type;
+    r.seq = seq;
+    r.a = a;
+    r.b = b;
+    ++app.reply_len;
+    flush_replies(app);
+}
+
+void send_ack(App &app, uint8_t seq, uint8_t type) { queue_reply(app, kMsgAck, seq, type, 0); }
 
 void send_nack(App &app, uint8_t seq, uint8_t type, uint8_t code) {
-    uint8_t p[kMaxPayload];
-    send(app, p, pack_nack(p, seq, type, code), false);
+    queue_reply(app, kMsgNack, seq, type, code);
 }
 
 void reject(App &app, uint8_t seq, uint8_t type, uint8_t code) {
@@ -41,10 +88,22 @@ void reject(App &app, uint8_t seq, uint8_t type, uint8_t code) {
     send_nack(app, seq, type, code);
 }
 
-uint8_t stored_mask(const App &app) { return app.cal_stored_mask; }
+// Telemetry goes out only when no answer is waiting and room for one stays free; otherwise
+// it is dropped, counted in tx_dropped, and the next frame carries OVERRUN.
+bool send_telemetry_frame(App &app, const uint8_t *payload, size_t len) {
+    uint8_t wire[kMaxWire];
+    size_t n = frame_encode(payload, len, wire, sizeof wire);
+    if (n == 0 || app.reply_len > 0 || board_uart_tx_free() < n + kReplyReserve ||
+        !board_uart_write(wire, n)) {
+        ++app.stats.tx_dropped;
+        return false;
+    }
+    return true;
+}
 
 void start_eeprom_write(App &app, uint8_t ack_seq) {
-    calibration_image(app.cal, app.cal_stored_mask, app.eeprom_image);
+    // The image holds what was stored or set, never an offset a TARE changed in RAM.
+    calibration_image(app.stored_cal, app.cal_stored_mask, app.eeprom_image);
     app.eeprom_pos = 0;
     app.eeprom_ack_seq = ack_seq;
     app.eeprom_ack_pending = true;
@@ -81,26 +140,13 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
         reject(app, seq, type, kNackBadVersion);
         return;
     }
-    uint8_t out[kMaxPayload];
     switch (type) {
-    case kMsgHello: {
+    case kMsgHello:
         if (blen != 0) {
             break;
         }
-        HelloReply h;
-        h.fw_major = kFirmwareMajor;
-        h.fw_minor = kFirmwareMinor;
-        h.fw_patch = kFirmwarePatch;
-        h.protocol_version = kProtocolVersion;
-        h.channels = kChannels;
-        h.telemetry_hz = kTelemetryHz;
-        h.watchdog_ms = app.safety.cfg.watchdog_ms;
-        h.duty_cap = app.safety.cfg.duty_cap;
-        h.reset_cause = board_reset_cause();
-        h.calibration_stored = stored_mask(app);
-        send(app, out, pack_hello_reply(out, seq, h), false);
+        queue_reply(app, kMsgHelloReply, seq, 0, 0);
         return;
-    }
     case kMsgSetDuties: {
         if (blen != kLenSetDuties) {
             break;
@@ -170,8 +216,9 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
             reject(app, seq, type, kNackBusy);
             return;
         }
-        app.cal[ch].offset_counts = static_cast<int32_t>(get_u32(body + 1));
-        app.cal[ch].scale_un_per_count = scale;
+        app.stored_cal[ch].offset_counts = static_cast<int32_t>(get_u32(body + 1));
+        app.stored_cal[ch].scale_un_per_count = scale;
+        app.cal[ch] = app.stored_cal[ch];
         app.cal_source[ch] = 1;
         app.cal_stored_mask = static_cast<uint8_t>(app.cal_stored_mask | (1u << ch));
         start_eeprom_write(app, seq);  // the ACK goes out once the image is in EEPROM
@@ -186,11 +233,7 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
             reject(app, seq, type, kNackOutOfRange);
             return;
         }
-        CalibrationReply r;
-        r.channel = ch;
-        r.cal = app.cal[ch];
-        r.source = app.cal_source[ch];
-        send(app, out, pack_calibration(out, seq, r), false);
+        queue_reply(app, kMsgCalibration, seq, ch, 0);
         return;
     }
     case kMsgSetPump:
@@ -201,7 +244,7 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
             reject(app, seq, type, kNackOutOfRange);
             return;
         }
-        safety_set_pump(app.safety, body[0] == 1);
+        safety_set_pump(app.safety, body[0] == 1, app.now_ms);
         safety_update(app.safety, app.now_ms);
         board_set_pump(app.safety.pump_applied);
         send_ack(app, seq, type);
@@ -227,8 +270,7 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
         if (blen != 0) {
             break;
         }
-        app.stats.rx_overflow = board_uart_rx_overflow();
-        send(app, out, pack_stats(out, seq, app.stats), false);
+        queue_reply(app, kMsgStats, seq, 0, 0);
         return;
     case kMsgReboot:
         if (blen != 0) {
@@ -309,7 +351,7 @@ void send_telemetry(App &app, uint32_t now_us) {
     t.flags = flags;
     t.channel_faults = faults;
     uint8_t p[kMaxPayload];
-    if (send(app, p, pack_telemetry(p, app.telemetry_seq, t), true)) {
+    if (send_telemetry_frame(app, p, pack_telemetry(p, app.telemetry_seq, t))) {
         app.overrun = false;  // reported once, then cleared
     } else {
         app.overrun = true;
@@ -325,17 +367,18 @@ void app_init(App &app) {
     app.us_rem = 0;
     app.now_ms = 0;
     safety_init(app.safety, 0);
-    calibration_defaults(app.cal);
+    calibration_defaults(app.stored_cal);
     app.cal_stored_mask = 0;
     uint8_t image[kCalImageLen];
     for (uint8_t i = 0; i < kCalImageLen; ++i) {
         image[i] = board_eeprom_read(static_cast<uint16_t>(kCalEepromAddr + i));
     }
     uint8_t mask = 0;
-    if (calibration_parse(image, app.cal, &mask)) {
+    if (calibration_parse(image, app.stored_cal, &mask)) {
         app.cal_stored_mask = mask;
     }
     for (uint8_t i = 0; i < 3; ++i) {
+        app.cal[i] = app.stored_cal[i];
         app.cal_source[i] = (app.cal_stored_mask & (1u << i)) ? 1 : 0;
         app.raw[i] = 0;
         app.history_len[i] = 0;
@@ -352,6 +395,8 @@ void app_init(App &app) {
     app.eeprom_pos = kCalImageLen;
     app.eeprom_ack_seq = 0;
     app.eeprom_ack_pending = false;
+    app.reply_head = 0;
+    app.reply_len = 0;
     app.reboot_pending = false;
 }
 
@@ -386,6 +431,8 @@ void app_poll(App &app) {
         app_feed_byte(app, byte);
     }
 
+    flush_replies(app);
+
     read_sensors(app);
     safety_update(app.safety, app.now_ms);
     for (uint8_t i = 0; i < 3; ++i) {
@@ -405,7 +452,7 @@ void app_poll(App &app) {
         send_telemetry(app, now_us);
     }
 
-    if (app.reboot_pending && board_uart_tx_idle()) {
+    if (app.reboot_pending && app.reply_len == 0 && board_uart_tx_idle()) {
         board_reboot();
     }
 }

@@ -20,12 +20,24 @@ static const uint32_t kSensorTimeoutMs = 200;
 static const uint8_t kTareSamples = 4;
 // Telemetry is sent only while this much transmit room stays free for replies.
 static const uint8_t kReplyReserve = 24;
+// Answers waiting for room in the transmit queue (a burst of requests is answered in order,
+// never dropped silently; beyond this many, answers are dropped and counted in tx_dropped).
+static const uint8_t kReplyQueueLen = 32;
+
+// One answer, kept as what is needed to build it when the transmit queue has room.
+struct PendingReply {
+    uint8_t type;  // kMsgAck, kMsgNack, kMsgHelloReply, kMsgCalibration, kMsgStats
+    uint8_t seq;
+    uint8_t a;     // ACK/NACK: the type answered; CALIBRATION: the channel
+    uint8_t b;     // NACK: the code
+};
 
 struct App {
     FrameDecoder decoder;
     Safety safety;
-    Calibration cal[3];
-    uint8_t cal_source[3];  // 0 default, 1 stored in EEPROM, 2 offset changed by tare
+    Calibration cal[3];         // in use (RAM): a TARE changes the offset here only
+    Calibration stored_cal[3];  // as in EEPROM (or the defaults): SET_CALIBRATION writes these
+    uint8_t cal_source[3];      // 0 default, 1 stored in EEPROM, 2 offset changed by tare
     Stats stats;
 
     int32_t raw[3];
@@ -48,6 +60,10 @@ struct App {
     uint8_t eeprom_ack_seq;
     bool eeprom_ack_pending;  // a write is in progress (or its last byte is settling)
     uint8_t cal_stored_mask;  // channels set by the host and kept in EEPROM
+
+    PendingReply replies[kReplyQueueLen];
+    uint8_t reply_head;  // next to send
+    uint8_t reply_len;   // waiting
 
     bool reboot_pending;
 };

@@ -29,6 +29,7 @@ void safety_init(Safety &s, uint32_t now_ms) {
     }
     s.pump_requested = false;
     s.pump_applied = false;
+    s.watchdog_armed = false;
     s.watchdog_tripped = false;
     s.capped = false;
     s.last_feed_ms = now_ms;
@@ -41,17 +42,29 @@ void safety_set_duties(Safety &s, const uint16_t duty[3], uint32_t now_ms) {
             s.heat_latched[i] = false;
         }
     }
+    s.watchdog_armed = true;
     s.watchdog_tripped = false;
     s.last_feed_ms = now_ms;
 }
 
-void safety_feed(Safety &s, uint32_t now_ms) { s.last_feed_ms = now_ms; }
+void safety_feed(Safety &s, uint32_t now_ms) {
+    s.watchdog_armed = true;
+    s.last_feed_ms = now_ms;
+}
 
-void safety_set_pump(Safety &s, bool on) { s.pump_requested = on; }
+void safety_set_pump(Safety &s, bool on, uint32_t now_ms) {
+    if (!s.watchdog_armed) {
+        s.watchdog_armed = true;
+        s.last_feed_ms = now_ms;
+    }
+    s.pump_requested = on;
+}
 
 void safety_update(Safety &s, uint32_t now_ms) {
-    if (static_cast<uint32_t>(now_ms - s.last_feed_ms) > s.cfg.watchdog_ms) {
-        // The host went silent: everything off, and it stays off until new duties arrive.
+    if (s.watchdog_armed && !s.watchdog_tripped &&
+        static_cast<uint32_t>(now_ms - s.last_feed_ms) > s.cfg.watchdog_ms) {
+        // The host went silent: everything off and the requests forgotten; the springs stay
+        // off until new duties arrive, the pump until a SET_PUMP 1 (with or after them).
         s.watchdog_tripped = true;
         s.pump_requested = false;
         for (uint8_t i = 0; i < 3; ++i) {

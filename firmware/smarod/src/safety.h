@@ -29,6 +29,7 @@ struct Safety {
     uint16_t applied[3];
     bool pump_requested;
     bool pump_applied;
+    bool watchdog_armed;  // the command watchdog runs from the first output command on
     bool watchdog_tripped;
     bool capped;
     bool heating[3];
@@ -44,8 +45,12 @@ void safety_init(Safety &s, uint32_t now_ms);
 void safety_set_duties(Safety &s, const uint16_t duty[3], uint32_t now_ms);
 // A heartbeat: feeds the watchdog only (a tripped watchdog stays tripped until new duties).
 void safety_feed(Safety &s, uint32_t now_ms);
-void safety_set_pump(Safety &s, bool on);
-// Recomputes the applied outputs at `now_ms`. Call every loop.
+// A pump command. It arms the watchdog (if nothing did yet) but does not feed it. During a
+// trip it is remembered and takes effect when the next SET_DUTIES clears the trip.
+void safety_set_pump(Safety &s, bool on, uint32_t now_ms);
+// Recomputes the applied outputs at `now_ms`. Call every loop. The watchdog runs only once
+// armed (first SET_DUTIES, HEARTBEAT or SET_PUMP); a trip zeroes the duty and pump requests
+// once, at the moment it trips.
 void safety_update(Safety &s, uint32_t now_ms);
 // kStatusWatchdogTripped | kStatusHeatLimit | kStatusDutyCapped as they stand.
 uint16_t safety_flags(const Safety &s);
