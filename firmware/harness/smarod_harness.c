@@ -13,11 +13,14 @@
  *   hxstall CH 0|1   HX711 CH stops (1) or resumes (0) converting: a sensor fault
  *   pwm              "pwm D0 D1 D2 PUMP WINDOW_US": duty of each spring pin and of the pump
  *                    pin since the previous pwm command (or the start), then a new window
+ *   step C0 C1 C2    the twin's tick in one line: the three HX711s deliver C0 C1 C2 from
+ *                    their next conversion, and the answer is the pwm window that ends now
+ *                    and the simulated time: "step D0 D1 D2 PUMP WINDOW_US TIME_US"
  *   reset            external reset of the MCU ("ok")
  *   time             "time US" of simulated time
  *   stats            "stats RX_BYTES TX_BYTES RESETS"
  *   hangup           closes the pseudo-terminal (the host sees the port go away) and opens
- *                    a new one: "pty NEWPATH"
+ *                    a new one under a new name: "pty NEWPATH"
  *   quit             stops
  * Usage: smarod-harness FIRMWARE.elf
  */
@@ -165,7 +168,7 @@ static void pin_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
     m->since = avr->cycle;
 }
 
-static void meters_report(void) {
+static void meters_report(const char *prefix, int with_time) {
     avr_cycle_count_t now = avr->cycle;
     double window = (double)(now - window_start);
     double duty[4];
@@ -178,8 +181,12 @@ static void meters_report(void) {
     }
     window_start = now;
     /* meter[0] is the pump (PC0), meter[1..3] the springs (PB1..PB3). */
-    fprintf(ctl, "pwm %.5f %.5f %.5f %.5f %.0f\n", duty[1], duty[2], duty[3], duty[0],
-           window * 1e6 / FREQ_HZ);
+    fprintf(ctl, "%s %.5f %.5f %.5f %.5f %.0f", prefix, duty[1], duty[2], duty[3], duty[0],
+            window * 1e6 / FREQ_HZ);
+    if (with_time) {
+        fprintf(ctl, " %llu", (unsigned long long)(now / (FREQ_HZ / 1000000UL)));
+    }
+    fprintf(ctl, "\n");
 }
 
 static void hx_reset_all(void) {
@@ -218,7 +225,13 @@ static int open_pty(char *name) {
 static int handle_command(char *line) {
     int ch;
     long v;
-    if (sscanf(line, "hx %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3) {
+    long c3[3];
+    if (sscanf(line, "step %ld %ld %ld", &c3[0], &c3[1], &c3[2]) == 3) {
+        for (int i = 0; i < 3; i++) {
+            hx[i].value = (int32_t)c3[i];
+        }
+        meters_report("step", 1);
+    } else if (sscanf(line, "hx %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3) {
         hx[ch].value = (int32_t)v;
         fprintf(ctl, "ok\n");
     } else if (sscanf(line, "hxstall %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3) {
@@ -231,7 +244,7 @@ static int handle_command(char *line) {
         }
         fprintf(ctl, "ok\n");
     } else if (strncmp(line, "pwm", 3) == 0) {
-        meters_report();
+        meters_report("pwm", 0);
     } else if (strncmp(line, "reset", 5) == 0) {
         do_reset();
         fprintf(ctl, "ok\n");
@@ -241,13 +254,16 @@ static int handle_command(char *line) {
         fprintf(ctl, "stats %lu %lu %lu\n", rx_bytes, tx_bytes, resets);
     } else if (strncmp(line, "hangup", 6) == 0) {
         char name[256];
-        close(pty_master);
-        close(pty_slave);
+        int old_master = pty_master, old_slave = pty_slave;
         in_len = 0;
         out_len = 0;
+        /* The new pty is opened before the old one closes, so it gets a new name: a host
+         * reopening the old path finds nothing, as with an unplugged board. */
         if (open_pty(name) != 0) {
             return 1;
         }
+        close(old_master);
+        close(old_slave);
         fprintf(ctl, "pty %s\n", name);
     } else if (strncmp(line, "quit", 4) == 0) {
         return 1;

@@ -1,5 +1,6 @@
 //! [`ArduinoRobot`]: the real robot behind [`smarod_hal::Hardware`].
 
+use std::collections::VecDeque;
 use std::io::{ErrorKind as IoErrorKind, Read, Write};
 use std::time::{Duration, Instant};
 
@@ -102,6 +103,8 @@ pub struct ArduinoRobot {
     fw_elapsed_us: u64,
     last_sent: Instant,
     counters: Counters,
+    // Answers received and not yet taken (several can arrive in one read).
+    answers: VecDeque<(u8, Response)>,
 }
 
 impl core::fmt::Debug for ArduinoRobot {
@@ -154,6 +157,7 @@ impl ArduinoRobot {
             fw_elapsed_us: 0,
             last_sent: now,
             counters: Counters::default(),
+            answers: VecDeque::new(),
         };
         // A delimiter first: whatever half frame the line held is closed off.
         robot.write_raw(&[0])?;
@@ -372,6 +376,9 @@ impl ArduinoRobot {
     /// Reads for at most `timeout`; returns at the first non-telemetry message (telemetry is
     /// kept as the latest measurement).
     fn poll(&mut self, timeout: Duration) -> Result<Option<(u8, Response)>, ArduinoError> {
+        if let Some(a) = self.answers.pop_front() {
+            return Ok(Some(a));
+        }
         let deadline = Instant::now() + timeout;
         let mut buf = [0u8; 64];
         loop {
@@ -391,18 +398,15 @@ impl ArduinoRobot {
                     return Err(ArduinoError::Io { path, source });
                 }
             };
-            let mut found = None;
             for &b in &buf[..n] {
                 if let Some(r) = self.push_byte(b) {
-                    // Keep draining the chunk into the accumulator; the first answer wins,
-                    // any later one in the same chunk is a stale duplicate.
-                    if found.is_none() {
-                        found = Some(r);
-                    }
+                    // Every answer is kept, in order: a caller skips the ones that are not
+                    // its own (late answers to an earlier request).
+                    self.answers.push_back(r);
                 }
             }
-            if found.is_some() {
-                return Ok(found);
+            if let Some(a) = self.answers.pop_front() {
+                return Ok(Some(a));
             }
             if Instant::now() >= deadline {
                 return Ok(None);
@@ -473,6 +477,11 @@ impl ArduinoRobot {
         self.latest = Some((t, Instant::now()));
     }
 
+    fn firmware_now_s(&self) -> Option<f64> {
+        self.fw_anchor
+            .map(|(_, host_s)| host_s + self.fw_elapsed_us as f64 * 1e-6)
+    }
+
     fn measurement(&self, t: &Telemetry) -> Measurement {
         let anchor_s = self.fw_anchor.map_or(0.0, |(_, h)| h);
         Measurement {
@@ -481,6 +490,15 @@ impl ArduinoRobot {
             status: StatusFlags(t.flags & 0x1F),
             tracked_tip_m: None,
         }
+    }
+
+    /// The next answer (anything but telemetry) with its sequence number, waiting at most
+    /// `timeout`; `None` if none came. For hosts that keep several requests in flight.
+    pub fn next_answer(
+        &mut self,
+        timeout: Duration,
+    ) -> Result<Option<(u8, Response)>, ArduinoError> {
+        self.poll(timeout)
     }
 
     /// Waits for a telemetry frame newer than the current latest; returns it.
@@ -523,6 +541,21 @@ impl ArduinoRobot {
     }
 }
 
+impl Drop for ArduinoRobot {
+    /// Switches every output off (zero duties, pump off) before the port closes, so a host
+    /// that stops, returns early or panics never leaves the springs heating until the
+    /// firmware's watchdog. Best effort and short: no reconnect, at most 200 ms per request.
+    fn drop(&mut self) {
+        if self.port.is_none() {
+            return;
+        }
+        self.config.reconnect = false;
+        self.config.response_timeout = self.config.response_timeout.min(Duration::from_millis(200));
+        let _ = self.set_duties([0.0; 3]);
+        let _ = self.set_pump(false);
+    }
+}
+
 impl Hardware for ArduinoRobot {
     type Error = ArduinoError;
 
@@ -556,26 +589,53 @@ impl Hardware for ArduinoRobot {
         self.request_ack(Request::Tare { mask: 0b111 })
     }
 
+    /// The robot's clock: the firmware's (telemetry timestamps, unwrapped), anchored to the
+    /// host's clock at the first telemetry frame; the host's clock until then. Pacing on the
+    /// firmware's clock keeps control, measurement and the robot on one time base, also in
+    /// the twin when the emulator runs slower than real time.
     fn now_s(&self) -> f64 {
-        self.start.elapsed().as_secs_f64()
+        self.firmware_now_s()
+            .unwrap_or_else(|| self.start.elapsed().as_secs_f64())
     }
 
+    /// Returns once the firmware's clock is within half a telemetry period of `time_s` (the
+    /// telemetry frame that marks it has arrived), sending heartbeats meanwhile. No telemetry
+    /// for `telemetry_timeout` is a timeout error.
     fn wait_until(&mut self, time_s: f64) -> Result<(), ArduinoError> {
+        let hz = if self.identity.telemetry_hz > 0 {
+            f64::from(self.identity.telemetry_hz)
+        } else {
+            50.0
+        };
         loop {
-            let now = self.now_s();
-            if now >= time_s {
-                return Ok(());
+            match self.firmware_now_s() {
+                Some(now) if now + 0.5 / hz >= time_s => return Ok(()),
+                None if self.now_s() >= time_s => return Ok(()),
+                _ => {}
             }
             if self.last_sent.elapsed() >= self.config.heartbeat_interval {
                 self.heartbeat()?;
                 continue;
             }
+            let before = self.counters.telemetry;
             let until_beat = self
                 .config
                 .heartbeat_interval
                 .saturating_sub(self.last_sent.elapsed());
-            let step = Duration::from_secs_f64((time_s - now).max(0.0)).min(until_beat);
-            self.poll(step.max(Duration::from_millis(1)))?;
+            let deadline = Instant::now() + self.config.telemetry_timeout;
+            while self.counters.telemetry == before {
+                if self.last_sent.elapsed() >= self.config.heartbeat_interval {
+                    break;
+                }
+                if Instant::now() >= deadline {
+                    self.counters.timeouts += 1;
+                    return Err(ArduinoError::Timeout {
+                        what: "telemetry",
+                        timeout_ms: self.config.telemetry_timeout.as_millis() as u64,
+                    });
+                }
+                self.poll(until_beat.clamp(Duration::from_millis(1), Duration::from_millis(20)))?;
+            }
         }
     }
 }

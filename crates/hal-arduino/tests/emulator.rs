@@ -626,3 +626,133 @@ fn robot_reconnects_after_the_port_goes_away() {
     assert_eq!(robot.counters().reconnects, 1);
     let _ = std::fs::remove_file(&link);
 }
+
+#[test]
+fn a_tare_stays_in_ram_when_another_cell_is_calibrated() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    emu.set_counts([40_000, 50_000, 60_000]);
+    let mut robot = emu.robot(test_config());
+    hold(&mut robot, Duration::from_millis(200));
+    robot.tare().unwrap();
+    assert_eq!(robot.calibration(0).unwrap().source, 2);
+    let c1 = Calibration {
+        offset_counts: -300,
+        scale_un_per_count: 2.0,
+    };
+    robot.set_calibration(1, c1).unwrap();
+    // Still tared in RAM ...
+    let r0 = robot.calibration(0).unwrap();
+    assert_eq!((r0.source, r0.calibration.offset_counts), (2, 40_000));
+    // ... but not in EEPROM: after a reset cell 0 is back on the default, cell 1 stored.
+    assert_eq!(emu.cmd("reset"), "ok");
+    std::thread::sleep(Duration::from_millis(300));
+    let h = robot.hello().unwrap();
+    assert_eq!(h.calibration_stored, 0b010);
+    let r0 = robot.calibration(0).unwrap();
+    assert_eq!((r0.source, r0.calibration.offset_counts), (0, 0), "{r0:?}");
+    let r2 = robot.calibration(2).unwrap();
+    assert_eq!((r2.source, r2.calibration.offset_counts), (0, 0), "{r2:?}");
+    let r1 = robot.calibration(1).unwrap();
+    assert_eq!((r1.source, r1.calibration), (1, c1));
+}
+
+/// Silence until the firmware reports a watchdog trip (telemetry only, nothing sent).
+fn wait_for_trip(robot: &mut ArduinoRobot) {
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while Instant::now() < deadline {
+        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        if t.flags & StatusFlags::WATCHDOG_TRIPPED != 0 {
+            return;
+        }
+    }
+    panic!("the watchdog never tripped");
+}
+
+const PUMP_ON_FLAG: u16 = 1 << 8;
+
+#[test]
+fn after_a_watchdog_trip_the_pump_waits_for_set_pump_and_set_duties() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    robot.set_duties([0.3, 0.0, 0.0]).unwrap();
+    robot.set_pump(true).unwrap();
+    hold(&mut robot, Duration::from_millis(100));
+    wait_for_trip(&mut robot);
+    // New duties bring the springs back, not the pump: the trip forgot it.
+    robot.set_duties([0.3, 0.0, 0.0]).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(100));
+    let (d, pump) = emu.pwm();
+    assert!(
+        (d[0] - 0.3).abs() < 0.01 && pump == 0.0,
+        "{d:?} pump {pump}"
+    );
+    // A SET_PUMP during a trip is acknowledged and held until the next SET_DUTIES.
+    wait_for_trip(&mut robot);
+    robot.set_pump(true).unwrap();
+    emu.pwm();
+    std::thread::sleep(Duration::from_millis(100));
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    let (_, pump) = emu.pwm();
+    assert_eq!(pump, 0.0);
+    assert_eq!(t.flags & PUMP_ON_FLAG, 0);
+    robot.set_duties([0.1, 0.0, 0.0]).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(100));
+    let (_, pump) = emu.pwm();
+    assert!(pump > 0.99, "pump {pump}");
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_ne!(t.flags & PUMP_ON_FLAG, 0);
+}
+
+#[test]
+fn thirty_hellos_back_to_back_get_thirty_answers() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    let before = robot.firmware_stats().unwrap();
+    let mut burst = Vec::new();
+    for seq in 100..130u8 {
+        burst.extend(wire(Request::Hello, seq));
+    }
+    robot.write_raw(&burst).unwrap();
+    let mut seqs = Vec::new();
+    let deadline = Instant::now() + Duration::from_secs(3);
+    while seqs.len() < 30 && Instant::now() < deadline {
+        if let Some((seq, r)) = robot.next_answer(Duration::from_millis(100)).unwrap() {
+            if matches!(r, smarod_hal_arduino::message::Response::Hello(_)) {
+                seqs.push(seq);
+            }
+        }
+    }
+    eprintln!("measured: 30 HELLOs in one write -> {} answers", seqs.len());
+    assert_eq!(seqs, (100..130u8).collect::<Vec<_>>());
+    let after = robot.firmware_stats().unwrap();
+    assert_eq!(after.rx_overflow, before.rx_overflow);
+}
+
+#[test]
+fn the_watchdog_does_not_trip_before_the_first_command() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    let first = robot.next_telemetry(Duration::from_secs(2)).unwrap();
+    let mut last = first;
+    // 600 ms of firmware time after boot with nothing commanded (a hello only).
+    while last.timestamp_us.wrapping_sub(first.timestamp_us) < 600_000 {
+        last = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        assert_eq!(
+            last.flags & StatusFlags::WATCHDOG_TRIPPED,
+            0,
+            "tripped at {} us",
+            last.timestamp_us
+        );
+    }
+    // The first command arms it.
+    robot.set_pump(false).unwrap();
+    wait_for_trip(&mut robot);
+}

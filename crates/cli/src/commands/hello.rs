@@ -11,8 +11,9 @@ pub struct Args {
     /// Serial port of the Arduino (e.g. /dev/ttyACM0; `smarod ports` lists them).
     #[arg(long)]
     pub port: String,
-    /// How long to wait for the answer, milliseconds (1–10000).
-    #[arg(long, default_value_t = 1000)]
+    /// How long to wait for the firmware in all, milliseconds (1–10000). Opening the port
+    /// resets an Uno, whose bootloader takes about 1.5 s before the firmware answers.
+    #[arg(long, default_value_t = 3000)]
     pub timeout_ms: u64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
@@ -41,8 +42,12 @@ pub fn run(args: Args) -> CliResult {
             args.timeout_ms
         )));
     }
+    // One hello at most every 300 ms until the timeout: the whole wait is --timeout-ms.
+    let total = std::time::Duration::from_millis(args.timeout_ms);
+    let per_try = total.min(std::time::Duration::from_millis(300));
     let config = ArduinoConfig {
-        response_timeout: std::time::Duration::from_millis(args.timeout_ms),
+        response_timeout: per_try,
+        boot_timeout: total.saturating_sub(per_try),
         ..ArduinoConfig::default()
     };
     let mut robot =

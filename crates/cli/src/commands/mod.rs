@@ -15,6 +15,7 @@ pub mod plot;
 pub mod ports;
 pub mod tension_track;
 pub mod track;
+pub mod twin;
 pub mod weigh;
 
 /// Every `smarod` subcommand.
@@ -40,6 +41,8 @@ pub enum Command {
     Hello(hello::Args),
     /// Plot a run log: tip in XY, tip error and tensions over time (SVG).
     Plot(plot::Args),
+    /// The twin: the firmware in the emulator on the simulated plant; prints `pty PATH`.
+    Twin(twin::Args),
     /// Weighing: the carried mass from the tensions before and after a grasp (simulated
     /// plant by default, --port for the robot).
     Weigh(weigh::Args),
@@ -58,6 +61,7 @@ pub fn run(command: Command) -> CliResult {
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),
         Command::Plot(a) => plot::run(a),
+        Command::Twin(a) => twin::run(a),
         Command::Weigh(a) => weigh::run(a),
     }
 }

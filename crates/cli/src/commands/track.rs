@@ -91,6 +91,10 @@ pub struct Args {
     /// Run on the robot at this serial port instead of the simulator.
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
+    /// Without --port: `sim` steps the simulated plant directly, `twin` runs the firmware in
+    /// the emulator on it and the whole run goes through the --port path on the twin's pty.
+    #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
+    pub backend: super::twin::Backend,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Print one JSON object instead of a table.
@@ -227,7 +231,16 @@ pub fn run(args: Args) -> CliResult {
         "track": config,
     });
 
-    let (report, calibration) = match &args.port {
+    let twin = match (args.backend, &args.port) {
+        (super::twin::Backend::Twin, None) => {
+            let mut plant = args.plant.plant()?;
+            plant.set_load_kg(load_kg).map_err(plant_error)?;
+            Some(super::twin::start(plant)?)
+        }
+        _ => None,
+    };
+    let port = twin.as_ref().map(|t| t.pty()).or_else(|| args.port.clone());
+    let (report, calibration) = match &port {
         Some(port) => {
             let mut robot_hw = smarod_hal_arduino::ArduinoRobot::open(
                 port,
@@ -266,6 +279,9 @@ pub fn run(args: Args) -> CliResult {
         }
     };
 
+    if let Some(t) = twin {
+        t.stop().map_err(super::twin::twin_error)?;
+    }
     if args.json {
         let mut summary = report.summary_json();
         if let Some(obj) = summary.as_object_mut() {

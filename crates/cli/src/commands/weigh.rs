@@ -51,6 +51,10 @@ pub struct Args {
     /// Seed of the simulation's noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Without --port: `sim` steps the simulated plant directly, `twin` runs the routine through
+    /// the firmware in the emulator on it (the twin places the loads).
+    #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
+    pub backend: super::twin::Backend,
     /// Serial port of the real robot (runs the routine there; the operator places the load).
     #[arg(long)]
     pub port: Option<String>,
@@ -304,6 +308,31 @@ pub fn run(args: Args) -> CliResult {
     let load_kg = args.load_g * 1e-3;
     let calibration_kg = args.calibration_g * 1e-3;
     let (outcome, backend) = match &args.port {
+        None if args.backend == super::twin::Backend::Twin => {
+            let config = PlantConfig::load(args.plant_config.as_deref())
+                .map_err(|e| CliError::BadInput(format!("--plant-config: {e}")))?;
+            let plant = SimPlant::new(config, args.seed).map_err(hw_err)?;
+            let twin = super::twin::start(plant)?;
+            let mut hw =
+                ArduinoRobot::open(&twin.pty(), ArduinoConfig::default()).map_err(hw_err)?;
+            let place =
+                |_: &mut ArduinoRobot, kg: f64| twin.set_load_kg(kg).map_err(|e| e.to_string());
+            let o = weigh_on(
+                &mut hw,
+                &robot,
+                base,
+                routine,
+                stiffness,
+                args.shakedown_g * 1e-3,
+                calibration_kg,
+                choice(args.observation),
+                load_kg,
+                place,
+            )?;
+            drop(hw);
+            twin.stop().map_err(super::twin::twin_error)?;
+            (o, "twin")
+        }
         None => {
             let config = PlantConfig::load(args.plant_config.as_deref())
                 .map_err(|e| CliError::BadInput(format!("--plant-config: {e}")))?;

@@ -1,0 +1,173 @@
+//! `smarod twin`: the real firmware in the emulator, closed on the simulated plant. Prints
+//! `pty PATH` first; `smarod hello|weigh|track --port PATH` then run through it as on the
+//! robot. Runs until Ctrl-C or `quit` on stdin.
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use super::common::print_json;
+use super::plant_step::PlantArgs;
+use crate::error::{CliError, CliResult};
+use serde_json::json;
+use smarod_sim_plant::SimPlant;
+use smarod_twin::{Twin, TwinConfig, TwinError, TwinStatus};
+
+/// `--backend` of `track` and `weigh`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Backend {
+    /// The simulated plant, stepped directly (no firmware).
+    #[default]
+    Sim,
+    /// The twin: the firmware in the emulator on the simulated plant, through its pty.
+    Twin,
+}
+
+/// Runs the firmware in the emulator on the simulated plant and prints its pseudo-terminal.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Mass carried at the plant's tip, grams (0..=500).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub load_g: f64,
+    /// Wall time between two exchanges of duties and load-cell counts with the emulator, ms
+    /// (1..=50).
+    #[arg(long, default_value_t = 10)]
+    pub tick_ms: u64,
+    /// Firmware folder (its build/smarod.elf and build/smarod-harness; built with make).
+    #[arg(long, value_name = "DIR")]
+    pub firmware_dir: Option<PathBuf>,
+    /// At the end, print one JSON object instead of a table (the first line stays `pty PATH`).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Maps a twin error: a configuration the twin cannot use is bad input, the rest runtime.
+pub fn twin_error(e: TwinError) -> CliError {
+    match e {
+        TwinError::BadCalibration { .. } => CliError::BadInput(e.to_string()),
+        other => CliError::Runtime(format!("twin: {other}")),
+    }
+}
+
+/// Starts a twin on `plant` with the default configuration (for `track`/`weigh --backend twin`).
+pub fn start(plant: SimPlant) -> CliResult<Twin> {
+    Twin::start(plant, &TwinConfig::default()).map_err(twin_error)
+}
+
+fn status_line(s: &TwinStatus) -> String {
+    let tip = s.plant.tip_m.map(|v| v * 1e3);
+    format!(
+        "status emulator_s {:.3} wall_s {:.3} duties {:.4} {:.4} {:.4} pump {} counts {} {} {} forces_n {:.4} {:.4} {:.4} tip_mm {:.3} {:.3} {:.3}",
+        s.emulator_time_s,
+        s.wall_time_s,
+        s.duties[0],
+        s.duties[1],
+        s.duties[2],
+        u8::from(s.pump_on),
+        s.counts[0],
+        s.counts[1],
+        s.counts[2],
+        s.plant.forces_n[0],
+        s.plant.forces_n[1],
+        s.plant.forces_n[2],
+        tip[0],
+        tip[1],
+        tip[2]
+    )
+}
+
+/// Runs `smarod twin`.
+pub fn run(args: Args) -> CliResult {
+    if !(1..=50).contains(&args.tick_ms) {
+        return Err(CliError::BadInput(format!(
+            "--tick-ms {} is out of range: must be within 1..=50",
+            args.tick_ms
+        )));
+    }
+    let mut plant = args.plant.plant()?;
+    plant
+        .set_load_kg(args.load_g * 1e-3)
+        .map_err(|e| CliError::BadInput(format!("--load-g {}: {e}", args.load_g)))?;
+    let config = TwinConfig {
+        firmware_dir: args
+            .firmware_dir
+            .clone()
+            .unwrap_or_else(smarod_twin::default_firmware_dir),
+        tick: Duration::from_millis(args.tick_ms),
+        ..TwinConfig::default()
+    };
+    let twin = Twin::start(plant, &config).map_err(twin_error)?;
+    println!("pty {}", twin.pty());
+    let _ = std::io::stdout().flush();
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
+            eprintln!("warning: Ctrl-C will not stop the twin cleanly: {e}");
+        }
+    }
+    // Commands on stdin: `hangup` (pull the link), `status`, `quit`. End of input is not a
+    // stop (the twin may run in the background with stdin closed).
+    let (tx, rx) = mpsc::channel::<String>();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lock().lines() {
+            match line {
+                Ok(l) => {
+                    if tx.send(l.trim().to_string()).is_err() {
+                        return;
+                    }
+                }
+                Err(_) => return,
+            }
+        }
+    });
+    while !stop.load(Ordering::SeqCst) {
+        if !twin.is_running() {
+            break;
+        }
+        match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(cmd) => match cmd.as_str() {
+                "hangup" => match twin.hangup() {
+                    Ok(p) => println!("pty {p}"),
+                    Err(e) => println!("error {e}"),
+                },
+                "status" => println!("{}", status_line(&twin.status())),
+                "quit" => break,
+                "" => {}
+                other => println!("error unknown command {other:?} (hangup, status, quit)"),
+            },
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        }
+        let _ = std::io::stdout().flush();
+    }
+    let s = twin.stop().map_err(twin_error)?;
+    let factor = if s.wall_time_s > 0.0 {
+        s.emulator_time_s / s.wall_time_s
+    } else {
+        0.0
+    };
+    if args.json {
+        return print_json(&json!({
+            "emulator_time_s": s.emulator_time_s,
+            "wall_time_s": s.wall_time_s,
+            "real_time_factor": factor,
+            "ticks": s.ticks,
+            "plant_time_s": s.plant.time_s,
+            "seed": args.plant.seed,
+        }));
+    }
+    println!(
+        "twin stopped: {:.1} s emulator time in {:.1} s wall (x{:.2}), {} ticks",
+        s.emulator_time_s, s.wall_time_s, factor, s.ticks
+    );
+    Ok(())
+}

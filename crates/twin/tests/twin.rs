@@ -1,0 +1,198 @@
+//! The twin end to end: the real firmware in simavr on the simulated plant, the tracking loop
+//! on the host through `ArduinoRobot`, against the pure simulation with the same seed.
+//!
+//! Builds the firmware and the harness with make (the AVR toolchain and simavr must be
+//! installed: scripts/install-firmware-deps); without them it FAILS with that command.
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use smarod_controller::Hardware;
+use smarod_controller::log::{LogOptions, RunLog, read_log};
+use smarod_controller::tension::{RbfSmc, RbfSmcConfig};
+use smarod_controller::track::{TrackConfig, TrackError, TrackReport, Tracker};
+use smarod_controller::trajectory::{Drawing, ProjectionOptions, Timing, project};
+use smarod_cosserat::{Gravity, Robot};
+use smarod_hal::ErrorKind;
+use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
+use smarod_sim_plant::{PlantConfig, SimPlant};
+use smarod_twin::{Twin, TwinConfig};
+
+const SEED: u64 = 3;
+/// Robot time of the short run at 50 Hz: 5 s lead-in, then 10 s of the circle at up to 4 mm/s.
+const CYCLES: u64 = 750;
+
+/// One emulator at a time (it runs in real time; the machine has 2 cores).
+fn serial() -> MutexGuard<'static, ()> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn plant() -> SimPlant {
+    SimPlant::new(PlantConfig::default(), SEED).unwrap()
+}
+
+fn track<H: Hardware>(
+    hw: &mut H,
+    stop: Arc<AtomicBool>,
+    log: Option<RunLog>,
+) -> Result<TrackReport, TrackError> {
+    let robot = Robot::paper();
+    let drawing = Drawing::from_name_or_file("circle").unwrap();
+    let trajectory = drawing
+        .timed(&Timing {
+            max_speed_m_per_s: 4e-3,
+            ..Timing::default()
+        })
+        .unwrap();
+    let projection = ProjectionOptions {
+        load_kg: 0.0,
+        gravity: Gravity::HANGING,
+        pretension_n: 0.5,
+    };
+    let projected = project(&trajectory, &robot, &projection).unwrap();
+    let config = TrackConfig {
+        lead_in_s: 5.0,
+        pretension_n: 0.5,
+        ..TrackConfig::default()
+    };
+    let mut ctl = [0, 1, 2].map(|_| RbfSmc::new(RbfSmcConfig::default()).unwrap());
+    let flag = stop.clone();
+    let mut tracker = Tracker::new(&robot, &projected, config)
+        .unwrap()
+        .with_stop(stop)
+        .with_progress(move |p| {
+            if p.cycle >= CYCLES {
+                flag.store(true, Ordering::SeqCst);
+            }
+        });
+    if let Some(log) = log {
+        tracker = tracker.with_log(log);
+    }
+    tracker.run(hw, &mut ctl)
+}
+
+fn host_config() -> ArduinoConfig {
+    ArduinoConfig {
+        response_timeout: Duration::from_millis(1500),
+        telemetry_timeout: Duration::from_millis(1500),
+        boot_timeout: Duration::from_secs(5),
+        ..ArduinoConfig::default()
+    }
+}
+
+#[test]
+fn a_short_circle_through_the_twin_stays_within_1_5x_of_the_pure_simulation() {
+    let _g = serial();
+    let mut pure = plant();
+    let sim = track(&mut pure, Arc::new(AtomicBool::new(false)), None).unwrap();
+
+    let twin = Twin::start(plant(), &TwinConfig::default()).unwrap();
+    let mut robot = ArduinoRobot::open(&twin.pty(), host_config()).unwrap();
+    let wall = Instant::now();
+    let through = track(&mut robot, Arc::new(AtomicBool::new(false)), None).unwrap();
+    let wall_s = wall.elapsed().as_secs_f64();
+    let counters = robot.counters();
+    drop(robot);
+    let status = twin.stop().unwrap();
+    eprintln!(
+        "measured: pure sim  max {:.2} % mean {:.2} % (estimated tip), tension error max {:.3} N, {} cycles",
+        sim.estimated.max_pct, sim.estimated.mean_pct, sim.max_tension_error_n, sim.cycles
+    );
+    eprintln!(
+        "measured: twin      max {:.2} % mean {:.2} % (estimated tip), tension error max {:.3} N, {} cycles, \
+         {:.1} s emulator in {:.1} s wall (run {wall_s:.1} s), host {counters:?}",
+        through.estimated.max_pct,
+        through.estimated.mean_pct,
+        through.max_tension_error_n,
+        through.cycles,
+        status.emulator_time_s,
+        status.wall_time_s
+    );
+    assert_eq!(sim.cycles, CYCLES);
+    assert_eq!(through.cycles, CYCLES);
+    assert!(
+        through.estimated.mean_pct <= 1.5 * sim.estimated.mean_pct,
+        "mean error {:.2} % through the twin, {:.2} % in the pure simulation",
+        through.estimated.mean_pct,
+        sim.estimated.mean_pct
+    );
+    assert!(
+        through.estimated.max_pct <= 1.5 * sim.estimated.max_pct,
+        "max error {:.2} % through the twin, {:.2} % in the pure simulation",
+        through.estimated.max_pct,
+        sim.estimated.max_pct
+    );
+}
+
+#[test]
+fn pulling_the_link_stops_the_run_with_outputs_off_and_a_readable_log() {
+    let _g = serial();
+    let twin = Arc::new(Twin::start(plant(), &TwinConfig::default()).unwrap());
+    let mut robot = ArduinoRobot::open(&twin.pty(), host_config()).unwrap();
+    let dir = std::env::temp_dir().join(format!("smarod-twin-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("hangup.mcap");
+    let log = RunLog::create(&path, &serde_json_config(), LogOptions::default()).unwrap();
+    // Pull the link once the springs are heating (3 s of emulator time into the run).
+    let puller = {
+        let twin = twin.clone();
+        std::thread::spawn(move || {
+            let start = twin.status().emulator_time_s;
+            let deadline = Instant::now() + Duration::from_secs(60);
+            while twin.status().emulator_time_s < start + 3.0 && Instant::now() < deadline {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let heating = twin.status().duties;
+            twin.hangup().unwrap();
+            heating
+        })
+    };
+    let err = track(&mut robot, Arc::new(AtomicBool::new(false)), Some(log)).unwrap_err();
+    let heating = puller.join().unwrap();
+    let message = err.to_string();
+    eprintln!("measured: duties before the hangup {heating:?}; the run stopped with: {message}");
+    assert!(
+        heating.iter().any(|&d| d > 0.0),
+        "nothing was heating: {heating:?}"
+    );
+    assert!(
+        matches!(
+            err,
+            TrackError::Hardware {
+                kind: ErrorKind::LinkLost,
+                ..
+            }
+        ),
+        "{message}"
+    );
+    assert!(message.contains("link lost"), "{message}");
+    // Outputs off: the pins read zero over a window that starts after the watchdog's time.
+    let t_hangup = twin.status().emulator_time_s;
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while twin.status().emulator_time_s < t_hangup + 0.5 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let s = twin.status();
+    assert_eq!(s.duties, [0.0; 3], "{s:?}");
+    assert!(!s.pump_on);
+    // The log is complete and says how the run ended.
+    let data = read_log(&path).unwrap();
+    assert!(data.complete, "the log was not finished");
+    assert!(!data.measured.is_empty() && !data.duties.is_empty());
+    let outcome = format!("{:?}", data.metadata.get("outcome"));
+    eprintln!(
+        "measured: log outcome {outcome}, {} cycles logged",
+        data.measured.len()
+    );
+    assert!(outcome.contains("link lost"), "outcome metadata: {outcome}");
+    let _ = std::fs::remove_dir_all(&dir);
+    drop(robot);
+    Arc::try_unwrap(twin).unwrap().stop().unwrap();
+}
+
+fn serde_json_config() -> serde_json::Value {
+    serde_json::json!({ "command": "twin-test", "seed": SEED })
+}
