@@ -1,6 +1,7 @@
 # smarod firmware: `make` builds build/smarod.elf (+ .hex) with avr-gcc for the ATmega328P,
 # `make size` prints flash/RAM use, `make host-test` runs the host unit tests (g++),
-# `make harness` builds the simavr harness, `make flash PORT=/dev/ttyACM0` uploads with avrdude.
+# `make harness` builds the simavr harness, `make upload PORT=/dev/ttyACM0` uploads with avrdude
+# (`flash` is the same).
 MCU      ?= atmega328p
 F_CPU    ?= 16000000UL
 BUILD    ?= build
@@ -26,7 +27,7 @@ CC             ?= cc
 HARNESS_CFLAGS := -O2 -Wall -Wextra -std=gnu11 $(shell pkg-config --cflags simavr 2>/dev/null)
 HARNESS_LIBS   := $(shell pkg-config --libs simavr 2>/dev/null) -lelf -lutil -lm
 
-.PHONY: all size host-test harness flash clean
+.PHONY: all size host-test harness flash upload clean
 
 all: $(BUILD)/smarod.elf $(BUILD)/smarod.hex
 
@@ -37,8 +38,16 @@ $(BUILD)/smarod.elf: $(AVR_SRC) $(HEADERS) Makefile
 $(BUILD)/smarod.hex: $(BUILD)/smarod.elf
 	$(AVR_OBJCOPY) -O ihex -R .eeprom $< $@
 
+# Fails when the image does not fit an Uno: 32 256 B of flash (32 KB less the 512 B
+# bootloader) and 2 048 B of RAM for .data + .bss + .noinit (the stack needs the rest).
+FLASH_LIMIT ?= 32256
+RAM_LIMIT   ?= 2048
 size: $(BUILD)/smarod.elf
 	$(AVR_SIZE) --format=avr --mcu=$(MCU) $< 2>/dev/null || $(AVR_SIZE) $<
+	@set -- $$($(AVR_SIZE) -A $< | awk '/^\.text|^\.data/ {f+=$$2} /^\.data|^\.bss|^\.noinit/ {r+=$$2} END {print f+0, r+0}'); \
+	  echo "flash $$1 B (limit $(FLASH_LIMIT)), RAM $$2 B (limit $(RAM_LIMIT))"; \
+	  test $$1 -le $(FLASH_LIMIT) || { echo "flash over the Uno's $(FLASH_LIMIT) B"; exit 1; }; \
+	  test $$2 -le $(RAM_LIMIT) || { echo "RAM over the Uno's $(RAM_LIMIT) B"; exit 1; }
 
 $(BUILD)/host-tests: $(HOST_SRC) $(HEADERS) host-tests/*.h Makefile
 	@mkdir -p $(BUILD)
@@ -53,8 +62,15 @@ $(BUILD)/smarod-harness: harness/smarod_harness.c Makefile
 
 harness: $(BUILD)/smarod-harness
 
-flash: $(BUILD)/smarod.hex
-	avrdude -p $(MCU) -c arduino -P $(PORT) -b 115200 -U flash:w:$<:i
+# Uploads through the Uno's bootloader (optiboot, 115 200 baud) with Debian's avrdude:
+# make -C firmware upload PORT=/dev/ttyACM0
+PORT ?= /dev/ttyACM0
+upload: $(BUILD)/smarod.hex
+	@command -v avrdude >/dev/null || { echo "avrdude is missing: scripts/install-firmware-deps (or apt-get install avrdude)"; exit 1; }
+	@test -e $(PORT) || { echo "no $(PORT): plug the Uno in (smarod ports lists the ports) or give PORT=..."; exit 1; }
+	avrdude -p $(MCU) -c arduino -P $(PORT) -b 115200 -D -U flash:w:$<:i
+
+flash: upload
 
 clean:
 	rm -rf $(BUILD)

@@ -95,6 +95,27 @@ fn a_short_circle_through_the_twin_stays_within_1_5x_of_the_pure_simulation() {
     let through = track(&mut robot, Arc::new(AtomicBool::new(false)), None).unwrap();
     let wall_s = wall.elapsed().as_secs_f64();
     let counters = robot.counters();
+    // The cycle's time budget, on the emulator's clock: telemetry age at the host (emulator
+    // time when the host has the frame − the frame's timestamp) and the SET_DUTIES → ACK
+    // round trip (the firmware sets the PWM registers before it sends the ACK).
+    let mut ages_ms = Vec::new();
+    let mut rtts_ms = Vec::new();
+    for k in 0..40 {
+        let t = robot.next_telemetry(Duration::from_secs(2)).unwrap();
+        let now = twin.status().emulator_time_s;
+        ages_ms.push((now - f64::from(t.timestamp_us) * 1e-6) * 1e3);
+        let before = twin.status();
+        robot.set_duties([0.05 * f64::from(k % 2), 0.0, 0.0]).unwrap();
+        let after = twin.status();
+        rtts_ms.push((after.emulator_time_s - before.emulator_time_s) * 1e3);
+    }
+    ages_ms.sort_by(f64::total_cmp);
+    rtts_ms.sort_by(f64::total_cmp);
+    eprintln!(
+        "measured: telemetry age at the host {:.1} / {:.1} / {:.1} ms (min / median / max, emulator clock, +-1 twin tick); \
+         SET_DUTIES -> ACK {:.1} / {:.1} / {:.1} ms",
+        ages_ms[0], ages_ms[20], ages_ms[39], rtts_ms[0], rtts_ms[20], rtts_ms[39]
+    );
     drop(robot);
     let status = twin.stop().unwrap();
     eprintln!(
