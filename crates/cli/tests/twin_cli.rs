@@ -66,14 +66,24 @@ fn hello_runs_unchanged_through_the_twin() {
         rest.push('\n');
     }
     let status = twin.wait().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["firmware_version"], "0.1.0");
     assert_eq!(v["protocol_version"], 1);
     // The twin stored the plant's load-cell calibration in the firmware's EEPROM.
-    assert_eq!(v["calibration_stored"], serde_json::json!([true, true, true]));
+    assert_eq!(
+        v["calibration_stored"],
+        serde_json::json!([true, true, true])
+    );
     assert!(status.success(), "twin exit {status:?}");
     let summary: serde_json::Value = serde_json::from_str(&rest).unwrap();
-    assert!(summary["emulator_time_s"].as_f64().unwrap() > 0.0, "{summary}");
+    assert!(
+        summary["emulator_time_s"].as_f64().unwrap() > 0.0,
+        "{summary}"
+    );
     assert!(summary["ticks"].as_u64().unwrap() > 0, "{summary}");
 }

@@ -105,7 +105,9 @@ fn a_short_circle_through_the_twin_stays_within_1_5x_of_the_pure_simulation() {
         let now = twin.status().emulator_time_s;
         ages_ms.push((now - f64::from(t.timestamp_us) * 1e-6) * 1e3);
         let before = twin.status();
-        robot.set_duties([0.05 * f64::from(k % 2), 0.0, 0.0]).unwrap();
+        robot
+            .set_duties([0.05 * f64::from(k % 2), 0.0, 0.0])
+            .unwrap();
         let after = twin.status();
         rtts_ms.push((after.emulator_time_s - before.emulator_time_s) * 1e3);
     }
