@@ -1,7 +1,7 @@
 """Run the paper's heart on the simulated robot, read its MCAP log with smarod.read_log and
 plot the reference, true and estimated tip and the tensions with matplotlib.
 
-    .venv/bin/python examples/analysis.py [--out heart.png] [--seed 1]
+    .venv/bin/python examples/analysis.py [--out heart.png] [--seed 0]
 
 Needs the `smarod` CLI (cargo build --release -p smarod-cli, or set SMAROD_CLI).
 """
@@ -42,8 +42,9 @@ def cli() -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="heart.png", help="PNG to write")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--log", help="keep the MCAP log here (default: a temporary file)")
+    # Colours as `smarod plot` draws them: reference dark grey, true tip red, estimated blue.
     args = ap.parse_args()
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -63,17 +64,17 @@ def main() -> None:
     fig, (ax_xy, ax_err, ax_t) = plt.subplots(1, 3, figsize=(16, 5))
     ax_xy.plot(ref["position_m"][keep, 0] * 1e3, ref["position_m"][keep, 1] * 1e3, "k-", lw=2, label="reference")
     if true is not None:
-        ax_xy.plot(true["position_m"][keep, 0] * 1e3, true["position_m"][keep, 1] * 1e3, "C0-", lw=1, label="true tip")
-    ax_xy.plot(est["position_m"][keep, 0] * 1e3, est["position_m"][keep, 1] * 1e3, "C1--", lw=1, label="estimated tip")
+        ax_xy.plot(true["position_m"][keep, 0] * 1e3, true["position_m"][keep, 1] * 1e3, "C3-", lw=1, label="true tip")
+    ax_xy.plot(est["position_m"][keep, 0] * 1e3, est["position_m"][keep, 1] * 1e3, "C0--", lw=1, label="estimated tip")
     ax_xy.set(xlabel="x / mm", ylabel="y / mm", title="heart on the workspace (XY)", aspect="equal")
     ax_xy.legend()
 
     t = ref["time_s"]
     if true is not None:
         e_true = np.linalg.norm(true["position_m"] - ref["position_m"], axis=1) * 1e3 / length_mm * 100
-        ax_err.plot(t[keep], e_true[keep], "C0-", lw=1, label=f"true (max {e_true[keep].max():.2f} %)")
+        ax_err.plot(t[keep], e_true[keep], "C3-", lw=1, label=f"true (max {e_true[keep].max():.2f} %)")
     e_est = np.linalg.norm(est["position_m"] - ref["position_m"], axis=1) * 1e3 / length_mm * 100
-    ax_err.plot(t[keep], e_est[keep], "C1-", lw=1, label=f"estimated (max {e_est[keep].max():.2f} %)")
+    ax_err.plot(t[keep], e_est[keep], "C0-", lw=1, label=f"estimated (max {e_est[keep].max():.2f} %)")
     ax_err.set(xlabel="time / s", ylabel="tip error / % of L", title="tip error (paper: max 3.1 %, mean 0.72 %)")
     ax_err.legend()
 
