@@ -388,7 +388,7 @@ fn watchdog_cuts_pwm_after_silence() {
     let t_last_cmd = t.timestamp_us;
     // Silence: read telemetry only, send nothing.
     let mut tripped_at = None;
-    let deadline = Instant::now() + Duration::from_secs(2);
+    let deadline = Instant::now() + Duration::from_secs(60);
     while Instant::now() < deadline {
         let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
         if t.flags & StatusFlags::WATCHDOG_TRIPPED != 0 {
@@ -657,16 +657,23 @@ fn a_tare_stays_in_ram_when_another_cell_is_calibrated() {
     assert_eq!((r1.source, r1.calibration), (1, c1));
 }
 
-/// Silence until the firmware reports a watchdog trip (telemetry only, nothing sent).
+/// Silence until the firmware reports a watchdog trip (telemetry only, nothing sent), for at
+/// most 1 s of the firmware's clock (which lags the wall clock on a loaded machine).
 fn wait_for_trip(robot: &mut ArduinoRobot) {
-    let deadline = Instant::now() + Duration::from_secs(3);
-    while Instant::now() < deadline {
-        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    let start = robot
+        .next_telemetry(Duration::from_secs(5))
+        .unwrap()
+        .timestamp_us;
+    loop {
+        let t = robot.next_telemetry(Duration::from_secs(5)).unwrap();
         if t.flags & StatusFlags::WATCHDOG_TRIPPED != 0 {
             return;
         }
+        assert!(
+            t.timestamp_us.wrapping_sub(start) < 1_000_000,
+            "the watchdog never tripped in 1 s of firmware time"
+        );
     }
-    panic!("the watchdog never tripped");
 }
 
 const PUMP_ON_FLAG: u16 = 1 << 8;
