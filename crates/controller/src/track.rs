@@ -54,58 +54,19 @@
 //! ```
 
 use crate::log::{CycleRecord, RunLog, RunStatus};
-use crate::trajectory::ProjectedTrajectory;
+use crate::tension::{DriveError, drive_all};
+use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
 use smarod_cosserat::{
-    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target, TendonMotion,
+    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, IkSolution, MAX_TENSION_N, Robot, Target,
+    TendonMotion,
 };
 use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The error a [`TensionLoop`] may return; the loop stops with [`TrackError::Controller`].
-pub type TensionLoopError = Box<dyn std::error::Error + Send + Sync>;
-
-/// What the loop needs of a per-spring tension controller: from the desired and measured
-/// load-cell tension to a PWM duty. The loop clamps the returned duty into [0, 1] (a NaN
-/// becomes 0). The RBF-SMC and PID controllers (`tension` module) fit through a blanket
-/// adapter: `Ok(TensionController::update(self, d, m, dt)?.duty)`.
-pub trait TensionLoop {
-    /// One control step of `dt_s` seconds; returns the duty.
-    fn update(
-        &mut self,
-        desired_n: f64,
-        measured_n: f64,
-        dt_s: f64,
-    ) -> Result<f64, TensionLoopError>;
-}
-
-/// A closure `FnMut(desired_n, measured_n, dt_s) -> duty` as a [`TensionLoop`].
-#[derive(Debug, Clone)]
-pub struct FnController<F>(pub F);
-
-impl<F: FnMut(f64, f64, f64) -> f64> TensionLoop for FnController<F> {
-    fn update(
-        &mut self,
-        desired_n: f64,
-        measured_n: f64,
-        dt_s: f64,
-    ) -> Result<f64, TensionLoopError> {
-        Ok((self.0)(desired_n, measured_n, dt_s))
-    }
-}
-
-impl<T: TensionLoop + ?Sized> TensionLoop for Box<T> {
-    fn update(
-        &mut self,
-        desired_n: f64,
-        measured_n: f64,
-        dt_s: f64,
-    ) -> Result<f64, TensionLoopError> {
-        (**self).update(desired_n, measured_n, dt_s)
-    }
-}
+pub use crate::tension::{FnController, TensionLoop, TensionLoopError};
 
 /// Which tip the outer correction closes the loop on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -154,6 +115,9 @@ pub struct TrackConfig {
     pub friction_band_n: f64,
 }
 
+/// The defaults are what `smarod track` runs: 50 Hz, 10 s lead-in, 0.5 N pretension (every
+/// spring above its cold rest tension, so the slack side can still let go by cooling), no
+/// outer correction.
 impl Default for TrackConfig {
     fn default() -> Self {
         Self {
@@ -162,7 +126,7 @@ impl Default for TrackConfig {
             tail_s: 0.0,
             load_kg: 0.0,
             gravity: Gravity::HANGING.unit(),
-            pretension_n: 0.0,
+            pretension_n: 0.5,
             correction: None,
             motion_deadband_n: 0.03,
             friction_band_n: 0.15,
@@ -306,8 +270,10 @@ pub struct LabelReport {
 /// The result of a run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TrackReport {
-    /// How the run ended (completed or stopped; errors are returned as [`TrackError`]).
-    pub status: &'static str,
+    /// How the run ended ([`RunStatus::Completed`] or [`RunStatus::Stopped`]; errors are
+    /// returned as [`TrackError`]); serialised as `"completed"` / `"stopped"`.
+    #[serde(serialize_with = "serialize_status")]
+    pub status: RunStatus,
     /// Trajectory name.
     pub trajectory: String,
     /// Number of drawing points (the heart: 1742).
@@ -490,11 +456,7 @@ impl<'a> Tracker<'a> {
         let off = hardware.outputs_off();
         let (status, result) = match &outcome {
             Ok(report) => (
-                if report.status == "stopped" {
-                    RunStatus::Stopped
-                } else {
-                    RunStatus::Completed
-                },
+                report.status,
                 serde_json::to_value(report).unwrap_or(serde_json::Value::Null),
             ),
             Err(e) => (
@@ -521,206 +483,43 @@ impl<'a> Tracker<'a> {
         mut log: Option<&mut RunLog>,
     ) -> Result<TrackReport, TrackError> {
         let cfg = self.config;
+        let robot = self.robot;
         let traj = &self.trajectory.trajectory;
-        let tips = &self.trajectory.tips_m;
-        let length_m = self.robot.rod.length_m;
         let dt = 1.0 / cfg.rate_hz;
         let cycles = self.cycles();
         let duration_s = self.duration_s();
-
         if let Some(log) = log.as_deref_mut() {
-            log.write_reference_path(tips)?;
+            log.write_reference_path(&self.trajectory.tips_m)?;
         }
 
-        let robot = self.robot;
-        let mut ik_guess = Guess::default();
-        let mut fk_guess = Guess::default();
-        let mut friction_sign = [1.0f64; 3];
-        let mut last_effective: [Option<f64>; 3] = [None; 3];
-        let mut correction_m = [0.0f64; 2];
-        let mut motion = [TendonMotion::PullIn; 3];
-        let mut last_measured: Option<[f64; 3]> = None;
-        let mut backbone_m = straight_backbone(length_m);
-        let mut estimated_tip_m = [0.0, 0.0, length_m];
-        let mut overall_est = Accumulator::default();
-        let mut overall_trk = Accumulator::default();
-        let mut label_est = vec![Accumulator::default(); traj.labels.len()];
-        let mut label_trk = vec![Accumulator::default(); traj.labels.len()];
-        let mut max_tension_error_n: f64 = 0.0;
-        let mut fk_failures = 0u64;
-        let mut has_tracker = false;
-        let mut status = "completed";
-        let mut done = 0u64;
+        let reference = Reference::new(self.trajectory, cfg.lead_in_s);
+        let mut ik = IkStage::new(&cfg, self.gravity);
+        let mut friction = FrictionFeedForward::new(cfg.friction_band_n);
+        let mut sensing = ShapeSensing::new(robot, &cfg, self.gravity);
+        let mut correction = OuterCorrection::new(cfg.correction);
+        let mut metrics = Metrics::new(traj.labels.len(), robot.rod.length_m);
+        let mut status = RunStatus::Completed;
         let mut plant_time_s = 0.0;
 
         let t0 = hw.now_s();
         for k in 0..cycles {
             if self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
-                status = "stopped";
+                status = RunStatus::Stopped;
                 break;
             }
             let t = k as f64 * dt;
-            hw.wait_until(t0 + t).map_err(|e| hardware_error(e, t))?;
-            let m: Measurement = hw.read().map_err(|e| hardware_error(e, t))?;
-            for (i, &tension_n) in m.tensions_n.iter().enumerate() {
-                if !tension_n.is_finite() {
-                    return Err(TrackError::BadMeasurement {
-                        spring: i + 1,
-                        tension_n,
-                        time_s: t,
-                    });
-                }
-            }
-            if k == 0
-                && cfg
-                    .correction
-                    .is_some_and(|c| c.source == CorrectionSource::Tracked)
-                && m.tracked_tip_m.is_none()
-            {
+            let m = read_measurement(hw, t0, t)?;
+            if k == 0 && correction.needs_tracker() && m.tracked_tip_m.is_none() {
                 return Err(TrackError::NoTracker);
             }
-            has_tracker |= m.tracked_tip_m.is_some();
-
-            // Reference.
-            let traj_t = t - cfg.lead_in_s;
-            let sample = traj.sample(traj_t);
-            let reference_tip_m = lerp3(
-                tips[sample.index],
-                tips.get(sample.index + 1)
-                    .copied()
-                    .unwrap_or(tips[sample.index]),
-                sample.fraction,
-            );
-            let label = sample.label;
-
-            // Inverse kinematics → desired tensions.
-            let target = [
-                sample.xy_m[0] + correction_m[0],
-                sample.xy_m[1] + correction_m[1],
-            ];
-            let ik = robot
-                .inverse(
-                    &IkInput {
-                        target: Target::Xy(target),
-                        load_kg: cfg.load_kg,
-                        gravity: self.gravity,
-                        pretension_n: cfg.pretension_n,
-                    },
-                    &mut ik_guess,
-                )
-                .map_err(|source| TrackError::Ik {
-                    time_s: t,
-                    xy_mm: [target[0] * 1e3, target[1] * 1e3],
-                    source,
-                })?;
-            // Friction seen by each tendon: pulling in, the load cell must read T·exp(μφ);
-            // paying out, T·exp(−μφ). The direction follows the change of the effective
-            // tension T through a band (as a Dahl friction model would), so the desired
-            // tension never jumps when a tendon turns.
-            let mu_phi = robot.friction.mu() * ik.bend_angle_rad;
-            let mut desired_n = ik.tensions_n;
-            if mu_phi > 0.0 {
-                for i in 0..3 {
-                    let effective = ik.tensions_n[i] * (-mu_phi).exp();
-                    if let Some(prev) = last_effective[i] {
-                        friction_sign[i] = (friction_sign[i]
-                            + (effective - prev) / cfg.friction_band_n)
-                            .clamp(-1.0, 1.0);
-                    }
-                    last_effective[i] = Some(effective);
-                    desired_n[i] = effective * (mu_phi * friction_sign[i]).exp();
-                }
-            }
-
-            // Tension loops → duties.
-            let mut duties = [0.0; 3];
-            for i in 0..3 {
-                let d = controllers[i]
-                    .update(desired_n[i], m.tensions_n[i], dt)
-                    .map_err(|source| TrackError::Controller {
-                        spring: i + 1,
-                        time_s: t,
-                        source,
-                    })?;
-                duties[i] = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
-            }
-            hw.set_duties(duties).map_err(|e| hardware_error(e, t))?;
-
-            // Shape sensing: forward kinematics of the measured tensions.
-            // A tendon turns from pulling in to paying out (or back) once its tension has
-            // moved `motion_deadband_n` away from its last extreme, so load-cell noise does
-            // not flip the friction of the estimate.
-            match last_measured.as_mut() {
-                None => last_measured = Some(m.tensions_n),
-                Some(extreme) => {
-                    for i in 0..3 {
-                        let v = m.tensions_n[i];
-                        let pulling = motion[i] == TendonMotion::PullIn;
-                        if (pulling && v > extreme[i]) || (!pulling && v < extreme[i]) {
-                            extreme[i] = v;
-                        } else if pulling && v < extreme[i] - cfg.motion_deadband_n {
-                            motion[i] = TendonMotion::PayOut;
-                            extreme[i] = v;
-                        } else if !pulling && v > extreme[i] + cfg.motion_deadband_n {
-                            motion[i] = TendonMotion::PullIn;
-                            extreme[i] = v;
-                        }
-                    }
-                }
-            }
-            let mut fk_input = FkInput::new(m.tensions_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
-            fk_input.load_kg = cfg.load_kg;
-            fk_input.gravity = self.gravity;
-            fk_input.motion = motion;
-            match robot.forward(&fk_input, &mut fk_guess) {
-                Ok(fk) => {
-                    estimated_tip_m = fk.tip_position_m;
-                    backbone_m = fk.backbone_m.to_vec();
-                }
-                Err(_) => {
-                    fk_failures += 1;
-                    fk_guess = Guess::default();
-                }
-            }
-
-            // Errors and metrics.
-            let error_est_m = dist3(estimated_tip_m, reference_tip_m);
-            let error_trk_m = m.tracked_tip_m.map(|p| dist3(p, reference_tip_m));
-            if traj_t >= 0.0 {
-                overall_est.add(error_est_m, t);
-                if let Some(e) = error_trk_m {
-                    overall_trk.add(e, t);
-                }
-                if let Some(l) = label {
-                    label_est[l].add(error_est_m, t);
-                    if let Some(e) = error_trk_m {
-                        label_trk[l].add(e, t);
-                    }
-                }
-                for i in 0..3 {
-                    max_tension_error_n =
-                        max_tension_error_n.max((desired_n[i] - m.tensions_n[i]).abs());
-                }
-            }
-
-            // Outer correction of the IK target.
-            if let Some(c) = cfg.correction {
-                let tip = match c.source {
-                    CorrectionSource::Estimated => Some(estimated_tip_m),
-                    CorrectionSource::Tracked => m.tracked_tip_m,
-                };
-                if let Some(tip) = tip {
-                    for j in 0..2 {
-                        correction_m[j] += c.gain_per_s * dt * (reference_tip_m[j] - tip[j]);
-                    }
-                    let norm = correction_m[0].hypot(correction_m[1]);
-                    if norm > c.max_m && norm > 0.0 {
-                        let s = c.max_m / norm;
-                        correction_m = [correction_m[0] * s, correction_m[1] * s];
-                    }
-                }
-            }
-
+            let r = reference.at(t);
+            let solution = ik.solve(robot, correction.target(r.xy_m), t)?;
+            let desired_n = friction.desired_n(&solution);
+            let duties = drive_all(hw, controllers, desired_n, m.tensions_n, dt)
+                .map_err(|e| drive_error(e, t))?;
+            let estimated_tip_m = sensing.update(m.tensions_n);
+            metrics.add(t, &r, estimated_tip_m, m.tracked_tip_m, desired_n, m.tensions_n);
+            correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             if let Some(log) = log.as_deref_mut() {
                 log.write_cycle(&CycleRecord {
                     time_s: t,
@@ -728,60 +527,488 @@ impl<'a> Tracker<'a> {
                     measured_n: m.tensions_n,
                     status: m.status,
                     duties,
-                    reference_tip_m,
-                    reference_label: label.and_then(|l| traj.labels.get(l)).map(String::as_str),
-                    lead_in: traj_t < 0.0,
+                    reference_tip_m: r.tip_m,
+                    reference_label: r.label.and_then(|l| traj.labels.get(l)).map(String::as_str),
+                    lead_in: !r.scored,
                     estimated_tip_m,
                     true_tip_m: m.tracked_tip_m,
                     load_kg: cfg.load_kg,
-                    backbone_m: &backbone_m,
+                    backbone_m: sensing.backbone_m(),
                 })?;
             }
-
-            done = k + 1;
             plant_time_s = t;
             if let Some(progress) = self.progress.as_mut() {
-                let (acc, now) = if has_tracker {
-                    (&overall_trk, error_trk_m.unwrap_or(error_est_m))
-                } else {
-                    (&overall_est, error_est_m)
-                };
-                let stats = acc.stats(length_m);
-                progress(&Progress {
-                    cycle: done,
-                    cycles,
-                    plant_time_s: t,
-                    duration_s,
-                    error_pct: now * 100.0 / length_m,
-                    max_error_pct: stats.max_pct,
-                    mean_error_pct: stats.mean_pct,
-                });
+                progress(&metrics.progress(cycles, t, duration_s));
             }
         }
+        Ok(metrics.report(status, traj, plant_time_s, sensing.failures()))
+    }
+}
 
-        let labels = traj
+/// Waits for cycle time `t` (s since `t0`), reads, and refuses a non-finite tension.
+fn read_measurement<H: Hardware>(hw: &mut H, t0: f64, t: f64) -> Result<Measurement, TrackError> {
+    hw.wait_until(t0 + t).map_err(|e| hardware_error(e, t))?;
+    let m: Measurement = hw.read().map_err(|e| hardware_error(e, t))?;
+    for (i, &tension_n) in m.tensions_n.iter().enumerate() {
+        if !tension_n.is_finite() {
+            return Err(TrackError::BadMeasurement {
+                spring: i + 1,
+                tension_n,
+                time_s: t,
+            });
+        }
+    }
+    Ok(m)
+}
+
+// ---------------------------------------------------------------------------------------
+// The stages, in the order a cycle runs them.
+// ---------------------------------------------------------------------------------------
+
+/// The reference at one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferencePoint {
+    /// The drawing's XY, m.
+    pub xy_m: [f64; 2],
+    /// Its tip on the workspace surface, m.
+    pub tip_m: [f64; 3],
+    /// Label index of the drawing point, if any.
+    pub label: Option<usize>,
+    /// False during the lead-in (left out of the metrics).
+    pub scored: bool,
+}
+
+/// Stage 1, the reference: the trajectory's XY at the plant time (held at the first point
+/// for the lead-in) and its tip on the workspace surface.
+#[derive(Debug, Clone, Copy)]
+pub struct Reference<'a> {
+    trajectory: &'a ProjectedTrajectory,
+    lead_in_s: f64,
+}
+
+impl<'a> Reference<'a> {
+    /// The reference of `trajectory` after a hold of `lead_in_s`.
+    pub fn new(trajectory: &'a ProjectedTrajectory, lead_in_s: f64) -> Self {
+        Self {
+            trajectory,
+            lead_in_s,
+        }
+    }
+
+    /// The reference at `t_s` since the start of the run.
+    pub fn at(&self, t_s: f64) -> ReferencePoint {
+        let tips = &self.trajectory.tips_m;
+        let traj_t = t_s - self.lead_in_s;
+        let sample = self.trajectory.trajectory.sample(traj_t);
+        let tip_m = lerp3(
+            tips[sample.index],
+            tips.get(sample.index + 1)
+                .copied()
+                .unwrap_or(tips[sample.index]),
+            sample.fraction,
+        );
+        ReferencePoint {
+            xy_m: sample.xy_m,
+            tip_m,
+            label: sample.label,
+            scored: traj_t >= 0.0,
+        }
+    }
+}
+
+/// Stage 2, inverse kinematics: the target XY → effective tensions, warm-started from the
+/// previous cycle, with the load estimate and the pretension.
+#[derive(Debug, Clone, Copy)]
+pub struct IkStage {
+    guess: Guess,
+    load_kg: f64,
+    gravity: Gravity,
+    pretension_n: f64,
+}
+
+impl IkStage {
+    /// The stage for a run with `config`.
+    pub fn new(config: &TrackConfig, gravity: Gravity) -> Self {
+        Self {
+            guess: Guess::default(),
+            load_kg: config.load_kg,
+            gravity,
+            pretension_n: config.pretension_n,
+        }
+    }
+
+    /// Solves for `target_m` (XY); `time_s` only labels an error.
+    pub fn solve(
+        &mut self,
+        robot: &Robot,
+        target_m: [f64; 2],
+        time_s: f64,
+    ) -> Result<IkSolution, TrackError> {
+        robot
+            .inverse(
+                &IkInput {
+                    target: Target::Xy(target_m),
+                    load_kg: self.load_kg,
+                    gravity: self.gravity,
+                    pretension_n: self.pretension_n,
+                },
+                &mut self.guess,
+            )
+            .map_err(|source| TrackError::Ik {
+                time_s,
+                xy_mm: [target_m[0] * 1e3, target_m[1] * 1e3],
+                source,
+            })
+    }
+}
+
+/// Stage 3, friction feed-forward: the load-cell tensions to ask for, from the IK's effective
+/// tensions and the direction each tendon moves. Pulling in, the load cell must read
+/// T·e^(μφ); paying out, T·e^(−μφ). The direction follows the change of the effective
+/// tension through a band (as a Dahl friction model would), so the desired tension never
+/// jumps when a tendon turns.
+#[derive(Debug, Clone, Copy)]
+pub struct FrictionFeedForward {
+    direction: [f64; 3],
+    last_effective_n: [Option<f64>; 3],
+    band_n: f64,
+}
+
+impl FrictionFeedForward {
+    /// Every tendon starts pulling in; `band_n` is the change of effective tension over
+    /// which a tendon's friction turns over.
+    pub fn new(band_n: f64) -> Self {
+        Self {
+            direction: [1.0; 3],
+            last_effective_n: [None; 3],
+            band_n,
+        }
+    }
+
+    /// The friction direction per tendon, +1 pulling in … −1 paying out.
+    pub fn direction(&self) -> [f64; 3] {
+        self.direction
+    }
+
+    /// The desired load-cell tensions for `ik`.
+    pub fn desired_n(&mut self, ik: &IkSolution) -> [f64; 3] {
+        if ik.friction_mu * ik.friction_angle_rad <= 0.0 {
+            return ik.tensions_n;
+        }
+        let mu_phi = ik.friction_mu * ik.friction_angle_rad;
+        let mut desired = ik.tensions_n;
+        for i in 0..3 {
+            let effective = ik.tensions_n[i] * (-mu_phi).exp();
+            if let Some(prev) = self.last_effective_n[i] {
+                self.direction[i] =
+                    (self.direction[i] + (effective - prev) / self.band_n).clamp(-1.0, 1.0);
+            }
+            self.last_effective_n[i] = Some(effective);
+            desired[i] = effective * (mu_phi * self.direction[i]).exp();
+        }
+        desired
+    }
+}
+
+/// Whether each tendon pulls in or pays out, from its measured tension: a tendon turns once
+/// its tension has moved `deadband_n` away from its last extreme, so load-cell noise does not
+/// flip the friction of the estimate.
+#[derive(Debug, Clone, Copy)]
+pub struct MotionDetector {
+    motion: [TendonMotion; 3],
+    extreme_n: Option<[f64; 3]>,
+    deadband_n: f64,
+}
+
+impl MotionDetector {
+    /// All pulling in, no reading yet.
+    pub fn new(deadband_n: f64) -> Self {
+        Self {
+            motion: [TendonMotion::PullIn; 3],
+            extreme_n: None,
+            deadband_n,
+        }
+    }
+
+    /// Takes one reading and returns the motion of each tendon.
+    pub fn update(&mut self, measured_n: [f64; 3]) -> [TendonMotion; 3] {
+        match self.extreme_n.as_mut() {
+            None => self.extreme_n = Some(measured_n),
+            Some(extreme) => {
+                for i in 0..3 {
+                    let v = measured_n[i];
+                    let pulling = self.motion[i] == TendonMotion::PullIn;
+                    if (pulling && v > extreme[i]) || (!pulling && v < extreme[i]) {
+                        extreme[i] = v;
+                    } else if pulling && v < extreme[i] - self.deadband_n {
+                        self.motion[i] = TendonMotion::PayOut;
+                        extreme[i] = v;
+                    } else if !pulling && v > extreme[i] + self.deadband_n {
+                        self.motion[i] = TendonMotion::PullIn;
+                        extreme[i] = v;
+                    }
+                }
+            }
+        }
+        self.motion
+    }
+}
+
+/// Stage 5, shape sensing: forward kinematics of the measured tensions, warm-started, with
+/// the friction direction from a [`MotionDetector`]. A failed solve keeps the last estimate
+/// and counts a failure.
+#[derive(Debug, Clone)]
+pub struct ShapeSensing<'a> {
+    robot: &'a Robot,
+    guess: Guess,
+    motion: MotionDetector,
+    load_kg: f64,
+    gravity: Gravity,
+    tip_m: [f64; 3],
+    backbone_m: Vec<[f64; 3]>,
+    failures: u64,
+}
+
+impl<'a> ShapeSensing<'a> {
+    /// The straight rod until the first reading.
+    pub fn new(robot: &'a Robot, config: &TrackConfig, gravity: Gravity) -> Self {
+        let length_m = robot.rod.length_m;
+        Self {
+            robot,
+            guess: Guess::default(),
+            motion: MotionDetector::new(config.motion_deadband_n),
+            load_kg: config.load_kg,
+            gravity,
+            tip_m: [0.0, 0.0, length_m],
+            backbone_m: straight_backbone(length_m),
+            failures: 0,
+        }
+    }
+
+    /// Takes the measured tensions and returns the estimated tip.
+    pub fn update(&mut self, measured_n: [f64; 3]) -> [f64; 3] {
+        let motion = self.motion.update(measured_n);
+        let mut fk_input = FkInput::new(measured_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
+        fk_input.load_kg = self.load_kg;
+        fk_input.gravity = self.gravity;
+        fk_input.motion = motion;
+        match self.robot.forward(&fk_input, &mut self.guess) {
+            Ok(fk) => {
+                self.tip_m = fk.tip_position_m;
+                self.backbone_m = fk.backbone_m.to_vec();
+            }
+            Err(_) => {
+                self.failures += 1;
+                self.guess = Guess::default();
+            }
+        }
+        self.tip_m
+    }
+
+    /// The estimated backbone, base to tip.
+    pub fn backbone_m(&self) -> &[[f64; 3]] {
+        &self.backbone_m
+    }
+
+    /// Cycles whose forward kinematics failed.
+    pub fn failures(&self) -> u64 {
+        self.failures
+    }
+}
+
+/// Stage 6 (optional), the outer correction: an integrator on the IK target toward removing
+/// the tip error (estimated or tracked tip), bounded by `max_m`.
+#[derive(Debug, Clone, Copy)]
+pub struct OuterCorrection {
+    config: Option<Correction>,
+    shift_m: [f64; 2],
+}
+
+impl OuterCorrection {
+    /// Off when `config` is `None`.
+    pub fn new(config: Option<Correction>) -> Self {
+        Self {
+            config,
+            shift_m: [0.0; 2],
+        }
+    }
+
+    /// True when it closes the loop on a tracker's tip.
+    pub fn needs_tracker(&self) -> bool {
+        self.config
+            .is_some_and(|c| c.source == CorrectionSource::Tracked)
+    }
+
+    /// The IK target for the reference XY.
+    pub fn target(&self, xy_m: [f64; 2]) -> [f64; 2] {
+        [xy_m[0] + self.shift_m[0], xy_m[1] + self.shift_m[1]]
+    }
+
+    /// One integration step of `dt_s` on the error of the chosen tip.
+    pub fn update(
+        &mut self,
+        reference_tip_m: [f64; 3],
+        estimated_tip_m: [f64; 3],
+        tracked_tip_m: Option<[f64; 3]>,
+        dt_s: f64,
+    ) {
+        let Some(c) = self.config else { return };
+        let tip = match c.source {
+            CorrectionSource::Estimated => Some(estimated_tip_m),
+            CorrectionSource::Tracked => tracked_tip_m,
+        };
+        if let Some(tip) = tip {
+            for j in 0..2 {
+                self.shift_m[j] += c.gain_per_s * dt_s * (reference_tip_m[j] - tip[j]);
+            }
+            let norm = self.shift_m[0].hypot(self.shift_m[1]);
+            if norm > c.max_m && norm > 0.0 {
+                let s = c.max_m / norm;
+                self.shift_m = [self.shift_m[0] * s, self.shift_m[1] * s];
+            }
+        }
+    }
+}
+
+/// Stage 7, metrics: tip errors in % of the rod length, overall and per label, for the
+/// estimated and (when there is a tracker) the true tip; the largest tension error.
+#[derive(Debug, Clone)]
+pub struct Metrics {
+    length_m: f64,
+    overall_est: Accumulator,
+    overall_trk: Accumulator,
+    label_est: Vec<Accumulator>,
+    label_trk: Vec<Accumulator>,
+    max_tension_error_n: f64,
+    has_tracker: bool,
+    last_error_m: f64,
+    cycles: u64,
+}
+
+impl Metrics {
+    /// For a drawing with `labels` labels on a rod of `length_m`.
+    pub fn new(labels: usize, length_m: f64) -> Self {
+        Self {
+            length_m,
+            overall_est: Accumulator::default(),
+            overall_trk: Accumulator::default(),
+            label_est: vec![Accumulator::default(); labels],
+            label_trk: vec![Accumulator::default(); labels],
+            max_tension_error_n: 0.0,
+            has_tracker: false,
+            last_error_m: 0.0,
+            cycles: 0,
+        }
+    }
+
+    /// Counts the cycle at `time_s` (scored only after the lead-in).
+    pub fn add(
+        &mut self,
+        time_s: f64,
+        r: &ReferencePoint,
+        estimated_tip_m: [f64; 3],
+        tracked_tip_m: Option<[f64; 3]>,
+        desired_n: [f64; 3],
+        measured_n: [f64; 3],
+    ) {
+        self.cycles += 1;
+        self.has_tracker |= tracked_tip_m.is_some();
+        let error_est_m = dist3(estimated_tip_m, r.tip_m);
+        let error_trk_m = tracked_tip_m.map(|p| dist3(p, r.tip_m));
+        self.last_error_m = if self.has_tracker {
+            error_trk_m.unwrap_or(error_est_m)
+        } else {
+            error_est_m
+        };
+        if !r.scored {
+            return;
+        }
+        self.overall_est.add(error_est_m, time_s);
+        if let Some(e) = error_trk_m {
+            self.overall_trk.add(e, time_s);
+        }
+        if let Some(l) = r.label {
+            self.label_est[l].add(error_est_m, time_s);
+            if let Some(e) = error_trk_m {
+                self.label_trk[l].add(e, time_s);
+            }
+        }
+        for i in 0..3 {
+            self.max_tension_error_n = self
+                .max_tension_error_n
+                .max((desired_n[i] - measured_n[i]).abs());
+        }
+    }
+
+    /// Cycles counted so far.
+    pub fn cycles(&self) -> u64 {
+        self.cycles
+    }
+
+    /// What the progress callback sees after `cycle` of `cycles`.
+    pub fn progress(&self, cycles: u64, plant_time_s: f64, duration_s: f64) -> Progress {
+        let acc = if self.has_tracker {
+            &self.overall_trk
+        } else {
+            &self.overall_est
+        };
+        let stats = acc.stats(self.length_m);
+        Progress {
+            cycle: self.cycles,
+            cycles,
+            plant_time_s,
+            duration_s,
+            error_pct: self.last_error_m * 100.0 / self.length_m,
+            max_error_pct: stats.max_pct,
+            mean_error_pct: stats.mean_pct,
+        }
+    }
+
+    /// The report of the run so far.
+    pub fn report(
+        &self,
+        status: RunStatus,
+        trajectory: &Trajectory,
+        plant_time_s: f64,
+        fk_failures: u64,
+    ) -> TrackReport {
+        let length_m = self.length_m;
+        let has_tracker = self.has_tracker;
+        let labels = trajectory
             .labels
             .iter()
             .enumerate()
             .map(|(i, name)| LabelReport {
                 label: name.clone(),
-                estimated: label_est[i].stats(length_m),
-                tracked: has_tracker.then(|| label_trk[i].stats(length_m)),
+                estimated: self.label_est[i].stats(length_m),
+                tracked: has_tracker.then(|| self.label_trk[i].stats(length_m)),
             })
             .collect();
-        Ok(TrackReport {
+        TrackReport {
             status,
-            trajectory: traj.name.clone(),
-            points: traj.drawing_points(),
-            cycles: done,
+            trajectory: trajectory.name.clone(),
+            points: trajectory.drawing_points(),
+            cycles: self.cycles,
             plant_time_s,
-            estimated: overall_est.stats(length_m),
-            tracked: has_tracker.then(|| overall_trk.stats(length_m)),
+            estimated: self.overall_est.stats(length_m),
+            tracked: has_tracker.then(|| self.overall_trk.stats(length_m)),
             labels,
-            max_tension_error_n,
+            max_tension_error_n: self.max_tension_error_n,
             fk_failures,
             log: None,
-        })
+        }
+    }
+}
+
+/// The one place a drive failure becomes a [`TrackError`] at plant time `time_s`.
+pub(crate) fn drive_error<E: HardwareError>(e: DriveError<E>, time_s: f64) -> TrackError {
+    match e {
+        DriveError::Controller { spring, source } => TrackError::Controller {
+            spring,
+            time_s,
+            source,
+        },
+        DriveError::Hardware(e) => hardware_error(e, time_s),
     }
 }
 
@@ -833,7 +1060,7 @@ impl TrackReport {
             })
             .collect();
         serde_json::json!({
-            "status": self.status,
+            "status": status_str(self.status),
             "trajectory": self.trajectory,
             "max_error_pct": self.tracked.map(|s| s.max_pct),
             "mean_error_pct": self.tracked.map(|s| s.mean_pct),
@@ -876,8 +1103,24 @@ impl TrackReport {
         }
         out.push_str(&format!(
             "{} points, {} cycles, {:.1} s of plant time, {}\n",
-            self.points, self.cycles, self.plant_time_s, self.status
+            self.points,
+            self.cycles,
+            self.plant_time_s,
+            status_str(self.status)
         ));
         out
     }
+}
+
+/// The word a status is written as in the report and the CLI's JSON.
+pub fn status_str(status: RunStatus) -> &'static str {
+    match status {
+        RunStatus::Completed => "completed",
+        RunStatus::Stopped => "stopped",
+        RunStatus::Error => "error",
+    }
+}
+
+fn serialize_status<S: serde::Serializer>(status: &RunStatus, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(status_str(*status))
 }

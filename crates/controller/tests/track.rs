@@ -4,7 +4,7 @@
 //! model, so the estimated and the true tip differ as they do on the real robot.
 #![allow(clippy::unwrap_used, clippy::panic)] // tests may unwrap (STANDARDS.md), helpers included
 
-use smarod_controller::log::{LogOptions, RunLog, read_log, topics};
+use smarod_controller::log::{LogOptions, RunLog, RunStatus, read_log, topics};
 use smarod_controller::track::{
     Correction, CorrectionSource, FnController, TensionLoop, TrackConfig, TrackError, Tracker,
 };
@@ -171,7 +171,7 @@ fn log_of_a_short_run_holds_every_channel_with_the_right_message_count() {
         .with_log(log)
         .run(&mut plant, &mut controllers())
         .unwrap();
-    assert_eq!(report.status, "completed");
+    assert_eq!(report.status, RunStatus::Completed);
     assert_eq!(report.cycles, 127);
     assert_eq!(report.log.as_deref(), Some(path.as_path()));
 
@@ -222,7 +222,7 @@ fn stop_flag_ends_the_run_with_zero_duty_and_a_readable_log() {
         })
         .run(&mut plant, &mut controllers())
         .unwrap();
-    assert_eq!(report.status, "stopped");
+    assert_eq!(report.status, RunStatus::Stopped);
     assert_eq!(report.cycles, 40);
     assert!(
         plant.nonzero_duties_seen,

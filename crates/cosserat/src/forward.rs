@@ -1,5 +1,6 @@
 //! Forward kinematics (shape sensing): load-cell tensions → backbone shape and tip pose.
 
+use crate::guess::{Guess, check_finite3, continuation};
 use crate::newton::{BaseMomentGuess, solve_base_moment};
 use crate::rod::{BACKBONE_POINTS, Shot, ShotEnd};
 use crate::{Error, Gravity, Robot, TendonMotion};
@@ -29,22 +30,6 @@ impl FkInput {
     }
 }
 
-/// Warm-start state kept by the caller between solves (the control loop solves every
-/// cycle from the previous answer). `Guess::default()` is a cold start from the straight rod.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct Guess {
-    pub(crate) base: BaseMomentGuess,
-    pub(crate) bend_angle_rad: f64,
-    pub(crate) ik: Option<crate::inverse::IkGuess>,
-}
-
-impl Guess {
-    /// A cold start.
-    pub fn cold() -> Self {
-        Self::default()
-    }
-}
-
 /// The solved shape.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FkSolution {
@@ -66,44 +51,6 @@ pub struct FkSolution {
     pub residual: f64,
     /// Newton iterations spent.
     pub iterations: u32,
-}
-
-/// Continuation from a scaled-down load case: solves at fractions `first_step/steps ..= 1`
-/// for 4, then 16, then 64 steps, each warm-started from the last, and leaves the answer's
-/// warm start in `guess`. Returns `first` (the direct solve's error) if every attempt fails.
-pub(crate) fn continuation<S>(
-    first: Error,
-    first_step: u32,
-    guess: &mut Guess,
-    mut solve: impl FnMut(f64, &mut Guess) -> Result<S, Error>,
-) -> Result<S, Error> {
-    let mut steps = 4u32;
-    while steps <= 64 {
-        let mut g = Guess::default();
-        let mut last = None;
-        for k in first_step..=steps {
-            match solve(k as f64 / steps as f64, &mut g) {
-                Ok(sol) => last = Some(sol),
-                Err(_) => {
-                    last = None;
-                    break;
-                }
-            }
-        }
-        if let Some(sol) = last {
-            *guess = g;
-            return Ok(sol);
-        }
-        steps *= 4;
-    }
-    Err(first)
-}
-
-pub(crate) fn check_finite3(v: &[f64], what: &'static str) -> Result<(), Error> {
-    if v.iter().any(|x| !x.is_finite()) {
-        return Err(Error::NonFinite { what });
-    }
-    Ok(())
 }
 
 impl Robot {
@@ -152,7 +99,7 @@ impl Robot {
 
     /// One solve from `guess`, without continuation.
     fn forward_from(&self, input: &FkInput, guess: &mut Guess) -> Result<FkSolution, Error> {
-        let shot = Shot::new(
+        let mut shot = Shot::new(
             self,
             input.load_kg + self.tip_mass_offset_kg,
             input.gravity.vector_m_per_s2(),
@@ -160,6 +107,45 @@ impl Robot {
         let tol = self.solver.tolerance;
         let max_it = self.solver.max_iterations;
         let mut backbone = [[0.0; 3]; BACKBONE_POINTS];
+        if shot.distributed {
+            // The tension profile follows ψ(s) inside the shot: one Newton solve, no outer
+            // iteration on the angle.
+            let split = |motion: TendonMotion| -> [f64; 3] {
+                let t: [f64; 3] = core::array::from_fn(|i| {
+                    if input.motion[i] == motion {
+                        input.tensions_n[i]
+                    } else {
+                        0.0
+                    }
+                });
+                let m = self.tendons.moment_nm(t);
+                [m[0], m[1], 0.0]
+            };
+            shot.pay_out_mt = split(TendonMotion::PayOut);
+            let s = solve_base_moment(
+                &shot,
+                split(TendonMotion::PullIn),
+                &mut guess.base,
+                tol,
+                max_it,
+                &mut backbone,
+            )?;
+            let psi = s.end.friction_angle_rad;
+            let mut tensions = input.tensions_n;
+            for (ti, m) in tensions.iter_mut().zip(input.motion) {
+                *ti *= self.friction.factor(m, psi);
+            }
+            guess.bend_angle_rad = s.end.bend_angle_rad();
+            return Ok(self.fk_solution(
+                &shot,
+                &s.end,
+                &guess.base,
+                backbone,
+                tensions,
+                s.residual,
+                s.iterations,
+            ));
+        }
         let effective = |phi: f64| -> [f64; 3] {
             let mut t = input.tensions_n;
             for (ti, m) in t.iter_mut().zip(input.motion) {

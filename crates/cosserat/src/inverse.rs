@@ -15,7 +15,7 @@
 //! straight rod follows the branch connected to it (the smaller bend).
 
 use crate::allocate::allocate;
-use crate::forward::{Guess, check_finite3, continuation};
+use crate::guess::{Guess, IkGuess, J6, V5, check_finite3, continuation};
 use crate::newton::{BaseMomentGuess, solve_base_moment};
 use crate::rod::{BACKBONE_POINTS, Shot, ShotEnd};
 use crate::{Error, Gravity, Robot, TendonMotion};
@@ -26,8 +26,6 @@ pub const REACH_TOLERANCE_M: f64 = 1e-6;
 const FD_STEP: f64 = 1e-7;
 const MAX_STEP: f64 = 0.5;
 
-type V5 = SVector<f64, 5>;
-type J6 = SMatrix<f64, 6, 5>;
 
 /// A target tip position in the base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,8 +64,20 @@ impl IkInput {
 /// The answer of the inverse kinematics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkSolution {
-    /// Load-cell tensions to command (friction undone for pulling in).
+    /// Load-cell tensions for every tendon pulling in: the [`IkSolution::effective_tensions_n`]
+    /// with the friction of a pulling tendon undone. A caller that knows a tendon pays out
+    /// (or turns over) uses [`IkSolution::load_cell_tensions_n`] instead.
     pub tensions_n: [f64; 3],
+    /// Tensions the tendons carry past the friction, at the tip. With [`crate::Friction::Capstan`]
+    /// (and none) the allocation of `moment_nm` plus the pretension; with
+    /// [`crate::Friction::Distributed`] (where `moment_nm` and the pretension are the base's)
+    /// the load-cell tensions times e^(−μψ(L)).
+    pub effective_tensions_n: [f64; 3],
+    /// The angle the tendon friction acts over, rad: the bend angle φ in the paper's form,
+    /// ψ(L) (the angle turned through along the rod) in the distributed form.
+    pub friction_angle_rad: f64,
+    /// The friction coefficient the solution was made with.
+    pub friction_mu: f64,
     /// Section-frame tendon moment (Mx, My) that reaches the tip.
     pub moment_nm: [f64; 2],
     /// Tip position reached (the target, or the nearest reachable point).
@@ -91,6 +101,21 @@ pub struct IkSolution {
 }
 
 impl IkSolution {
+    /// Load-cell tensions for a friction state per tendon, `direction` in [−1, 1]: +1
+    /// pulling in (the load cell must read T·e^(μφ)), −1 paying out (T·e^(−μφ)), values
+    /// between for a tendon turning over; T the effective tension.
+    pub fn load_cell_tensions_n(&self, direction: [f64; 3]) -> [f64; 3] {
+        let mu_phi = self.friction_mu * self.friction_angle_rad;
+        core::array::from_fn(|i| {
+            let d = if direction[i].is_nan() {
+                1.0
+            } else {
+                direction[i].clamp(-1.0, 1.0)
+            };
+            self.effective_tensions_n[i] * libm::exp(mu_phi * d)
+        })
+    }
+
     /// This solution if the target was reached, else the reason as an error
     /// ([`Error::TargetUnreachable`] or [`Error::TensionOutOfRange`]).
     pub fn require_reachable(self, max_tension_n: f64) -> Result<Self, Error> {
@@ -110,13 +135,6 @@ impl IkSolution {
         }
         Ok(self)
     }
-}
-
-/// Warm-start state of the inverse kinematics.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct IkGuess {
-    x: V5,
-    jacobian: Option<J6>,
 }
 
 struct Eval {
@@ -353,14 +371,27 @@ impl Robot {
                 value: input.pretension_n,
             });
         }
-        let mut tensions_n = effective;
-        for (t, m) in tensions_n.iter_mut().zip(motion) {
-            *t /= self.friction.factor(m, phi);
-        }
+        // Whole-rod friction: the allocation is the tip's tension, the load cell reads more.
+        // Distributed: the unknown moment is the base's, so the allocation is the load cell's
+        // and the tip sees e^(−μψ(L)) of it.
+        let (tensions_n, effective, friction_angle) = if self.friction.is_distributed() {
+            let psi = end.friction_angle_rad;
+            let tip = effective.map(|t| t * self.friction.factor(TendonMotion::PullIn, psi));
+            (effective, tip, psi)
+        } else {
+            let mut tensions_n = effective;
+            for (t, m) in tensions_n.iter_mut().zip(motion) {
+                *t /= self.friction.factor(m, phi);
+            }
+            (tensions_n, effective, phi)
+        };
         let tension_limited = tensions_n.iter().any(|&t| t > self.max_tension_n);
         guess.bend_angle_rad = phi;
         Ok(IkSolution {
             tensions_n,
+            effective_tensions_n: effective,
+            friction_angle_rad: friction_angle,
+            friction_mu: self.friction.mu(),
             moment_nm,
             tip_position_m: tip,
             tip_rotation: end.rotation,

@@ -30,6 +30,7 @@
 mod allocate;
 mod error;
 mod forward;
+mod guess;
 mod inverse;
 mod newton;
 mod params;
@@ -37,7 +38,8 @@ mod rod;
 
 pub use allocate::allocate;
 pub use error::Error;
-pub use forward::{FkInput, FkSolution, Guess};
+pub use forward::{FkInput, FkSolution};
+pub use guess::Guess;
 pub use inverse::{IkInput, IkSolution, REACH_TOLERANCE_M, Target};
 pub use params::{
     Friction, Gravity, MAX_LOAD_KG, MAX_TENSION_N, Robot, RodParams, STANDARD_GRAVITY_M_PER_S2,

@@ -197,6 +197,18 @@ pub enum Friction {
         /// Friction coefficient μ (dimensionless, ≥ 0).
         mu: f64,
     },
+    /// Capstan friction where it happens, all along the rod: the tension a tendon carries at
+    /// s is F·exp(−μψ(s)) pulling in (F·exp(+μψ(s)) paying out), ψ(s) the angle the backbone
+    /// has turned through from the base up to s (ψ' = |(ux, uy)|), so the tendon moment falls
+    /// along the rod instead of being the tip's everywhere. The limit of a tendon with
+    /// capstan friction at many closely spaced holes. Reduces to [`Friction::Capstan`] where
+    /// μψ is small along the whole rod (both → the frictionless rod) and, for the tension at
+    /// the tip, everywhere on a constant-curvature bend (ψ(L) = φ). Section-moment tendon
+    /// model only.
+    Distributed {
+        /// Friction coefficient μ (dimensionless, ≥ 0).
+        mu: f64,
+    },
 }
 
 impl Friction {
@@ -204,11 +216,26 @@ impl Friction {
     pub fn mu(&self) -> f64 {
         match *self {
             Friction::None => 0.0,
-            Friction::Capstan { mu } => mu,
+            Friction::Capstan { mu } | Friction::Distributed { mu } => mu,
         }
     }
 
-    /// Effective tension over load-cell tension at bend angle `phi_rad`.
+    /// True for [`Friction::Distributed`].
+    pub fn is_distributed(&self) -> bool {
+        matches!(self, Friction::Distributed { .. })
+    }
+
+    /// The same form of friction with coefficient `mu` (`Capstan` when there was none), for
+    /// a fit that changes μ but not the form.
+    pub fn with_mu(self, mu: f64) -> Self {
+        match self {
+            Friction::Distributed { .. } => Friction::Distributed { mu },
+            Friction::None | Friction::Capstan { .. } => Friction::Capstan { mu },
+        }
+    }
+
+    /// Effective tension over load-cell tension at friction angle `phi_rad` (the bend angle φ
+    /// for [`Friction::Capstan`], ψ(L) for [`Friction::Distributed`]).
     pub fn factor(&self, motion: TendonMotion, phi_rad: f64) -> f64 {
         let mu = self.mu();
         if mu == 0.0 {
@@ -370,6 +397,12 @@ impl Robot {
         self.rod.validate()?;
         self.tendons.validate()?;
         self.friction.validate()?;
+        if self.friction.is_distributed() && self.tendon_model == TendonModel::TipMoment {
+            return Err(Error::InvalidParameter {
+                name: "distributed friction needs the section-moment tendon model; tendon_model",
+                value: 1.0,
+            });
+        }
         if !self.tip_mass_offset_kg.is_finite() || self.tip_mass_offset_kg < 0.0 {
             return Err(Error::InvalidParameter {
                 name: "tip_mass_offset_kg",

@@ -13,7 +13,8 @@ pub const STEPS: usize = 16;
 /// Number of backbone samples returned by the solvers: the base, then one per step.
 pub const BACKBONE_POINTS: usize = STEPS + 1;
 
-const N: usize = 13;
+/// 13 states of the rod, then the friction angle ψ and the tension factors e^(−μψ), e^(μψ).
+const N: usize = 16;
 type State = [f64; N];
 
 /// Constants of one shot, precomputed from the robot and the load case.
@@ -28,6 +29,14 @@ pub(crate) struct Shot {
     pub tip_force: [f64; 3],
     pub tendon_xy_m: [[f64; 2]; 3],
     pub tip_moment_model: bool,
+    /// μ of [`crate::Friction::Distributed`] (0 otherwise).
+    pub distributed_mu: f64,
+    /// True with distributed friction: `mt` of a shot is the base-side section moment of the
+    /// tendons pulling in (scaled by e^(−μψ(s)) along the rod) and `pay_out_mt` that of the
+    /// tendons paying out (scaled by e^(μψ(s))).
+    pub distributed: bool,
+    /// Base-side section moment of the tendons paying out (distributed friction only).
+    pub pay_out_mt: [f64; 3],
 }
 
 impl Shot {
@@ -46,6 +55,9 @@ impl Shot {
                 robot.tendons.position_m(2),
             ],
             tip_moment_model: robot.tendon_model == TendonModel::TipMoment,
+            distributed_mu: robot.friction.mu(),
+            distributed: robot.friction.is_distributed(),
+            pay_out_mt: [0.0; 3],
         }
     }
 
@@ -70,7 +82,12 @@ impl Shot {
     }
 
     #[inline(always)]
-    fn deriv<const FULL: bool, const TIP: bool>(&self, s: f64, y: &State, mt: [f64; 3]) -> State {
+    fn deriv<const FULL: bool, const TIP: bool, const DIST: bool>(
+        &self,
+        s: f64,
+        y: &State,
+        mt: [f64; 3],
+    ) -> State {
         let (qw, qx, qy, qz) = (y[3], y[4], y[5], y[6]);
         let (xx, yy, zz) = (qx * qx, qy * qy, qz * qz);
         let (xy, xz, yz) = (qx * qy, qx * qz, qy * qz);
@@ -89,7 +106,13 @@ impl Shot {
         let mut b0 = r00 * m0 + r10 * m1 + r20 * m2;
         let mut b1 = r01 * m0 + r11 * m1 + r21 * m2;
         let mut b2 = r02 * m0 + r12 * m1 + r22 * m2;
-        if !TIP {
+        if DIST {
+            let (wi, wo) = (y[14], y[15]);
+            let p = &self.pay_out_mt;
+            b0 += mt[0] * wi + p[0] * wo;
+            b1 += mt[1] * wi + p[1] * wo;
+            b2 += mt[2] * wi + p[2] * wo;
+        } else if !TIP {
             b0 += mt[0];
             b1 += mt[1];
             b2 += mt[2];
@@ -119,7 +142,17 @@ impl Shot {
         } else {
             (0.0, 0.0, 0.0)
         };
-        [t0, t1, t2, dqw, dqx, dqy, dqz, dm0, dm1, dm2, du0, du1, du2]
+        // ψ' = |(ux, uy)|, (e^(∓μψ))' = ∓μψ'·e^(∓μψ).
+        let (dpsi, dwi, dwo) = if DIST {
+            let k = libm::sqrt(ux * ux + uy * uy);
+            let mk = self.distributed_mu * k;
+            (k, -mk * y[14], mk * y[15])
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        [
+            t0, t1, t2, dqw, dqx, dqy, dqz, dm0, dm1, dm2, du0, du1, du2, dpsi, dwi, dwo,
+        ]
     }
 
     /// Integrates from the base (p = 0, R = I, m = `m0`) to the tip with the section-frame
@@ -133,16 +166,18 @@ impl Shot {
         mt: [f64; 3],
         backbone: Option<&mut [[f64; 3]; BACKBONE_POINTS]>,
     ) -> ShotEnd {
-        match (backbone, self.tip_moment_model) {
-            (Some(b), false) => self.run_steps::<STEPS, true, false>(m0, mt, Some(b)),
-            (Some(b), true) => self.run_steps::<STEPS, true, true>(m0, mt, Some(b)),
-            (None, false) => self.run_steps::<STEPS, false, false>(m0, mt, None),
-            (None, true) => self.run_steps::<STEPS, false, true>(m0, mt, None),
+        match (backbone, self.tip_moment_model, self.distributed) {
+            (Some(b), _, true) => self.run_steps::<STEPS, true, false, true>(m0, mt, Some(b)),
+            (None, _, true) => self.run_steps::<STEPS, false, false, true>(m0, mt, None),
+            (Some(b), false, false) => self.run_steps::<STEPS, true, false, false>(m0, mt, Some(b)),
+            (Some(b), true, false) => self.run_steps::<STEPS, true, true, false>(m0, mt, Some(b)),
+            (None, false, false) => self.run_steps::<STEPS, false, false, false>(m0, mt, None),
+            (None, true, false) => self.run_steps::<STEPS, false, true, false>(m0, mt, None),
         }
     }
 
     /// [`Shot::run`] with a chosen step count (the convergence-order test uses it).
-    pub fn run_steps<const S: usize, const FULL: bool, const TIP: bool>(
+    pub fn run_steps<const S: usize, const FULL: bool, const TIP: bool, const DIST: bool>(
         &self,
         m0: [f64; 3],
         mt: [f64; 3],
@@ -154,15 +189,17 @@ impl Shot {
         y[7] = m0[0];
         y[8] = m0[1];
         y[9] = m0[2];
+        y[14] = 1.0;
+        y[15] = 1.0;
         if let Some(b) = backbone.as_deref_mut() {
             b[0] = [0.0; 3];
         }
         for k in 0..S {
             let s = k as f64 * h;
-            let k1 = self.deriv::<FULL, TIP>(s, &y, mt);
-            let k2 = self.deriv::<FULL, TIP>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k1), mt);
-            let k3 = self.deriv::<FULL, TIP>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k2), mt);
-            let k4 = self.deriv::<FULL, TIP>(s + h, &axpy(&y, h, &k3), mt);
+            let k1 = self.deriv::<FULL, TIP, DIST>(s, &y, mt);
+            let k2 = self.deriv::<FULL, TIP, DIST>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k1), mt);
+            let k3 = self.deriv::<FULL, TIP, DIST>(s + 0.5 * h, &axpy(&y, 0.5 * h, &k2), mt);
+            let k4 = self.deriv::<FULL, TIP, DIST>(s + h, &axpy(&y, h, &k3), mt);
             for i in 0..N {
                 y[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
             }
@@ -201,6 +238,8 @@ pub(crate) struct ShotEnd {
     pub rotation: [[f64; 3]; 3],
     pub moment_nm: [f64; 3],
     pub tendon_lengths_m: [f64; 3],
+    /// ψ(L), the angle turned through along the rod (distributed friction only, else 0).
+    pub friction_angle_rad: f64,
 }
 
 impl ShotEnd {
@@ -228,6 +267,7 @@ impl ShotEnd {
             rotation,
             moment_nm: [y[7], y[8], y[9]],
             tendon_lengths_m: shot.tendon_lengths_m([y[10], y[11], y[12]]),
+            friction_angle_rad: y[13],
         }
     }
 
@@ -262,7 +302,7 @@ mod tests {
     /// Tip error of a pure-moment arc (no gravity) against the exact circle, with S steps.
     fn arc_error<const S: usize>(robot: &Robot, moment_nm: f64) -> f64 {
         let shot = Shot::new(robot, 0.0, Gravity::none().vector_m_per_s2());
-        let end = shot.run_steps::<S, false, false>([0.0; 3], [0.0, moment_nm, 0.0], None);
+        let end = shot.run_steps::<S, false, false, false>([0.0; 3], [0.0, moment_nm, 0.0], None);
         let kappa = moment_nm / robot.rod.bending_stiffness_nm2();
         let l = robot.rod.length_m;
         let theta = kappa * l;

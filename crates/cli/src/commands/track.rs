@@ -60,17 +60,17 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
     /// Largest tip speed along the drawing, mm/s (the heart then takes about 2.8 minutes).
-    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = Timing::default().max_speed_m_per_s * 1e3, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
     /// Path length at the start over which the speed ramps up from a fifth of the maximum, mm.
-    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = Timing::default().ease_in_m * 1e3, allow_hyphen_values = true)]
     pub ease_in_mm: f64,
     /// Time the reference waits at each sharp corner, s, so the slow springs catch up.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = Timing::default().corner_dwell_s, allow_hyphen_values = true)]
     pub corner_dwell_s: f64,
     /// Tension added to all three tendons, N: holds every spring above its cold rest tension
     /// so that the slack side can still let go by cooling.
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = TrackConfig::default().pretension_n, allow_hyphen_values = true)]
     pub pretension_n: f64,
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]

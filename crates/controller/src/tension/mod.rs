@@ -15,10 +15,14 @@
 //! # Ok::<(), smarod_controller::tension::TensionError>(())
 //! ```
 
+pub mod drive;
 pub mod pid;
 pub mod rbf_smc;
 pub mod track;
 
+pub use drive::{
+    DriveError, FnController, TensionLoop, TensionLoopError, clamp_duty, drive_all, drive_cycle,
+};
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
 pub use track::{
@@ -165,38 +169,3 @@ mod tests {
     }
 }
 
-/// The tracking loop's per-spring interface ([`crate::track::TensionLoop`]) for every
-/// tension controller: the clamped duty of [`TensionController::update`].
-macro_rules! tension_loop_adapter {
-    ($($t:ty),*) => {$(
-        impl crate::track::TensionLoop for $t {
-            fn update(
-                &mut self,
-                desired_n: f64,
-                measured_n: f64,
-                dt_s: f64,
-            ) -> Result<f64, crate::track::TensionLoopError> {
-                Ok(TensionController::update(self, desired_n, measured_n, dt_s)?.duty)
-            }
-        }
-    )*};
-}
-
-tension_loop_adapter!(RbfSmc, Pid, dyn TensionController);
-
-#[cfg(test)]
-mod adapter_tests {
-    use super::*;
-    use crate::track::TensionLoop;
-
-    #[test]
-    fn controllers_plug_into_the_tracking_loop_with_their_clamped_duty() {
-        let mut boxed: Box<dyn TensionController> =
-            Box::new(Pid::new(PidConfig::default()).unwrap());
-        let duty = TensionLoop::update(&mut boxed, 7.0, 0.0, 0.02).unwrap();
-        assert_eq!(duty, 1.0);
-        let mut rbf = RbfSmc::new(RbfSmcConfig::default()).unwrap();
-        assert!(TensionLoop::update(&mut rbf, 1.0, 1.0, 0.02).is_ok());
-        assert!(TensionLoop::update(&mut rbf, 1.0, f64::NAN, 0.02).is_err());
-    }
-}

@@ -10,7 +10,28 @@
 
 use smarod_hal::Hardware;
 
-use super::{Clamp, TensionController, TensionError};
+use super::drive::{DriveError, TensionLoop, TensionLoopError, drive_cycle};
+use super::{Clamp, DutyCommand, TensionController, TensionError};
+
+/// The spring's controller as a [`TensionLoop`] that keeps its last [`DutyCommand`], so the
+/// run can score the clamps.
+struct Recorder<'a> {
+    controller: &'a mut dyn TensionController,
+    last: Option<DutyCommand>,
+}
+
+impl TensionLoop for Recorder<'_> {
+    fn update(
+        &mut self,
+        desired_n: f64,
+        measured_n: f64,
+        dt_s: f64,
+    ) -> Result<f64, TensionLoopError> {
+        let cmd = self.controller.update(desired_n, measured_n, dt_s)?;
+        self.last = Some(cmd);
+        Ok(cmd.duty)
+    }
+}
 
 /// What the reference does before the scored window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -104,6 +125,9 @@ pub enum TensionTrackError<E: std::error::Error + 'static> {
     /// The controller refused an input.
     #[error("controller: {0}")]
     Controller(#[from] TensionError),
+    /// The drive cycle failed in a way that is neither (not expected: a sign of a bug).
+    #[error("drive: {0}")]
+    Other(TensionLoopError),
     /// The experiment's parameters are out of range.
     #[error("{name} = {value} is out of range: {limit}")]
     BadConfig {
@@ -215,10 +239,26 @@ fn run_inner<H: Hardware>(
         let t = (k - n_settle) as f64 * dt;
         let desired = config.reference_n(t);
         let measured = m.tensions_n[i];
-        let cmd = controller.update(desired, measured, dt)?;
-        let mut duties = [0.0; 3];
-        duties[i] = cmd.duty;
-        hw.set_duties(duties).map_err(TensionTrackError::Hardware)?;
+        let mut desired_n = [0.0; 3];
+        desired_n[i] = desired;
+        let mut recorder = Recorder {
+            controller: &mut *controller,
+            last: None,
+        };
+        let mut springs: [Option<&mut Recorder<'_>>; 3] = [None, None, None];
+        springs[i] = Some(&mut recorder);
+        drive_cycle(hw, springs, desired_n, m.tensions_n, dt).map_err(|e| match e {
+            DriveError::Hardware(e) => TensionTrackError::Hardware(e),
+            DriveError::Controller { source, .. } => match source.downcast::<TensionError>() {
+                Ok(e) => TensionTrackError::Controller(*e),
+                Err(other) => TensionTrackError::Other(other),
+            },
+        })?;
+        let Some(cmd) = recorder.last else {
+            return Err(TensionTrackError::Other(
+                "the drive cycle did not call the spring's controller".into(),
+            ));
+        };
         samples.push(TensionTrackSample {
             time_s: t,
             desired_n: desired,

@@ -98,7 +98,7 @@ pub struct Drawing {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timing {
     /// Maximum tip speed along the drawing, m/s. SMA springs cool with a time constant of
-    /// 10–20 s, so the default 1 mm/s gives the 1,742-point heart about two minutes.
+    /// 10–20 s, so the default 0.8 mm/s gives the 1,742-point heart about 2.3 minutes.
     pub max_speed_m_per_s: f64,
     /// Extra time spent at a corner (a turn sharper than `corner_angle_rad`), seconds, so the
     /// slow springs can catch up before the path changes direction.
@@ -111,13 +111,14 @@ pub struct Timing {
     pub ease_in_m: f64,
 }
 
+/// The defaults are what `smarod track` runs (0.8 mm/s, 1 s at each corner, 3 mm ease-in).
 impl Default for Timing {
     fn default() -> Self {
         Self {
-            max_speed_m_per_s: 1.0e-3,
+            max_speed_m_per_s: 0.8e-3,
             corner_dwell_s: 1.0,
             corner_angle_rad: 60f64.to_radians(),
-            ease_in_m: 0.0,
+            ease_in_m: 3e-3,
         }
     }
 }
