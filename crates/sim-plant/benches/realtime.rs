@@ -1,5 +1,5 @@
 //! Real-time factor of the simulated plant: simulated seconds per wall-clock second for the
-//! tension loop (RBF-SMC at 50 Hz, Cosserat rod solved with the springs every 10 ms step).
+//! tension loop (RBF-SMC at 50 Hz, disk rod solved with the springs every 10 ms step).
 //! `cargo bench -p smarod-sim-plant`; the plant-time throughput criterion prints as
 //! "elem/s" is the real-time factor.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -35,7 +35,7 @@ fn tension_loop(c: &mut Criterion, name: &str, model: RodModel, plant_s: f64) {
 }
 
 fn benches(c: &mut Criterion) {
-    tension_loop(c, "tension_track_200s_cosserat", RodModel::Cosserat, 200.0);
+    tension_loop(c, "tension_track_200s_disks", RodModel::Disks, 200.0);
     tension_loop(
         c,
         "tension_track_200s_constant_curvature",

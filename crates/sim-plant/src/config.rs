@@ -83,16 +83,44 @@ host_offset_counts = [81900, -50600, 11500]
 # Readings averaged by one tare (as the HX711 library's tare(times)).
 tare_samples = 16
 
+[springs]
+# Per-spring variation (spring 1, 2, 3), multiplying the [sma] values: spring rates (both
+# phases), the force limit, and the Joule heating power (a spring of other resistance or
+# contact). A spring 15 % weaker than the others: stiffness_scale = [0.85, 1.0, 1.0].
+stiffness_scale = [1.0, 1.0, 1.0]
+max_force_scale = [1.0, 1.0, 1.0]
+heating_scale = [1.0, 1.0, 1.0]
+
 [robot]
-# Rod model of the true robot: "cosserat" (quasi-static Cosserat rod, warm-started FK) or
-# "constant-curvature" (closed form, no gravity; fast, approximate).
-model = "cosserat"
-# The true robot differs from the controller's model (cosserat paper defaults).
-youngs_modulus_scale = 1.04
-tip_mass_offset_kg = 0.002
+# Rod model of the true robot: "disks" (a backbone with discrete disks, tendons as chords
+# from hole to hole, capstan friction at every hole; see docs/plant-and-tension.md) or
+# "constant-curvature" (closed form, no gravity, no friction; fast, approximate).
+model = "disks"
+# Segments between disks (disks 1 .. N, disk N the tip disk; the paper's Figure 4B: 8).
+disks = 8
+# Backbone wire (superelastic NiTi): length, radius, Young's modulus, Poisson ratio, mass.
+# E, disk and tip mass are fitted to the paper's measured Table 3 tips (horizontal, no
+# tension; crates/sim-plant/examples/fit_table3.rs).
+length_m = 0.120
+backbone_radius_m = 0.0004
+youngs_modulus_pa = 78.0e9
+poisson_ratio = 0.33
+backbone_mass_kg = 0.0006
+# Each intermediate disk, and the tip disk with the suction cup, as point masses.
+disk_mass_kg = 0.00076
+tip_mass_kg = 0.00125
+# Tendon holes: distance from the backbone, and each tendon's angle error (a hole drilled
+# off its nominal 0, 120, 240 degrees), rad.
+tendon_offset_m = 0.008
+hole_angle_errors_rad = [0.0, 0.0, 0.0]
+# Capstan friction coefficient at every hole, and the presliding length of the regularised
+# stick-slide (the tendon's motion through a hole over which friction turns around).
 capstan_mu = 0.12
-# Tension change over which the friction turns from pulling-in to paying-out (Dahl model).
-friction_band_n = 0.15
+presliding_m = 0.00005
+# Tilt of the base plate: rotation about X, then about Y, rad.
+base_tilt_rad = [0.0, 0.0]
+# No tendon tension whatever the rod does (the paper's "without tendon tension" set-up).
+tendons_slack = false
 load_kg = 0.0
 # Unit gravity vector in the base frame; the paper's robot hangs tip-down.
 gravity = [0.0, 0.0, 1.0]
@@ -212,26 +240,58 @@ pub struct LoadCell {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RodModel {
-    /// The quasi-static Cosserat rod of `smarod-cosserat`.
-    Cosserat,
-    /// Closed-form constant curvature without gravity.
+    /// Backbone with discrete disks, chord tendons and friction at every hole.
+    Disks,
+    /// Closed-form constant curvature without gravity or friction.
     ConstantCurvature,
 }
 
-/// The true robot (differs from the controller's model).
+/// Per-spring variation (multipliers on the `[sma]` and heating values).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Springs {
+    /// Spring rates of spring 1, 2, 3 as multiples of the `[sma]` rates.
+    pub stiffness_scale: [f64; 3],
+    /// Force limits as multiples of `sma.max_force_n`.
+    pub max_force_scale: [f64; 3],
+    /// Joule heating power as multiples of the nominal.
+    pub heating_scale: [f64; 3],
+}
+
+/// The true robot (differs from the controller's model, in structure and parameters).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrueRobot {
     /// Rod model.
     pub model: RodModel,
-    /// Young's modulus as a multiple of the paper's.
-    pub youngs_modulus_scale: f64,
-    /// Tip mass the model does not know about.
-    pub tip_mass_offset_kg: f64,
-    /// Capstan friction coefficient between tendons and disks.
+    /// Segments between disks.
+    pub disks: usize,
+    /// Backbone length.
+    pub length_m: f64,
+    /// Backbone wire radius.
+    pub backbone_radius_m: f64,
+    /// Young's modulus of the backbone.
+    pub youngs_modulus_pa: f64,
+    /// Poisson ratio of the backbone.
+    pub poisson_ratio: f64,
+    /// Mass of the backbone wire.
+    pub backbone_mass_kg: f64,
+    /// Mass of each intermediate disk.
+    pub disk_mass_kg: f64,
+    /// Mass of the tip disk with the suction cup.
+    pub tip_mass_kg: f64,
+    /// Distance of the tendon holes from the backbone.
+    pub tendon_offset_m: f64,
+    /// Angle errors of the tendon holes, rad.
+    pub hole_angle_errors_rad: [f64; 3],
+    /// Capstan friction coefficient at every hole.
     pub capstan_mu: f64,
-    /// Tension change over which friction reverses direction (Dahl model).
-    pub friction_band_n: f64,
+    /// Presliding length of the regularised stick-slide.
+    pub presliding_m: f64,
+    /// Base plate tilt about X then Y, rad.
+    pub base_tilt_rad: [f64; 2],
+    /// The tendons carry no tension.
+    pub tendons_slack: bool,
     /// Carried load at the start.
     pub load_kg: f64,
     /// Unit gravity vector, base frame.
@@ -276,6 +336,8 @@ pub struct PlantConfig {
     pub mounting: Mounting,
     /// Load cells.
     pub load_cell: LoadCell,
+    /// Per-spring variation.
+    pub springs: Springs,
     /// The true robot.
     pub robot: TrueRobot,
     /// Tip tracker.
@@ -352,17 +414,65 @@ impl Default for LoadCell {
     }
 }
 
+impl Default for Springs {
+    fn default() -> Self {
+        Self {
+            stiffness_scale: [1.0; 3],
+            max_force_scale: [1.0; 3],
+            heating_scale: [1.0; 3],
+        }
+    }
+}
+
 impl Default for TrueRobot {
     fn default() -> Self {
         Self {
-            model: RodModel::Cosserat,
-            youngs_modulus_scale: 1.04,
-            tip_mass_offset_kg: 0.002,
+            model: RodModel::Disks,
+            disks: 8,
+            length_m: 0.120,
+            backbone_radius_m: 0.0004,
+            youngs_modulus_pa: 78.0e9,
+            poisson_ratio: 0.33,
+            backbone_mass_kg: 0.0006,
+            disk_mass_kg: 0.00076,
+            tip_mass_kg: 0.00125,
+            tendon_offset_m: 0.008,
+            hole_angle_errors_rad: [0.0; 3],
             capstan_mu: 0.12,
-            friction_band_n: 0.15,
+            presliding_m: 0.00005,
+            base_tilt_rad: [0.0; 2],
+            tendons_slack: false,
             load_kg: 0.0,
             gravity: [0.0, 0.0, 1.0],
             pump_object_kg: 0.0,
+        }
+    }
+}
+
+impl TrueRobot {
+    /// The disk rod's parameters.
+    pub fn disk_params(&self) -> crate::disks::DiskRodParams {
+        let third = 2.0 * core::f64::consts::FRAC_PI_3;
+        crate::disks::DiskRodParams {
+            length_m: self.length_m,
+            radius_m: self.backbone_radius_m,
+            youngs_modulus_pa: self.youngs_modulus_pa,
+            poisson_ratio: self.poisson_ratio,
+            backbone_mass_kg: self.backbone_mass_kg,
+            segments: self.disks,
+            disk_mass_kg: self.disk_mass_kg,
+            tip_mass_kg: self.tip_mass_kg,
+            tendon_offset_m: self.tendon_offset_m,
+            tendon_angles_rad: [0, 1, 2].map(|i| third * i as f64 + self.hole_angle_errors_rad[i]),
+            base_tilt_rad: self.base_tilt_rad,
+            gravity_unit: {
+                let n = self.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
+                self.gravity.map(|g| g / n)
+            },
+            gravity_m_per_s2: crate::GRAVITY_M_PER_S2,
+            capstan_mu: self.capstan_mu,
+            presliding_m: self.presliding_m,
+            steps_per_segment: (32 / self.disks.max(1)).clamp(1, 4),
         }
     }
 }
@@ -419,11 +529,48 @@ fn finite(name: &'static str, value: f64) -> Result<(), PlantError> {
     }
 }
 
+/// A TOML error as one line: where, which key, why.
+fn one_line(e: &toml::de::Error, text: &str) -> String {
+    let message = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let start = span.start.min(text.len());
+            let line = text[..start].matches('\n').count() + 1;
+            let key = text.get(span.clone()).unwrap_or("").trim();
+            if message.starts_with("unknown field") {
+                format!("line {line}: unknown key `{key}` ({message})")
+            } else if key.is_empty() || key.contains('\n') {
+                format!("line {line}: {message}")
+            } else {
+                format!("line {line}, `{key}`: {message}")
+            }
+        }
+        None => message,
+    }
+}
+
+fn in_range(
+    name: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> Result<(), PlantError> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(PlantError::BadConfig {
+            key: name,
+            reason: format!("{value}{unit} must lie in [{lo}, {hi}]{unit}"),
+        })
+    }
+}
+
 impl PlantConfig {
     /// Parses a TOML plant configuration (missing keys keep their defaults) and validates it.
     pub fn from_toml(text: &str) -> Result<Self, PlantError> {
         let config: PlantConfig =
-            toml::from_str(text).map_err(|e| PlantError::ConfigParse(e.to_string()))?;
+            toml::from_str(text).map_err(|e| PlantError::ConfigParse(one_line(&e, text)))?;
         config.validate()?;
         Ok(config)
     }
@@ -537,8 +684,29 @@ impl PlantConfig {
             s.stiffness_martensite_n_per_m,
         )?;
         non_negative("sma.transformation_stroke_m", s.transformation_stroke_m)?;
-        positive("sma.max_force_n", s.max_force_n)?;
-        positive("sma.max_stretch_m", s.max_stretch_m)?;
+        in_range("sma.max_force_n", s.max_force_n, 0.1, 20.0, " N")?;
+        in_range(
+            "sma.stiffness_austenite_n_per_m",
+            s.stiffness_austenite_n_per_m,
+            1.0,
+            1e4,
+            " N/m",
+        )?;
+        in_range(
+            "sma.stiffness_martensite_n_per_m",
+            s.stiffness_martensite_n_per_m,
+            1.0,
+            1e4,
+            " N/m",
+        )?;
+        in_range(
+            "sma.transformation_stroke_m",
+            s.transformation_stroke_m,
+            0.0,
+            0.2,
+            " m",
+        )?;
+        in_range("sma.max_stretch_m", s.max_stretch_m, 1e-3, 0.5, " m")?;
         let m = &self.mounting;
         positive("mounting.prestretch_m", m.prestretch_m)?;
         if m.prestretch_m > s.max_stretch_m {
@@ -561,25 +729,75 @@ impl PlantConfig {
                 reason: "0 must be at least 1".into(),
             });
         }
+        let sp = &self.springs;
+        for (key, v) in [
+            ("springs.stiffness_scale", sp.stiffness_scale),
+            ("springs.max_force_scale", sp.max_force_scale),
+            ("springs.heating_scale", sp.heating_scale),
+        ] {
+            for x in v {
+                in_range(key, x, 0.5, 1.5, "")?;
+            }
+        }
         let r = &self.robot;
-        positive("robot.youngs_modulus_scale", r.youngs_modulus_scale)?;
-        finite("robot.tip_mass_offset_kg", r.tip_mass_offset_kg)?;
-        non_negative("robot.capstan_mu", r.capstan_mu)?;
-        positive("robot.friction_band_n", r.friction_band_n)?;
-        non_negative("robot.load_kg", r.load_kg)?;
-        non_negative("robot.pump_object_kg", r.pump_object_kg)?;
+        if !(1..=64).contains(&r.disks) {
+            return Err(PlantError::BadConfig {
+                key: "robot.disks",
+                reason: format!("{} must lie in [1, 64]", r.disks),
+            });
+        }
+        in_range("robot.length_m", r.length_m, 0.02, 0.5, " m")?;
+        in_range(
+            "robot.backbone_radius_m",
+            r.backbone_radius_m,
+            5e-5,
+            3e-3,
+            " m",
+        )?;
+        in_range(
+            "robot.youngs_modulus_pa",
+            r.youngs_modulus_pa,
+            1e9,
+            300e9,
+            " Pa",
+        )?;
+        in_range("robot.poisson_ratio", r.poisson_ratio, 0.0, 0.49, "")?;
+        in_range(
+            "robot.backbone_mass_kg",
+            r.backbone_mass_kg,
+            0.0,
+            0.05,
+            " kg",
+        )?;
+        in_range("robot.disk_mass_kg", r.disk_mass_kg, 0.0, 0.05, " kg")?;
+        in_range("robot.tip_mass_kg", r.tip_mass_kg, 0.0, 0.1, " kg")?;
+        in_range("robot.tendon_offset_m", r.tendon_offset_m, 5e-4, 0.05, " m")?;
+        for e in r.hole_angle_errors_rad {
+            in_range("robot.hole_angle_errors_rad", e, -0.5, 0.5, " rad")?;
+        }
+        in_range("robot.capstan_mu", r.capstan_mu, 0.0, 1.0, "")?;
+        in_range("robot.presliding_m", r.presliding_m, 1e-7, 1e-2, " m")?;
+        for t in r.base_tilt_rad {
+            in_range("robot.base_tilt_rad", t, -1.5, 1.5, " rad")?;
+        }
+        in_range("robot.load_kg", r.load_kg, 0.0, 0.5, " kg")?;
+        in_range("robot.pump_object_kg", r.pump_object_kg, 0.0, 0.5, " kg")?;
         for g in r.gravity {
             finite("robot.gravity", g)?;
         }
-        non_negative("tracker.noise_m_rms", self.tracker.noise_m_rms)?;
-        let v = &self.solver;
-        positive("solver.step_s", v.step_s)?;
-        if v.step_s > 0.05 {
+        let norm = r.gravity.iter().map(|g| g * g).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > 1e-3 {
             return Err(PlantError::BadConfig {
-                key: "solver.step_s",
-                reason: format!("{} s must be <= 0.05 s", v.step_s),
+                key: "robot.gravity",
+                reason: format!(
+                    "{:?} has norm {norm}, must be a unit vector (1 +- 1e-3)",
+                    r.gravity
+                ),
             });
         }
+        non_negative("tracker.noise_m_rms", self.tracker.noise_m_rms)?;
+        let v = &self.solver;
+        in_range("solver.step_s", v.step_s, 1e-4, 0.05, " s")?;
         positive("solver.rod_tolerance_n", v.rod_tolerance_n)?;
         if v.rod_max_iterations == 0 {
             return Err(PlantError::BadConfig {

@@ -24,7 +24,8 @@ pub enum PlantError {
         /// The allowed range.
         limit: &'static str,
     },
-    /// The TOML could not be parsed.
+    /// The TOML could not be read or has an unknown key or a wrong type (one line: where,
+    /// which key, why).
     #[error("plant config: {0}")]
     ConfigParse(String),
     /// A configuration value is out of range.

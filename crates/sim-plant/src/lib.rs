@@ -20,7 +20,9 @@
 //! # Ok::<(), smarod_sim_plant::PlantError>(())
 //! ```
 
+pub mod compare;
 pub mod config;
+pub mod disks;
 pub mod error;
 pub mod experiments;
 pub mod loadcell;

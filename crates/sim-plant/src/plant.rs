@@ -13,6 +13,9 @@ use crate::sma::SmaSpring;
 /// Largest carried load the plant accepts, kg (the cosserat model's limit).
 pub const MAX_LOAD_KG: f64 = 0.5;
 
+/// Longest single `wait_until` ahead of the present time, s (a guard against absurd times).
+pub const MAX_WAIT_S: f64 = 1e6;
+
 /// Everything the simulator knows and a real robot would not tell: for tests, logs and plots.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PlantState {
@@ -62,7 +65,6 @@ pub struct SimPlant {
     duty_capped: bool,
     pump_on: bool,
     load_kg: f64,
-    friction: [f64; 3],
     rod_input: ([f64; 3], f64),
     rod_failures: u64,
     rod_solves: u64,
@@ -88,11 +90,22 @@ impl SimPlant {
         config.validate()?;
         let mut rod = rod;
         let load_kg = config.robot.load_kg;
-        let spring0 = SmaSpring::new(&config.sma, &config.thermal, config.mounting.prestretch_m);
-        let springs = [spring0.clone(), spring0.clone(), spring0];
+        let springs = [0, 1, 2].map(|i| {
+            let mut sma = config.sma.clone();
+            let sp = &config.springs;
+            sma.stiffness_austenite_n_per_m *= sp.stiffness_scale[i];
+            sma.stiffness_martensite_n_per_m *= sp.stiffness_scale[i];
+            sma.max_force_n *= sp.max_force_scale[i];
+            SmaSpring::new(&sma, &config.thermal, config.mounting.prestretch_m)
+        });
         let forces = springs.each_ref().map(SmaSpring::force_n);
+        let start = if config.robot.tendons_slack {
+            [0.0; 3]
+        } else {
+            forces
+        };
         let rod_sample = rod
-            .solve(forces, load_kg)
+            .solve(start, load_kg)
             .map_err(|message| PlantError::Rod {
                 tensions_n: forces,
                 message,
@@ -111,7 +124,6 @@ impl SimPlant {
             duty_capped: false,
             pump_on: false,
             load_kg,
-            friction: [1.0; 3],
             rod_input: ([f64::NAN; 3], load_kg),
             rod_failures: 0,
             rod_solves: 0,
@@ -195,22 +207,14 @@ impl SimPlant {
         self.config.mounting.prestretch_m + lengths_m[i] - self.rod.straight_length_m()
     }
 
-    /// Dahl-type friction state after a force change `df` (−1 paying out … +1 pulling in).
-    fn friction_state(&self, i: usize, df: f64) -> f64 {
-        let band = self.config.robot.friction_band_n;
-        let s = self.friction[i];
-        (s + df / band * (1.0 - s * df.signum())).clamp(-1.0, 1.0)
-    }
-
-    /// Tensions that reach the tip after capstan friction over the present bend angle.
-    fn effective_tensions(&self, forces_n: [f64; 3]) -> [f64; 3] {
-        let mu = self.config.robot.capstan_mu;
-        let phi = self.rod_sample.bend_angle_rad;
-        let max = self.config.sma.max_force_n;
-        [0, 1, 2].map(|i| {
-            let sigma = self.friction_state(i, forces_n[i] - self.springs[i].force_n());
-            (forces_n[i] * (-mu * sigma * phi).exp()).min(max)
-        })
+    /// Tensions entering the robot at the base holes: the spring forces (friction acts at
+    /// the holes, inside the rod model), or none when the tendons are slack.
+    fn entering_tensions(&self, forces_n: [f64; 3]) -> [f64; 3] {
+        if self.config.robot.tendons_slack {
+            [0.0; 3]
+        } else {
+            forces_n
+        }
     }
 
     /// Solves springs and rod together at the present temperatures (fixed point on the tendon
@@ -224,7 +228,7 @@ impl SimPlant {
         });
         let mut failed = None;
         for _ in 0..self.config.solver.rod_max_iterations {
-            let effective = self.effective_tensions(solutions.map(|s| s.force_n));
+            let effective = self.entering_tensions(solutions.map(|s| s.force_n));
             let same_input = load == self.rod_input.1
                 && effective
                     .iter()
@@ -271,9 +275,9 @@ impl SimPlant {
         } else {
             self.consecutive_rod_failures = 0;
             self.rod_sample = sample;
+            self.rod.commit();
         }
         for (i, s) in solutions.iter().enumerate() {
-            self.friction[i] = self.friction_state(i, s.force_n - self.springs[i].force_n());
             self.springs[i].commit(s);
         }
         Ok(())
@@ -288,7 +292,8 @@ impl SimPlant {
             let noise = self.thermal_rng.normal();
             self.drafts[i] += -a * self.drafts[i] + t.draft_rms * (2.0 * a).sqrt() * noise;
             let draft = self.drafts[i].clamp(-0.9, 0.9);
-            self.springs[i].heat(self.duties[i] * power_full, dt_s, draft);
+            let power = self.duties[i] * power_full * self.config.springs.heating_scale[i];
+            self.springs[i].heat(power, dt_s, draft);
         }
         self.solve_mechanics()?;
         self.time_s += dt_s;
@@ -365,11 +370,11 @@ impl Hardware for SimPlant {
     }
 
     fn wait_until(&mut self, time_s: f64) -> Result<(), PlantError> {
-        if !time_s.is_finite() {
+        if !(time_s.is_finite() && time_s - self.time_s <= MAX_WAIT_S) {
             return Err(PlantError::InputOutOfRange {
                 name: "time_s",
                 value: time_s,
-                limit: "a finite time",
+                limit: "a finite time at most 1e6 s ahead of now",
             });
         }
         let step = self.config.solver.step_s;

@@ -3,74 +3,56 @@
 //! care which rod model answers.
 
 use crate::config::{RodModel, TrueRobot};
+use crate::disks::DiskRod;
 use crate::error::PlantError;
 
 /// The rod model the configuration names.
 pub fn from_config(robot: &TrueRobot) -> Result<Box<dyn TendonPath>, PlantError> {
     match robot.model {
         RodModel::ConstantCurvature => Ok(Box::new(ConstantCurvature::new(robot))),
-        RodModel::Cosserat => Ok(Box::new(CosseratPath::new(robot)?)),
+        RodModel::Disks => Ok(Box::new(DiskPath::new(robot))),
     }
 }
 
-/// The true robot as a quasi-static Cosserat rod (`smarod-cosserat` forward kinematics),
-/// warm-started from the previous solve. Friction is applied by the plant (per tendon, with
-/// its direction history), so the rod itself is solved without it.
+/// The true robot as the disk rod of [`crate::disks`], friction at every hole included.
 #[derive(Debug, Clone)]
-pub struct CosseratPath {
-    robot: smarod_cosserat::Robot,
-    gravity: smarod_cosserat::Gravity,
-    guess: smarod_cosserat::Guess,
+pub struct DiskPath {
+    rod: DiskRod,
 }
 
-impl CosseratPath {
-    /// The paper's robot with the true robot's modulus scale, tip mass and gravity.
-    pub fn new(robot: &TrueRobot) -> Result<Self, PlantError> {
-        let mut model = smarod_cosserat::Robot::paper();
-        model.rod.youngs_modulus_pa *= robot.youngs_modulus_scale;
-        model.tip_mass_offset_kg = robot.tip_mass_offset_kg;
-        model.friction = smarod_cosserat::Friction::None;
-        let gravity =
-            smarod_cosserat::Gravity::new(robot.gravity).map_err(|e| PlantError::BadConfig {
-                key: "robot.gravity",
-                reason: e.to_string(),
-            })?;
-        model.validate().map_err(|e| PlantError::BadConfig {
-            key: "robot",
-            reason: e.to_string(),
-        })?;
-        Ok(Self {
-            robot: model,
-            gravity,
-            guess: smarod_cosserat::Guess::default(),
-        })
+impl DiskPath {
+    /// The disk rod the configuration describes.
+    pub fn new(robot: &TrueRobot) -> Self {
+        Self {
+            rod: DiskRod::new(robot.disk_params()),
+        }
+    }
+
+    /// The rod itself.
+    pub fn rod(&self) -> &DiskRod {
+        &self.rod
     }
 }
 
-impl TendonPath for CosseratPath {
-    fn solve(&mut self, effective_tensions_n: [f64; 3], load_kg: f64) -> Result<RodSample, String> {
-        let mut input = smarod_cosserat::FkInput::new(effective_tensions_n);
-        input.load_kg = load_kg;
-        input.gravity = self.gravity;
-        let solution = match self.robot.forward(&input, &mut self.guess) {
-            Ok(s) => s,
-            Err(_) => {
-                // A warm start far from the answer can fail; retry once from the straight rod.
-                self.guess = smarod_cosserat::Guess::default();
-                self.robot
-                    .forward(&input, &mut self.guess)
-                    .map_err(|e| e.to_string())?
-            }
-        };
+impl TendonPath for DiskPath {
+    fn solve(&mut self, base_tensions_n: [f64; 3], load_kg: f64) -> Result<RodSample, String> {
+        let s = self
+            .rod
+            .solve(base_tensions_n, load_kg)
+            .map_err(|e| e.to_string())?;
         Ok(RodSample {
-            tendon_lengths_m: solution.tendon_lengths_m,
-            tip_m: solution.tip_position_m,
-            bend_angle_rad: solution.bend_angle_rad,
+            tendon_lengths_m: s.tendon_lengths_m,
+            tip_m: s.tip_m,
+            bend_angle_rad: s.bend_angle_rad,
         })
+    }
+
+    fn commit(&mut self) {
+        self.rod.commit();
     }
 
     fn straight_length_m(&self) -> f64 {
-        self.robot.rod.length_m
+        self.rod.params().length_m
     }
 }
 
@@ -87,9 +69,13 @@ pub struct RodSample {
 
 /// A rod model that maps tensions to tendon lengths.
 pub trait TendonPath: core::fmt::Debug + Send {
-    /// Solves the rod for the tensions that reach the tip (`effective_tensions_n`: capstan
-    /// friction is applied by the caller) and a carried `load_kg`.
-    fn solve(&mut self, effective_tensions_n: [f64; 3], load_kg: f64) -> Result<RodSample, String>;
+    /// Solves the rod for the tensions entering the robot at the base (the spring forces; a
+    /// model with friction applies it at the holes) and a carried `load_kg`. A model with
+    /// friction keeps the solve's friction state as a trial until [`TendonPath::commit`].
+    fn solve(&mut self, base_tensions_n: [f64; 3], load_kg: f64) -> Result<RodSample, String>;
+
+    /// Makes the last solve's friction state the model's state (once per time step).
+    fn commit(&mut self) {}
 
     /// Tendon path length of the straight rod, m.
     fn straight_length_m(&self) -> f64;
@@ -98,7 +84,6 @@ pub trait TendonPath: core::fmt::Debug + Send {
 /// Paper geometry used by the closed-form model (Table 2).
 const LENGTH_M: f64 = 0.120;
 const RADIUS_M: f64 = 0.0004;
-const YOUNGS_PA: f64 = 77.59e9;
 const OFFSET_M: f64 = 0.008;
 
 /// Constant-curvature rod without gravity: a closed-form stand-in for the Cosserat rod, used
@@ -113,7 +98,7 @@ impl ConstantCurvature {
     pub fn new(robot: &TrueRobot) -> Self {
         let i = core::f64::consts::PI * RADIUS_M.powi(4) / 4.0;
         Self {
-            bending_stiffness_nm2: YOUNGS_PA * robot.youngs_modulus_scale * i,
+            bending_stiffness_nm2: robot.youngs_modulus_pa * i,
         }
     }
 }

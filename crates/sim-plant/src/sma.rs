@@ -40,6 +40,12 @@ pub struct SmaSpring {
     at_stretch_limit: bool,
 }
 
+/// `x` limited to [lo, hi] without the panics of `f64::clamp` (NaN bounds, lo > hi): a NaN
+/// bound is ignored, and hi wins over lo.
+fn limit(x: f64, lo: f64, hi: f64) -> f64 {
+    x.max(lo).min(hi)
+}
+
 fn ramp_down(x: f64, centre: f64, half: f64) -> f64 {
     // 1 below centre − half, 0 above centre + half, linear between.
     ((centre + half - x) / (2.0 * half)).clamp(0.0, 1.0)
@@ -157,7 +163,7 @@ impl SmaSpring {
         for ((&a, &b), &x) in self.heat_c.iter().zip(&self.cool_c).zip(&self.state) {
             let upper = ramp_down(t_eff_c, a, r);
             let lower = ramp_down(t_eff_c, b, r);
-            sum += x.clamp(lower, upper);
+            sum += limit(x, lower, upper);
         }
         sum / self.state.len() as f64
     }
@@ -182,7 +188,7 @@ impl SmaSpring {
     /// change the spring; pass the result to [`SmaSpring::commit`].
     pub fn solve_at_stretch(&self, stretch_m: f64) -> SpringSolution {
         let at_stretch_limit = stretch_m > self.sma.max_stretch_m;
-        let stretch = stretch_m.clamp(0.0, self.sma.max_stretch_m);
+        let stretch = limit(stretch_m, 0.0, self.sma.max_stretch_m);
         let f_max = self.sma.max_force_n;
         // g(F) = F − F_spring(ξ(T − sF), δ) increases with F: more force, lower effective
         // temperature, more martensite, a softer and longer spring.
@@ -245,7 +251,7 @@ impl SmaSpring {
     /// Solves stretch and fraction under a given force (a hanging weight). Does not change the
     /// spring; pass the result to [`SmaSpring::commit`].
     pub fn solve_at_force(&self, force_n: f64) -> SpringSolution {
-        let f = force_n.clamp(0.0, self.sma.max_force_n);
+        let f = limit(force_n, 0.0, self.sma.max_force_n);
         let fraction = self.trial_fraction(self.t_eff(f));
         let stretch =
             f / self.stiffness_n_per_m(fraction) + fraction * self.sma.transformation_stroke_m;
@@ -265,7 +271,7 @@ impl SmaSpring {
         let r = self.sma.hysteron_ramp_k;
         let mut sum = 0.0;
         for ((&a, &b), x) in self.heat_c.iter().zip(&self.cool_c).zip(&mut self.state) {
-            *x = x.clamp(ramp_down(t_eff, b, r), ramp_down(t_eff, a, r));
+            *x = limit(*x, ramp_down(t_eff, b, r), ramp_down(t_eff, a, r));
             sum += *x;
         }
         let fraction = sum / self.state.len() as f64;

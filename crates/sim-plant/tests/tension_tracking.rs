@@ -155,7 +155,7 @@ fn rbf_smc_stays_stable_with_five_times_the_load_cell_noise_and_strong_drafts() 
 #[test]
 fn rbf_smc_stays_stable_on_a_stiffer_robot_with_more_friction_and_a_load() {
     let mut c = PlantConfig::default();
-    c.robot.youngs_modulus_scale = 1.25;
+    c.robot.youngs_modulus_pa *= 1.25;
     c.robot.capstan_mu = 0.3;
     c.robot.load_kg = 0.02;
     assert_stable("robot variant", c);

@@ -9,6 +9,7 @@ pub mod fk;
 pub mod hello;
 pub mod identify;
 pub mod ik;
+pub mod plant_compare;
 pub mod plant_config;
 pub mod plant_step;
 pub mod plot;
@@ -26,6 +27,8 @@ pub enum Command {
     Ik(ik::Args),
     /// Parameter identification: fit E, tip mass offset, friction (and spring stiffness) to samples.
     Identify(identify::Args),
+    /// The paper's model against the simulated plant's own rod: tip difference per case.
+    PlantCompare(plant_compare::Args),
     /// Print the simulated plant's default configuration (TOML).
     PlantConfig(plant_config::Args),
     /// Step response of one simulated spring: heat, cool, rise time and cooling constant.
@@ -51,6 +54,7 @@ pub fn run(command: Command) -> CliResult {
         Command::Fk(a) => fk::run(a),
         Command::Ik(a) => ik::run(a),
         Command::Identify(a) => identify::run(a),
+        Command::PlantCompare(a) => plant_compare::run(a),
         Command::PlantConfig(a) => plant_config::run(a),
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),

@@ -63,9 +63,9 @@ pub struct Args {
 
 /// Runs `smarod plant-step`.
 pub fn run(args: Args) -> CliResult {
-    if !(args.duty.is_finite() && (0.0..=1.0).contains(&args.duty)) {
+    if !(args.duty.is_finite() && args.duty > 0.0 && args.duty <= 1.0) {
         return Err(CliError::BadInput(format!(
-            "--duty {} is out of range: must be within 0..=1",
+            "--duty {} is out of range: must be within (0, 1] (a step response needs heating)",
             args.duty
         )));
     }
