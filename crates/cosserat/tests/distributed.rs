@@ -86,9 +86,13 @@ fn distributed_form_matches_the_closed_form_and_a_64_disk_rod() {
         let (cx, cz) = closed_form(&r, mu);
         let d_closed = (reach - cx).hypot(z - cz);
         assert!(d_closed < 1e-6, "mu {mu}: {d_closed:e} m from the closed form");
+        // The disk rod converges to it at first order in the disk spacing.
         let (dx, dz) = many_disks(&r, mu, 64);
         let d_disks = (reach - dx).hypot(z - dz);
-        assert!(d_disks < 0.1e-3, "mu {mu}: {d_disks:e} m from 64 disks");
+        assert!(d_disks < 0.25e-3, "mu {mu}: {d_disks:e} m from 64 disks");
+        let (fx, fz) = many_disks(&r, mu, 256);
+        let d_fine = (reach - fx).hypot(z - fz);
+        assert!(d_fine < 0.3 * d_disks, "mu {mu}: {d_fine:e} m from 256 disks");
         // The tip tension: ψ(L) from the closed form.
         let psi_l = (1.0 + mu * a_per_m(&r) * r.rod.length_m).ln() / mu;
         assert!((tip_tension - F_N * (-mu * psi_l).exp()).abs() < 1e-6);
@@ -112,10 +116,10 @@ fn the_paper_form_keeps_less_tension_near_the_base_and_bends_less() {
     // The two agree on the tension at the tip within the difference of ψ(L) and φ, which
     // vanish together with μ; and both forms tend to the frictionless rod as μ → 0.
     assert!((td - tp).abs() < F_N * 0.2);
-    let small = 1e-6;
+    let small = 1e-9;
     let (r_s, z_s, _) = planar_tip(&robot(Friction::Distributed { mu: small }), &input);
     let (r_p, z_p, _) = planar_tip(&robot(Friction::Capstan { mu: small }), &input);
-    assert!((r_s - r_p).hypot(z_s - z_p) < 1e-7);
+    assert!((r_s - r_p).hypot(z_s - z_p) < 1e-9);
 }
 
 #[test]
