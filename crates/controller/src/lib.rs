@@ -13,6 +13,7 @@
 
 pub mod calibrate;
 pub mod log;
+pub mod sense;
 pub mod tension;
 pub mod track;
 pub mod trajectory;

@@ -54,11 +54,10 @@
 //! ```
 
 use crate::log::{CycleRecord, RunLog, RunStatus};
+use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
 use crate::trajectory::ProjectedTrajectory;
 use serde::Serialize;
-use smarod_cosserat::{
-    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target, TendonMotion,
-};
+use smarod_cosserat::{BACKBONE_POINTS, Gravity, Guess, IkInput, MAX_TENSION_N, Robot, Target};
 use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -244,6 +243,9 @@ pub enum TrackError {
     /// The run log failed.
     #[error(transparent)]
     Log(#[from] crate::log::LogError),
+    /// The shape estimator refused its configuration.
+    #[error("shape sensing: {0}")]
+    Sense(SenseError),
 }
 
 /// Tip error statistics, in % of the rod length.
@@ -326,6 +328,8 @@ pub struct TrackReport {
     pub max_tension_error_n: f64,
     /// Cycles whose forward kinematics failed (the previous estimate was kept).
     pub fk_failures: u64,
+    /// The estimate against the tracked tip (2σ coverage, error), when there is a tracker.
+    pub sensing: Option<SenseStats>,
     /// The run log, if one was written.
     pub log: Option<PathBuf>,
 }
@@ -351,6 +355,8 @@ pub struct Progress {
 
 /// The progress callback.
 type ProgressFn<'a> = Box<dyn FnMut(&Progress) + 'a>;
+/// The per-cycle observer (e.g. a live view).
+type ObserverFn<'a> = Box<dyn FnMut(&CycleRecord<'_>) + 'a>;
 
 /// A configured run, ready to [`Tracker::run`].
 pub struct Tracker<'a> {
@@ -361,6 +367,8 @@ pub struct Tracker<'a> {
     log: Option<RunLog>,
     stop: Option<Arc<AtomicBool>>,
     progress: Option<ProgressFn<'a>>,
+    sensor: Option<Sensor>,
+    observer: Option<ObserverFn<'a>>,
 }
 
 impl std::fmt::Debug for Tracker<'_> {
@@ -447,6 +455,8 @@ impl<'a> Tracker<'a> {
             log: None,
             stop: None,
             progress: None,
+            sensor: None,
+            observer: None,
         })
     }
 
@@ -465,6 +475,18 @@ impl<'a> Tracker<'a> {
     /// Calls `progress` every cycle.
     pub fn with_progress(mut self, progress: impl FnMut(&Progress) + 'a) -> Self {
         self.progress = Some(Box::new(progress));
+        self
+    }
+
+    /// Estimates the shape with `sensor` instead of one with [`SenseConfig::for_track`].
+    pub fn with_sensor(mut self, sensor: Sensor) -> Self {
+        self.sensor = Some(sensor);
+        self
+    }
+
+    /// Calls `observer` with every cycle's record (what the log gets).
+    pub fn with_observer(mut self, observer: impl FnMut(&CycleRecord<'_>) + 'a) -> Self {
+        self.observer = Some(Box::new(observer));
         self
     }
 
@@ -534,12 +556,13 @@ impl<'a> Tracker<'a> {
 
         let robot = self.robot;
         let mut ik_guess = Guess::default();
-        let mut fk_guess = Guess::default();
         let mut friction_sign = [1.0f64; 3];
         let mut last_effective: [Option<f64>; 3] = [None; 3];
         let mut correction_m = [0.0f64; 2];
-        let mut motion = [TendonMotion::PullIn; 3];
-        let mut last_measured: Option<[f64; 3]> = None;
+        let mut sensor = match self.sensor.take() {
+            Some(s) => s,
+            None => Sensor::new(robot, SenseConfig::for_track(&cfg)).map_err(TrackError::Sense)?,
+        };
         let mut backbone_m = straight_backbone(length_m);
         let mut estimated_tip_m = [0.0, 0.0, length_m];
         let mut overall_est = Accumulator::default();
@@ -646,41 +669,10 @@ impl<'a> Tracker<'a> {
             }
             hw.set_duties(duties).map_err(|e| hardware_error(e, t))?;
 
-            // Shape sensing: forward kinematics of the measured tensions.
-            // A tendon turns from pulling in to paying out (or back) once its tension has
-            // moved `motion_deadband_n` away from its last extreme, so load-cell noise does
-            // not flip the friction of the estimate.
-            match last_measured.as_mut() {
-                None => last_measured = Some(m.tensions_n),
-                Some(extreme) => {
-                    for i in 0..3 {
-                        let v = m.tensions_n[i];
-                        let pulling = motion[i] == TendonMotion::PullIn;
-                        if (pulling && v > extreme[i]) || (!pulling && v < extreme[i]) {
-                            extreme[i] = v;
-                        } else if pulling && v < extreme[i] - cfg.motion_deadband_n {
-                            motion[i] = TendonMotion::PayOut;
-                            extreme[i] = v;
-                        } else if !pulling && v > extreme[i] + cfg.motion_deadband_n {
-                            motion[i] = TendonMotion::PullIn;
-                            extreme[i] = v;
-                        }
-                    }
-                }
-            }
-            let mut fk_input = FkInput::new(m.tensions_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
-            fk_input.load_kg = cfg.load_kg;
-            fk_input.gravity = self.gravity;
-            fk_input.motion = motion;
-            match robot.forward(&fk_input, &mut fk_guess) {
-                Ok(fk) => {
-                    estimated_tip_m = fk.tip_position_m;
-                    backbone_m = fk.backbone_m.to_vec();
-                }
-                Err(_) => {
-                    fk_failures += 1;
-                    fk_guess = Guess::default();
-                }
+            // Shape sensing: the estimator (filter, friction state, FK) of the measured tensions.
+            match sensor.update(t, m.tensions_n) {
+                Ok(e) => (estimated_tip_m, backbone_m) = (e.tip_m, e.backbone_m.to_vec()),
+                Err(_) => fk_failures += 1,
             }
 
             // Errors and metrics.
@@ -690,6 +682,7 @@ impl<'a> Tracker<'a> {
                 overall_est.add(error_est_m, t);
                 if let Some(e) = error_trk_m {
                     overall_trk.add(e, t);
+                    m.tracked_tip_m.inspect(|&p| sensor.score(p));
                 }
                 if let Some(l) = label {
                     label_est[l].add(error_est_m, t);
@@ -721,21 +714,25 @@ impl<'a> Tracker<'a> {
                 }
             }
 
+            let record = CycleRecord {
+                time_s: t,
+                desired_n,
+                measured_n: m.tensions_n,
+                status: m.status,
+                duties,
+                reference_tip_m,
+                reference_label: label.and_then(|l| traj.labels.get(l)).map(String::as_str),
+                lead_in: traj_t < 0.0,
+                estimated_tip_m,
+                true_tip_m: m.tracked_tip_m,
+                load_kg: cfg.load_kg,
+                backbone_m: &backbone_m,
+            };
             if let Some(log) = log.as_deref_mut() {
-                log.write_cycle(&CycleRecord {
-                    time_s: t,
-                    desired_n,
-                    measured_n: m.tensions_n,
-                    status: m.status,
-                    duties,
-                    reference_tip_m,
-                    reference_label: label.and_then(|l| traj.labels.get(l)).map(String::as_str),
-                    lead_in: traj_t < 0.0,
-                    estimated_tip_m,
-                    true_tip_m: m.tracked_tip_m,
-                    load_kg: cfg.load_kg,
-                    backbone_m: &backbone_m,
-                })?;
+                log.write_cycle(&record)?;
+            }
+            if let Some(observer) = self.observer.as_mut() {
+                observer(&record);
             }
 
             done = k + 1;
@@ -780,6 +777,7 @@ impl<'a> Tracker<'a> {
             labels,
             max_tension_error_n,
             fk_failures,
+            sensing: has_tracker.then(|| sensor.stats()).flatten(),
             log: None,
         })
     }
@@ -844,6 +842,10 @@ impl TrackReport {
             "plant_time_s": self.plant_time_s,
             "max_tension_error_n": self.max_tension_error_n,
             "fk_failures": self.fk_failures,
+            "coverage_2sigma": self.sensing.map(|s| s.coverage_2sigma),
+            "sense_max_error_mm": self.sensing.map(|s| s.max_error_m * 1e3),
+            "sense_mean_error_mm": self.sensing.map(|s| s.mean_error_m * 1e3),
+            "mean_sigma_mm": self.sensing.map(|s| s.mean_sigma_m * 1e3),
             "letters": letters,
             "log": self.log.as_ref().map(|p| p.display().to_string()),
         })

@@ -9,10 +9,12 @@ pub mod fk;
 pub mod hello;
 pub mod identify;
 pub mod ik;
+pub mod live;
 pub mod plant_config;
 pub mod plant_step;
 pub mod plot;
 pub mod ports;
+pub mod sense;
 pub mod tension_track;
 pub mod track;
 pub mod weigh;
@@ -32,6 +34,9 @@ pub enum Command {
     PlantStep(plant_step::Args),
     /// Track 1.5 + sin(2 pi f t) N on one spring of the simulated plant (paper, Figure 7).
     TensionTrack(tension_track::Args),
+    /// Shape sensing alone (no control): from the robot, the simulator with scripted duties,
+    /// or a run log (--replay), with the estimate's uncertainty; --live serves it to Foxglove.
+    Sense(sense::Args),
     /// Track a drawing with the tip (the paper's heart, letters, circle, square, or a CSV).
     Track(track::Args),
     /// Lists the serial ports of this machine.
@@ -54,6 +59,7 @@ pub fn run(command: Command) -> CliResult {
         Command::PlantConfig(a) => plant_config::run(a),
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),
+        Command::Sense(a) => sense::run(a),
         Command::Track(a) => track::run(a),
         Command::Ports(a) => ports::run(a),
         Command::Hello(a) => hello::run(a),

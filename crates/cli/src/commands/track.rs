@@ -13,6 +13,7 @@ use serde_json::json;
 use smarod_controller::Hardware;
 use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_controller::log::{LogOptions, RunLog};
+use smarod_controller::sense::{SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
     Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
@@ -93,6 +94,8 @@ pub struct Args {
     pub port: Option<String>,
     #[command(flatten)]
     pub plant: PlantArgs,
+    #[command(flatten)]
+    pub live: super::live::LiveArgs,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -381,9 +384,29 @@ fn run_loop<H: Hardware>(
     }
     let projected = project(trajectory, &robot, projection)
         .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
+    // The estimator of the identified robot, its tip residual as the model's uncertainty.
+    let mut sense = SenseConfig::for_track(&config);
+    if let Some(c) = &calibration {
+        sense.model_sigma_m = c.rms_after_m / 3f64.sqrt();
+    }
+    let sensor = Sensor::new(&robot, sense).map_err(|e| CliError::BadInput(e.to_string()))?;
     let mut tracker = Tracker::new(&robot, &projected, config)
         .map_err(|e| CliError::BadInput(e.to_string()))?
-        .with_stop(stop);
+        .with_stop(stop)
+        .with_sensor(sensor);
+    if let Some(mut live) = super::live::start(&args.live, !args.json)? {
+        let (wall0, speed, pace) = (
+            std::time::Instant::now(),
+            args.live.speed,
+            args.port.is_none(),
+        );
+        tracker = tracker.with_observer(move |r| {
+            if pace {
+                super::live::pace(wall0, r.time_s, speed);
+            }
+            live.publish(r, None);
+        });
+    }
     if let Some(path) = &log_path {
         let log = RunLog::create(path, run_config, LogOptions::default())
             .map_err(|e| CliError::Runtime(format!("--log {}: {e}", path.display())))?;

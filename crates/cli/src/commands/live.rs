@@ -1,0 +1,74 @@
+//! `--live`, `--live-port`, `--speed`: the run served to Foxglove while it goes
+//! (`smarod_live`), shared by `sense` and `track`.
+
+use crate::error::{CliError, CliResult};
+use smarod_controller::log::CycleRecord;
+
+/// The live-view options.
+#[derive(Debug, Clone, clap::Args)]
+pub struct LiveArgs {
+    /// Serve the run to Foxglove over WebSocket on localhost (open ws://localhost:PORT); on
+    /// the simulator the run is paced to the wall clock.
+    #[arg(long)]
+    pub live: bool,
+    /// Port of the live view.
+    #[arg(long, default_value_t = 8765)]
+    pub live_port: u16,
+    /// With --live on the simulator: run at this many times real time.
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    pub speed: f64,
+}
+
+/// A running live view.
+#[derive(Debug)]
+pub struct Live {
+    server: smarod_live::LiveServer,
+}
+
+/// Starts the live view if `--live` was given.
+pub fn start(args: &LiveArgs, announce: bool) -> CliResult<Option<Live>> {
+    if !args.live {
+        return Ok(None);
+    }
+    if !(args.speed.is_finite() && args.speed > 0.0) {
+        return Err(CliError::BadInput(format!(
+            "--speed {} is out of range: must be > 0",
+            args.speed
+        )));
+    }
+    let server = smarod_live::LiveServer::start(args.live_port)
+        .map_err(|e| CliError::Runtime(e.to_string()))?;
+    if announce {
+        eprintln!(
+            "live view: open Foxglove on ws://localhost:{}",
+            server.port()
+        );
+    }
+    Ok(Some(Live { server }))
+}
+
+impl Live {
+    /// Publishes one cycle's record (and the estimate's 1σ when known).
+    pub fn publish(&mut self, r: &CycleRecord<'_>, sigma_m: Option<f64>) {
+        self.server.publish(&smarod_live::Frame {
+            time_s: r.time_s,
+            backbone_m: r.backbone_m,
+            estimated_tip_m: r.estimated_tip_m,
+            sigma_m,
+            true_tip_m: r.true_tip_m,
+            reference_tip_m: Some(r.reference_tip_m),
+            measured_n: r.measured_n,
+            desired_n: Some(r.desired_n),
+            duties: r.duties,
+        });
+    }
+}
+
+/// Sleeps until run time `t_s` is due on the wall clock at `speed` times real time.
+pub fn pace(wall0: std::time::Instant, t_s: f64, speed: f64) {
+    let due = std::time::Duration::from_secs_f64((t_s / speed).max(0.0));
+    let elapsed = wall0.elapsed();
+    if due > elapsed {
+        std::thread::sleep(due - elapsed);
+    }
+}

@@ -1,0 +1,503 @@
+//! Shape sensing from the three load-cell tensions: an estimator, not a single FK.
+//!
+//! Every reading goes through three stages:
+//!
+//! 1. **Tension filter** ([`TensionFilter`]), one per tendon: a constant-rate Kalman filter
+//!    matched to the HX711: each reading is one conversion at
+//!    [`SenseConfig::conversion_rate_hz`] (80 Hz), taken on average half a conversion period
+//!    before it is read, so the filter predicts to the conversion's time; a reading repeated
+//!    bit for bit (the loop ran faster than the converter) is not a new measurement. The
+//!    reading noise is not a setting read off anything: it is estimated from the second
+//!    differences of the first [`SenseConfig::noise_window`] readings (the run starts still
+//!    or moving smoothly), unless the identified robot file gives it
+//!    ([`SenseConfig::noise_n`]).
+//! 2. **Friction state** per tendon, a Dahl-type state `s ∈ [−1, 1]` (+1 pulling in: the tip
+//!    sees `T·exp(−μφ)`; −1 paying out: `T·exp(+μφ)`) driven by the change of the tendon's path
+//!    length inside the robot from the FK: when the path shortens by `dx` the state moves
+//!    toward +1 as `s ← 1 + (s − 1)·exp(−dx/x₀)` (and toward −1 when it lengthens), with
+//!    `x₀` = [`SenseConfig::slip_length_m`]. It never flips at a threshold; noise that moves
+//!    the path by far less than `x₀` barely moves it.
+//! 3. **Forward kinematics** of the effective tensions (the identified robot's E, tip mass,
+//!    with friction applied by the state above over the previous cycle's bend angle),
+//!    warm-started.
+//!
+//! The tip's uncertainty is propagated through the FK's Jacobian `J = ∂tip/∂T_eff`
+//! (finite differences, refreshed every [`SenseConfig::jacobian_every`] updates):
+//! `Σ_tip = J·Σ_eff·Jᵀ + σ_model²·I`, where `Σ_eff` is diagonal with the filtered tension's
+//! variance (scaled by the friction factor) and the friction band
+//! `(μ·φ·T_eff·σ_s)²`, `σ_s = (1 − |s|)/√3 + mu_rel_uncertainty` (a state mid-band could be
+//! anywhere in it; a sliding tendon carries the identification's uncertainty of μ), and
+//! `σ_model` is the identified model's tip residual ([`SenseConfig::model_sigma_m`], e.g. the
+//! calibration's rms residual per axis). The scalar [`ShapeEstimate::tip_sigma_m`] is
+//! `√trace Σ_tip` (the rms radial error); "inside the 2σ bound" means a tip error at most
+//! twice that.
+//!
+//! ```
+//! use smarod_controller::sense::{SenseConfig, Sensor};
+//! let robot = smarod_cosserat::Robot::paper();
+//! let mut sensor = Sensor::new(&robot, SenseConfig::default()).unwrap();
+//! let mut last = None;
+//! for k in 0..20 {
+//!     last = Some(sensor.update(k as f64 / 50.0, [1.0, 0.5, 0.5]).unwrap());
+//! }
+//! let shape = last.unwrap();
+//! assert!(shape.tip_m[0].abs() > 1e-3); // bent toward tendon 1
+//! assert!(shape.tip_sigma_m > 0.0);
+//! ```
+
+mod filter;
+
+pub use filter::TensionFilter;
+
+use serde::Serialize;
+use smarod_cosserat::{BACKBONE_POINTS, FkInput, FkSolution, Friction, Gravity, Guess, Robot};
+
+/// How the estimator runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SenseConfig {
+    /// Rate of the readings, Hz (the loop's rate); used when two readings carry the same time.
+    pub rate_hz: f64,
+    /// Conversion rate of the load-cell amplifier, Hz (HX711 with RATE high: 80 Hz).
+    pub conversion_rate_hz: f64,
+    /// Reading noise, N rms, when the identified robot file gives it; `None`: estimated from
+    /// the first [`SenseConfig::noise_window`] readings.
+    pub noise_n: Option<f64>,
+    /// Readings the noise estimate averages over.
+    pub noise_window: u32,
+    /// Largest rate of change of a tension's rate, N/s², the filter expects (its process
+    /// noise): larger follows faster, smaller smooths more.
+    pub tension_accel_n_per_s2: f64,
+    /// Tendon slide over which the friction state moves 63 % of the way to the new direction
+    /// (Dahl's characteristic length), m.
+    pub slip_length_m: f64,
+    /// Relative uncertainty of the identified friction coefficient (adds `μ·φ·T·this` to the
+    /// effective tension's band).
+    pub mu_rel_uncertainty: f64,
+    /// The identified model's tip residual per axis, m (1σ).
+    pub model_sigma_m: f64,
+    /// The FK Jacobian is refreshed every this many updates.
+    pub jacobian_every: u32,
+    /// Carried mass, kg.
+    pub load_kg: f64,
+    /// Gravity direction in the base frame (unit vector).
+    pub gravity: [f64; 3],
+}
+
+impl Default for SenseConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: 50.0,
+            conversion_rate_hz: 80.0,
+            noise_n: None,
+            noise_window: 100,
+            tension_accel_n_per_s2: 2.0,
+            slip_length_m: 100e-6,
+            mu_rel_uncertainty: 0.25,
+            model_sigma_m: 0.0,
+            jacobian_every: 5,
+            load_kg: 0.0,
+            gravity: Gravity::HANGING.unit(),
+        }
+    }
+}
+
+/// Why the estimator refused a setting or a reading.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SenseError {
+    /// A setting is out of range.
+    #[error("{name} = {value} is out of range: {limit}")]
+    BadConfig {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+    /// A reading is not a finite number.
+    #[error("tension of spring {spring} is {tension_n} at {time_s:.2} s")]
+    BadTension {
+        /// Spring 1, 2 or 3.
+        spring: usize,
+        /// The reading, N.
+        tension_n: f64,
+        /// Time of the reading, s.
+        time_s: f64,
+    },
+    /// The forward kinematics failed (the estimator keeps its filter and friction states;
+    /// the next reading starts the solver cold).
+    #[error("forward kinematics at {time_s:.2} s: {source}")]
+    Fk {
+        /// Time of the reading, s.
+        time_s: f64,
+        /// The solver's error.
+        source: smarod_cosserat::Error,
+    },
+}
+
+/// One estimate of the shape.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShapeEstimate {
+    /// Time of the reading, s.
+    pub time_s: f64,
+    /// Filtered load-cell tensions, N.
+    pub tensions_n: [f64; 3],
+    /// Tensions that reach the tip after friction, N.
+    pub effective_tensions_n: [f64; 3],
+    /// Friction state per tendon, −1 paying out … +1 pulling in.
+    pub friction_state: [f64; 3],
+    /// Reading noise per tendon the filter uses, N rms.
+    pub noise_n: [f64; 3],
+    /// Tip position, base frame, m.
+    pub tip_m: [f64; 3],
+    /// Backbone, base to tip, m.
+    #[serde(skip)]
+    pub backbone_m: [[f64; 3]; BACKBONE_POINTS],
+    /// Angle between base and tip tangents, rad.
+    pub bend_angle_rad: f64,
+    /// Tip covariance, m².
+    pub tip_covariance_m2: [[f64; 3]; 3],
+    /// 1σ tip uncertainty, `√trace Σ_tip`, m.
+    pub tip_sigma_m: f64,
+}
+
+/// How well the estimate did against a true tip (the simulator's tracker).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SenseStats {
+    /// Estimates scored.
+    pub samples: u64,
+    /// Fraction of them whose true tip lay within 2σ of the estimate.
+    pub coverage_2sigma: f64,
+    /// Largest distance estimate–true tip, m.
+    pub max_error_m: f64,
+    /// Mean distance estimate–true tip, m.
+    pub mean_error_m: f64,
+    /// Mean 1σ, m.
+    pub mean_sigma_m: f64,
+}
+
+/// The shape estimator.
+#[derive(Debug, Clone)]
+pub struct Sensor {
+    fk_robot: Robot,
+    mu: f64,
+    config: SenseConfig,
+    gravity: Gravity,
+    filters: [TensionFilter; 3],
+    friction_state: [f64; 3],
+    last_lengths_m: Option<[f64; 3]>,
+    bend_angle_rad: f64,
+    guess: Guess,
+    jacobian: Option<[[f64; 3]; 3]>,
+    updates: u64,
+    last: Option<ShapeEstimate>,
+    scored: u64,
+    inside: u64,
+    max_error_m: f64,
+    sum_error_m: f64,
+    sum_sigma_m: f64,
+}
+
+/// Finite-difference step of the Jacobian, N.
+const JACOBIAN_STEP_N: f64 = 0.02;
+
+impl Sensor {
+    /// An estimator for the identified `robot` (its friction coefficient is applied by the
+    /// friction state; E, tip mass and the rest by the FK).
+    pub fn new(robot: &Robot, config: SenseConfig) -> Result<Self, SenseError> {
+        let check = |name, value: f64, ok: bool, limit| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(SenseError::BadConfig { name, value, limit })
+            }
+        };
+        check(
+            "rate (Hz)",
+            config.rate_hz,
+            config.rate_hz > 0.0,
+            "must be > 0 Hz",
+        )?;
+        check(
+            "conversion rate (Hz)",
+            config.conversion_rate_hz,
+            config.conversion_rate_hz > 0.0,
+            "must be > 0 Hz",
+        )?;
+        if let Some(n) = config.noise_n {
+            check("noise (N)", n, n > 0.0, "must be > 0 N")?;
+        }
+        check(
+            "noise window",
+            f64::from(config.noise_window),
+            config.noise_window >= 3,
+            "must be >= 3 readings",
+        )?;
+        check(
+            "tension acceleration (N/s^2)",
+            config.tension_accel_n_per_s2,
+            config.tension_accel_n_per_s2 > 0.0,
+            "must be > 0 N/s^2",
+        )?;
+        check(
+            "slip length (m)",
+            config.slip_length_m,
+            config.slip_length_m > 0.0,
+            "must be > 0 m",
+        )?;
+        check(
+            "mu relative uncertainty",
+            config.mu_rel_uncertainty,
+            config.mu_rel_uncertainty >= 0.0,
+            "must be >= 0",
+        )?;
+        check(
+            "model sigma (m)",
+            config.model_sigma_m,
+            config.model_sigma_m >= 0.0,
+            "must be >= 0 m",
+        )?;
+        check(
+            "jacobian every",
+            f64::from(config.jacobian_every),
+            config.jacobian_every >= 1,
+            "must be >= 1",
+        )?;
+        check(
+            "load (kg)",
+            config.load_kg,
+            (0.0..=smarod_cosserat::MAX_LOAD_KG).contains(&config.load_kg),
+            "must be in [0, 0.5] kg",
+        )?;
+        let gravity = Gravity::new(config.gravity).map_err(|_| SenseError::BadConfig {
+            name: "gravity (norm)",
+            value: config.gravity.iter().map(|g| g * g).sum::<f64>().sqrt(),
+            limit: "must be a unit vector",
+        })?;
+        let mu = robot.friction.mu();
+        check("friction mu", mu, mu >= 0.0, "must be >= 0")?;
+        let mut fk_robot = *robot;
+        fk_robot.friction = Friction::None;
+        let filter = TensionFilter::new(
+            config.conversion_rate_hz,
+            config.tension_accel_n_per_s2,
+            config.noise_n,
+            config.noise_window,
+        );
+        Ok(Self {
+            fk_robot,
+            mu,
+            config,
+            gravity,
+            filters: [filter.clone(), filter.clone(), filter],
+            friction_state: [1.0; 3],
+            last_lengths_m: None,
+            bend_angle_rad: 0.0,
+            guess: Guess::default(),
+            jacobian: None,
+            updates: 0,
+            last: None,
+            scored: 0,
+            inside: 0,
+            max_error_m: 0.0,
+            sum_error_m: 0.0,
+            sum_sigma_m: 0.0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &SenseConfig {
+        &self.config
+    }
+
+    /// The last estimate, if any update succeeded.
+    pub fn last(&self) -> Option<&ShapeEstimate> {
+        self.last.as_ref()
+    }
+
+    /// One reading of the three load cells at `time_s` → the shape.
+    pub fn update(
+        &mut self,
+        time_s: f64,
+        tensions_n: [f64; 3],
+    ) -> Result<ShapeEstimate, SenseError> {
+        for (i, &t) in tensions_n.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(SenseError::BadTension {
+                    spring: i + 1,
+                    tension_n: t,
+                    time_s,
+                });
+            }
+        }
+        if !time_s.is_finite() {
+            return Err(SenseError::BadConfig {
+                name: "time (s)",
+                value: time_s,
+                limit: "must be finite",
+            });
+        }
+        self.updates += 1;
+        let max_n = self.fk_robot.max_tension_n;
+        let mut filtered = [0.0; 3];
+        let mut variance = [0.0; 3];
+        let mut noise = [0.0; 3];
+        for i in 0..3 {
+            let f = &mut self.filters[i];
+            f.update(time_s, tensions_n[i], self.config.rate_hz);
+            filtered[i] = f.tension_n().clamp(0.0, max_n);
+            variance[i] = f.variance_n2();
+            noise[i] = f.noise_n();
+        }
+        let phi = self.bend_angle_rad;
+        let mu_phi = self.mu * phi;
+        let mut effective = [0.0; 3];
+        for i in 0..3 {
+            effective[i] =
+                (filtered[i] * (-mu_phi * self.friction_state[i]).exp()).clamp(0.0, max_n);
+        }
+        let fk = match self.solve(effective) {
+            Ok(fk) => fk,
+            Err(source) => {
+                self.guess = Guess::default();
+                self.jacobian = None;
+                return Err(SenseError::Fk { time_s, source });
+            }
+        };
+        // Friction state follows each tendon's slide (path length change inside the robot).
+        if let Some(prev) = self.last_lengths_m {
+            for i in 0..3 {
+                let pull_in_m = prev[i] - fk.tendon_lengths_m[i];
+                let target = if pull_in_m >= 0.0 { 1.0 } else { -1.0 };
+                let s = self.friction_state[i];
+                self.friction_state[i] =
+                    target + (s - target) * (-pull_in_m.abs() / self.config.slip_length_m).exp();
+            }
+        }
+        self.last_lengths_m = Some(fk.tendon_lengths_m);
+        self.bend_angle_rad = fk.bend_angle_rad;
+
+        let refresh = self.jacobian.is_none()
+            || (self.updates - 1) % u64::from(self.config.jacobian_every) == 0;
+        if refresh {
+            self.jacobian = self.jacobian_at(effective, &fk);
+        }
+        let mut cov = [[0.0; 3]; 3];
+        if let Some(j) = self.jacobian {
+            let mu_phi_now = self.mu * fk.bend_angle_rad;
+            let mut var_eff = [0.0; 3];
+            for i in 0..3 {
+                let factor = (-mu_phi_now * self.friction_state[i]).exp();
+                let sigma_s = (1.0 - self.friction_state[i].abs()) / 3f64.sqrt()
+                    + self.config.mu_rel_uncertainty;
+                let band = mu_phi_now * effective[i] * sigma_s;
+                var_eff[i] = factor * factor * variance[i] + band * band;
+            }
+            for a in 0..3 {
+                for b in 0..3 {
+                    cov[a][b] = (0..3).map(|i| j[a][i] * var_eff[i] * j[b][i]).sum();
+                }
+            }
+        }
+        let model = self.config.model_sigma_m * self.config.model_sigma_m;
+        for (a, row) in cov.iter_mut().enumerate() {
+            row[a] += model;
+        }
+        let trace = cov[0][0] + cov[1][1] + cov[2][2];
+        let estimate = ShapeEstimate {
+            time_s,
+            tensions_n: filtered,
+            effective_tensions_n: effective,
+            friction_state: self.friction_state,
+            noise_n: noise,
+            tip_m: fk.tip_position_m,
+            backbone_m: fk.backbone_m,
+            bend_angle_rad: fk.bend_angle_rad,
+            tip_covariance_m2: cov,
+            tip_sigma_m: trace.max(0.0).sqrt(),
+        };
+        self.last = Some(estimate.clone());
+        Ok(estimate)
+    }
+
+    /// Scores the last estimate against a true tip (coverage of the 2σ bound, error).
+    pub fn score(&mut self, true_tip_m: [f64; 3]) {
+        let Some(est) = &self.last else { return };
+        let e = dist3(est.tip_m, true_tip_m);
+        self.scored += 1;
+        if e <= 2.0 * est.tip_sigma_m {
+            self.inside += 1;
+        }
+        self.max_error_m = self.max_error_m.max(e);
+        self.sum_error_m += e;
+        self.sum_sigma_m += est.tip_sigma_m;
+    }
+
+    /// Scores so far; `None` before the first [`Sensor::score`].
+    pub fn stats(&self) -> Option<SenseStats> {
+        (self.scored > 0).then(|| {
+            let n = self.scored as f64;
+            SenseStats {
+                samples: self.scored,
+                coverage_2sigma: self.inside as f64 / n,
+                max_error_m: self.max_error_m,
+                mean_error_m: self.sum_error_m / n,
+                mean_sigma_m: self.sum_sigma_m / n,
+            }
+        })
+    }
+
+    fn input(&self, effective_n: [f64; 3]) -> FkInput {
+        let mut input = FkInput::new(effective_n);
+        input.load_kg = self.config.load_kg;
+        input.gravity = self.gravity;
+        input
+    }
+
+    fn solve(&mut self, effective_n: [f64; 3]) -> Result<FkSolution, smarod_cosserat::Error> {
+        let input = self.input(effective_n);
+        self.fk_robot.forward(&input, &mut self.guess)
+    }
+
+    /// ∂tip/∂T_eff by forward differences from the solved shape; `None` if a probe fails.
+    fn jacobian_at(&self, effective_n: [f64; 3], fk: &FkSolution) -> Option<[[f64; 3]; 3]> {
+        let max_n = self.fk_robot.max_tension_n;
+        let mut j = [[0.0; 3]; 3];
+        for i in 0..3 {
+            let mut t = effective_n;
+            // Step down near the top of the range so the probe stays inside it.
+            let h = if t[i] + JACOBIAN_STEP_N <= max_n {
+                JACOBIAN_STEP_N
+            } else {
+                -JACOBIAN_STEP_N
+            };
+            t[i] += h;
+            let mut guess = self.guess;
+            let probe = self.fk_robot.forward(&self.input(t), &mut guess).ok()?;
+            for a in 0..3 {
+                j[a][i] = (probe.tip_position_m[a] - fk.tip_position_m[a]) / h;
+            }
+        }
+        Some(j)
+    }
+}
+
+fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+#[cfg(test)]
+mod tests;
+
+impl SenseConfig {
+    /// The estimator the tracking loop uses by default: its rate, load and gravity.
+    pub fn for_track(track: &crate::track::TrackConfig) -> Self {
+        Self {
+            rate_hz: track.rate_hz,
+            load_kg: track.load_kg,
+            gravity: track.gravity,
+            ..Self::default()
+        }
+    }
+}

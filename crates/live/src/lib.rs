@@ -1,0 +1,247 @@
+//! Live view: a run served to Foxglove over its WebSocket protocol (subprotocol
+//! `foxglove.websocket.v1`) by the Foxglove SDK's server, on localhost. Open Foxglove on
+//! `ws://localhost:8765` and the backbone bends while the robot runs.
+//!
+//! Channels (JSON, `jsonschema`):
+//!
+//! | topic | schema |
+//! |---|---|
+//! | `/robot/backbone` | `foxglove.SceneUpdate` (a line strip in frame `base`) |
+//! | `/tip/estimated`, `/tip/true`, `/tip/reference` | `smarod.Tip` |
+//! | `/tip/sigma` | `smarod.TipSigma` (1σ of the estimated tip, m) |
+//! | `/tensions/measured`, `/tensions/desired` | `smarod.Tensions` |
+//! | `/duties` | `smarod.Duties` |
+//!
+//! Publishing is cheap when nobody is connected (the SDK drops messages without a subscriber).
+
+use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use serde_json::{Value, json};
+use std::sync::Arc;
+
+/// Topics the live view serves.
+pub mod topics {
+    /// The estimated backbone.
+    pub const BACKBONE: &str = "/robot/backbone";
+    /// The estimated tip.
+    pub const ESTIMATED_TIP: &str = "/tip/estimated";
+    /// The tracked (true) tip.
+    pub const TRUE_TIP: &str = "/tip/true";
+    /// The reference tip.
+    pub const REFERENCE_TIP: &str = "/tip/reference";
+    /// 1σ of the estimated tip.
+    pub const SIGMA: &str = "/tip/sigma";
+    /// Measured tensions.
+    pub const MEASURED: &str = "/tensions/measured";
+    /// Desired tensions.
+    pub const DESIRED: &str = "/tensions/desired";
+    /// Duties.
+    pub const DUTIES: &str = "/duties";
+}
+
+/// Why the server did not start or a channel could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    /// The Foxglove SDK refused (e.g. the port is taken).
+    #[error("live view on port {port}: {message}")]
+    Server {
+        /// The port asked for.
+        port: u16,
+        /// The SDK's message.
+        message: String,
+    },
+}
+
+/// What one cycle shows.
+#[derive(Debug, Clone, Copy)]
+pub struct Frame<'a> {
+    /// Run time, s.
+    pub time_s: f64,
+    /// Backbone, base to tip, m.
+    pub backbone_m: &'a [[f64; 3]],
+    /// Estimated tip, m.
+    pub estimated_tip_m: [f64; 3],
+    /// 1σ of the estimated tip, m, when known.
+    pub sigma_m: Option<f64>,
+    /// True tip, m, when tracked.
+    pub true_tip_m: Option<[f64; 3]>,
+    /// Reference tip, m, when there is one.
+    pub reference_tip_m: Option<[f64; 3]>,
+    /// Measured tensions, N.
+    pub measured_n: [f64; 3],
+    /// Desired tensions, N, when there is control.
+    pub desired_n: Option<[f64; 3]>,
+    /// Duties, [0, 1].
+    pub duties: [f64; 3],
+}
+
+/// The running server and its channels.
+pub struct LiveServer {
+    handle: Option<foxglove::WebSocketServerHandle>,
+    port: u16,
+    channels: Vec<(&'static str, Arc<RawChannel>)>,
+}
+
+impl std::fmt::Debug for LiveServer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LiveServer")
+            .field("port", &self.port)
+            .finish()
+    }
+}
+
+impl LiveServer {
+    /// Starts a server on `127.0.0.1:port` (0: any free port) with every channel advertised.
+    pub fn start(port: u16) -> Result<Self, LiveError> {
+        let err = |e: foxglove::FoxgloveError| LiveError::Server {
+            port,
+            message: e.to_string(),
+        };
+        let ctx = Context::new();
+        let mut channels = Vec::new();
+        for (topic, schema_name, schema) in schemas() {
+            let channel = ChannelBuilder::new(topic)
+                .context(&ctx)
+                .message_encoding("json")
+                .schema(Schema::new(
+                    schema_name,
+                    "jsonschema",
+                    schema.to_string().into_bytes(),
+                ))
+                .build_raw()
+                .map_err(err)?;
+            channels.push((topic, channel));
+        }
+        let handle = WebSocketServer::new()
+            .name("smarod")
+            .bind("127.0.0.1", port)
+            .context(&ctx)
+            .start_blocking()
+            .map_err(err)?;
+        let port = handle.port();
+        Ok(Self {
+            handle: Some(handle),
+            port,
+            channels,
+        })
+    }
+
+    /// The port it listens on.
+    pub fn port(&self) -> u16 {
+        self.port
+    }
+
+    /// Number of connected clients.
+    pub fn clients(&self) -> usize {
+        self.handle.as_ref().map_or(0, |h| h.client_count())
+    }
+
+    fn send(&self, topic: &str, time_s: f64, msg: &Value) {
+        if let Some((_, ch)) = self.channels.iter().find(|(t, _)| *t == topic)
+            && ch.has_sinks()
+        {
+            let _ = time_s;
+            ch.log_with_meta(msg.to_string().as_bytes(), PartialMetadata::default());
+        }
+    }
+
+    /// Publishes one cycle.
+    pub fn publish(&self, f: &Frame<'_>) {
+        let t = f.time_s;
+        let stamp = stamp(t);
+        let points: Vec<Value> = f
+            .backbone_m
+            .iter()
+            .map(|p| json!({"x": p[0], "y": p[1], "z": p[2]}))
+            .collect();
+        let scene = json!({
+            "deletions": [],
+            "entities": [{
+                "timestamp": stamp,
+                "frame_id": "base",
+                "id": "backbone",
+                "lifetime": {"sec": 0, "nsec": 0},
+                "frame_locked": true,
+                "metadata": [],
+                "arrows": [], "cubes": [], "spheres": [], "cylinders": [],
+                "lines": [{
+                    "type": 0,
+                    "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0},
+                             "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+                    "thickness": 4.0,
+                    "scale_invariant": true,
+                    "points": points,
+                    "color": {"r": 0.2, "g": 0.45, "b": 0.9, "a": 1.0},
+                    "colors": [],
+                    "indices": []
+                }],
+                "triangles": [], "texts": [], "models": []
+            }]
+        });
+        self.send(topics::BACKBONE, t, &scene);
+        let tip = |p: [f64; 3]| json!({"time_s": t, "position_m": p});
+        self.send(topics::ESTIMATED_TIP, t, &tip(f.estimated_tip_m));
+        if let Some(p) = f.true_tip_m {
+            self.send(topics::TRUE_TIP, t, &tip(p));
+        }
+        if let Some(p) = f.reference_tip_m {
+            self.send(topics::REFERENCE_TIP, t, &tip(p));
+        }
+        if let Some(s) = f.sigma_m {
+            self.send(topics::SIGMA, t, &json!({"time_s": t, "sigma_m": s}));
+        }
+        self.send(
+            topics::MEASURED,
+            t,
+            &json!({"time_s": t, "tension_n": f.measured_n}),
+        );
+        if let Some(d) = f.desired_n {
+            self.send(topics::DESIRED, t, &json!({"time_s": t, "tension_n": d}));
+        }
+        self.send(topics::DUTIES, t, &json!({"time_s": t, "duty": f.duties}));
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        if let Some(h) = self.handle.take() {
+            let _ = h.stop();
+        }
+    }
+}
+
+fn stamp(t: f64) -> Value {
+    let t = t.max(0.0);
+    let sec = t.floor();
+    json!({"sec": sec as u64, "nsec": ((t - sec) * 1e9) as u32})
+}
+
+fn schemas() -> Vec<(&'static str, &'static str, Value)> {
+    let vec3 = json!({"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3});
+    let tip =
+        json!({"type": "object", "properties": {"time_s": {"type": "number"}, "position_m": vec3}});
+    let tensions =
+        json!({"type": "object", "properties": {"time_s": {"type": "number"}, "tension_n": vec3}});
+    vec![
+        (
+            topics::BACKBONE,
+            "foxglove.SceneUpdate",
+            json!({"type": "object", "title": "foxglove.SceneUpdate",
+                   "properties": {"deletions": {"type": "array"}, "entities": {"type": "array"}}}),
+        ),
+        (topics::ESTIMATED_TIP, "smarod.Tip", tip.clone()),
+        (topics::TRUE_TIP, "smarod.Tip", tip.clone()),
+        (topics::REFERENCE_TIP, "smarod.Tip", tip),
+        (
+            topics::SIGMA,
+            "smarod.TipSigma",
+            json!({"type": "object", "properties": {"time_s": {"type": "number"}, "sigma_m": {"type": "number"}}}),
+        ),
+        (topics::MEASURED, "smarod.Tensions", tensions.clone()),
+        (topics::DESIRED, "smarod.Tensions", tensions),
+        (
+            topics::DUTIES,
+            "smarod.Duties",
+            json!({"type": "object", "properties": {"time_s": {"type": "number"}, "duty": vec3}}),
+        ),
+    ]
+}
