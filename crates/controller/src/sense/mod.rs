@@ -91,7 +91,7 @@ impl Default for SenseConfig {
             noise_n: None,
             noise_window: 100,
             tension_accel_n_per_s2: 2.0,
-            slip_length_m: 100e-6,
+            slip_length_m: 1e-3,
             mu_rel_uncertainty: 0.25,
             model_sigma_m: 0.0,
             jacobian_every: 5,
