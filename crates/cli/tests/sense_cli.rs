@@ -157,7 +157,9 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
             .map_err(|e| e.to_string())?;
         request.headers_mut().insert(
             "Sec-WebSocket-Protocol",
-            "foxglove.websocket.v1".parse().map_err(|_| "header")?,
+            "foxglove.websocket.v1, foxglove.sdk.v1"
+                .parse()
+                .map_err(|_| "header")?,
         );
         let (mut ws, response) =
             tungstenite::client(request, stream).map_err(|e| format!("handshake: {e}"))?;
@@ -166,7 +168,8 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
             .get("Sec-WebSocket-Protocol")
             .and_then(|v| v.to_str().ok())
             .unwrap_or("");
-        if proto != "foxglove.websocket.v1" {
+        // The Foxglove SDK 0.25 speaks the protocol's current name.
+        if proto != "foxglove.sdk.v1" {
             return Err(format!("subprotocol {proto:?}"));
         }
         let mut backbone: Option<u64> = None;

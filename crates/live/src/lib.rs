@@ -1,5 +1,6 @@
-//! Live view: a run served to Foxglove over its WebSocket protocol (subprotocol
-//! `foxglove.websocket.v1`) by the Foxglove SDK's server, on localhost. Open Foxglove on
+//! Live view: a run served to Foxglove over its WebSocket protocol by the Foxglove SDK's
+//! server, on localhost. The SDK (0.25) negotiates the subprotocol `foxglove.sdk.v1` (the
+//! successor of `foxglove.websocket.v1`; a client offering only the old name is refused). Open Foxglove on
 //! `ws://localhost:8765` and the backbone bends while the robot runs.
 //!
 //! Channels (JSON, `jsonschema`):
@@ -79,6 +80,8 @@ pub struct LiveServer {
     handle: Option<foxglove::WebSocketServerHandle>,
     port: u16,
     channels: Vec<(&'static str, Arc<RawChannel>)>,
+    /// The server holds its context weakly: it lives as long as this.
+    _context: Arc<Context>,
 }
 
 impl std::fmt::Debug for LiveServer {
@@ -122,6 +125,7 @@ impl LiveServer {
             handle: Some(handle),
             port,
             channels,
+            _context: ctx,
         })
     }
 
