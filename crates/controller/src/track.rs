@@ -54,6 +54,7 @@
 //! ```
 
 use crate::log::{CycleRecord, RunLog, RunStatus};
+use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
 use crate::tension::{DriveError, drive_all};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
@@ -208,6 +209,9 @@ pub enum TrackError {
     /// The run log failed.
     #[error(transparent)]
     Log(#[from] crate::log::LogError),
+    /// The shape estimator refused its configuration.
+    #[error("shape sensing: {0}")]
+    Sense(SenseError),
 }
 
 /// Tip error statistics, in % of the rod length.
@@ -292,6 +296,8 @@ pub struct TrackReport {
     pub max_tension_error_n: f64,
     /// Cycles whose forward kinematics failed (the previous estimate was kept).
     pub fk_failures: u64,
+    /// The estimate against the tracked tip (2σ coverage, error), when there is a tracker.
+    pub sensing: Option<SenseStats>,
     /// The run log, if one was written.
     pub log: Option<PathBuf>,
 }
@@ -317,6 +323,8 @@ pub struct Progress {
 
 /// The progress callback.
 type ProgressFn<'a> = Box<dyn FnMut(&Progress) + 'a>;
+/// The per-cycle observer (e.g. a live view).
+type ObserverFn<'a> = Box<dyn FnMut(&CycleRecord<'_>) + 'a>;
 
 /// A configured run, ready to [`Tracker::run`].
 pub struct Tracker<'a> {
@@ -327,6 +335,8 @@ pub struct Tracker<'a> {
     log: Option<RunLog>,
     stop: Option<Arc<AtomicBool>>,
     progress: Option<ProgressFn<'a>>,
+    sensor: Option<Sensor>,
+    observer: Option<ObserverFn<'a>>,
 }
 
 impl std::fmt::Debug for Tracker<'_> {
@@ -413,6 +423,8 @@ impl<'a> Tracker<'a> {
             log: None,
             stop: None,
             progress: None,
+            sensor: None,
+            observer: None,
         })
     }
 
@@ -431,6 +443,18 @@ impl<'a> Tracker<'a> {
     /// Calls `progress` every cycle.
     pub fn with_progress(mut self, progress: impl FnMut(&Progress) + 'a) -> Self {
         self.progress = Some(Box::new(progress));
+        self
+    }
+
+    /// Estimates the shape with `sensor` instead of one with [`SenseConfig::for_track`].
+    pub fn with_sensor(mut self, sensor: Sensor) -> Self {
+        self.sensor = Some(sensor);
+        self
+    }
+
+    /// Calls `observer` with every cycle's record (what the log gets).
+    pub fn with_observer(mut self, observer: impl FnMut(&CycleRecord<'_>) + 'a) -> Self {
+        self.observer = Some(Box::new(observer));
         self
     }
 
@@ -495,7 +519,11 @@ impl<'a> Tracker<'a> {
         let reference = Reference::new(self.trajectory, cfg.lead_in_s);
         let mut ik = IkStage::new(&cfg, self.gravity);
         let mut friction = FrictionFeedForward::new(cfg.friction_band_n);
-        let mut sensing = ShapeSensing::new(robot, &cfg, self.gravity);
+        let sensor = match self.sensor.take() {
+            Some(s) => s,
+            None => Sensor::new(robot, SenseConfig::for_track(&cfg)).map_err(TrackError::Sense)?,
+        };
+        let mut sensing = ShapeSensing::new(sensor, robot.rod.length_m);
         let mut correction = OuterCorrection::new(cfg.correction);
         let mut metrics = Metrics::new(traj.labels.len(), robot.rod.length_m);
         let mut status = RunStatus::Completed;
@@ -517,11 +545,15 @@ impl<'a> Tracker<'a> {
             let desired_n = friction.desired_n(&solution);
             let duties = drive_all(hw, controllers, desired_n, m.tensions_n, dt)
                 .map_err(|e| drive_error(e, t))?;
-            let estimated_tip_m = sensing.update(m.tensions_n);
+            let estimated_tip_m = sensing.update(t, m.tensions_n);
             metrics.add(t, &r, estimated_tip_m, m.tracked_tip_m, desired_n, m.tensions_n);
             correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
-            if let Some(log) = log.as_deref_mut() {
-                log.write_cycle(&CycleRecord {
+            if r.scored {
+                if let Some(p) = m.tracked_tip_m {
+                    sensing.score(p);
+                }
+            }
+            let record = CycleRecord {
                     time_s: t,
                     desired_n,
                     measured_n: m.tensions_n,
@@ -534,14 +566,19 @@ impl<'a> Tracker<'a> {
                     true_tip_m: m.tracked_tip_m,
                     load_kg: cfg.load_kg,
                     backbone_m: sensing.backbone_m(),
-                })?;
+            };
+            if let Some(log) = log.as_deref_mut() {
+                log.write_cycle(&record)?;
+            }
+            if let Some(observer) = self.observer.as_mut() {
+                observer(&record);
             }
             plant_time_s = t;
             if let Some(progress) = self.progress.as_mut() {
                 progress(&metrics.progress(cycles, t, duration_s));
             }
         }
-        Ok(metrics.report(status, traj, plant_time_s, sensing.failures()))
+        Ok(metrics.report(status, traj, plant_time_s, sensing.failures(), sensing.stats()))
     }
 }
 
@@ -758,51 +795,44 @@ impl MotionDetector {
 /// the friction direction from a [`MotionDetector`]. A failed solve keeps the last estimate
 /// and counts a failure.
 #[derive(Debug, Clone)]
-pub struct ShapeSensing<'a> {
-    robot: &'a Robot,
-    guess: Guess,
-    motion: MotionDetector,
-    load_kg: f64,
-    gravity: Gravity,
+pub struct ShapeSensing {
+    sensor: Sensor,
     tip_m: [f64; 3],
     backbone_m: Vec<[f64; 3]>,
     failures: u64,
 }
 
-impl<'a> ShapeSensing<'a> {
-    /// The straight rod until the first reading.
-    pub fn new(robot: &'a Robot, config: &TrackConfig, gravity: Gravity) -> Self {
-        let length_m = robot.rod.length_m;
+impl ShapeSensing {
+    /// The straight rod of `length_m` until the first reading.
+    pub fn new(sensor: Sensor, length_m: f64) -> Self {
         Self {
-            robot,
-            guess: Guess::default(),
-            motion: MotionDetector::new(config.motion_deadband_n),
-            load_kg: config.load_kg,
-            gravity,
+            sensor,
             tip_m: [0.0, 0.0, length_m],
             backbone_m: straight_backbone(length_m),
             failures: 0,
         }
     }
 
-    /// Takes the measured tensions and returns the estimated tip.
-    pub fn update(&mut self, measured_n: [f64; 3]) -> [f64; 3] {
-        let motion = self.motion.update(measured_n);
-        let mut fk_input = FkInput::new(measured_n.map(|x| x.clamp(0.0, MAX_TENSION_N)));
-        fk_input.load_kg = self.load_kg;
-        fk_input.gravity = self.gravity;
-        fk_input.motion = motion;
-        match self.robot.forward(&fk_input, &mut self.guess) {
-            Ok(fk) => {
-                self.tip_m = fk.tip_position_m;
-                self.backbone_m = fk.backbone_m.to_vec();
+    /// Takes the measured tensions at plant time `time_s` and returns the estimated tip.
+    pub fn update(&mut self, time_s: f64, measured_n: [f64; 3]) -> [f64; 3] {
+        match self.sensor.update(time_s, measured_n) {
+            Ok(e) => {
+                self.tip_m = e.tip_m;
+                self.backbone_m = e.backbone_m.to_vec();
             }
-            Err(_) => {
-                self.failures += 1;
-                self.guess = Guess::default();
-            }
+            Err(_) => self.failures += 1,
         }
         self.tip_m
+    }
+
+    /// Scores the last estimate against the tracked (true) tip.
+    pub fn score(&mut self, true_tip_m: [f64; 3]) {
+        self.sensor.score(true_tip_m);
+    }
+
+    /// The estimate against the tracked tip so far (None before any scored cycle).
+    pub fn stats(&self) -> Option<SenseStats> {
+        self.sensor.stats()
     }
 
     /// The estimated backbone, base to tip.
@@ -810,7 +840,7 @@ impl<'a> ShapeSensing<'a> {
         &self.backbone_m
     }
 
-    /// Cycles whose forward kinematics failed.
+    /// Cycles whose estimate failed.
     pub fn failures(&self) -> u64 {
         self.failures
     }
@@ -971,6 +1001,7 @@ impl Metrics {
         trajectory: &Trajectory,
         plant_time_s: f64,
         fk_failures: u64,
+        sensing: Option<SenseStats>,
     ) -> TrackReport {
         let length_m = self.length_m;
         let has_tracker = self.has_tracker;
@@ -995,6 +1026,7 @@ impl Metrics {
             labels,
             max_tension_error_n: self.max_tension_error_n,
             fk_failures,
+            sensing: if has_tracker { sensing } else { None },
             log: None,
         }
     }
@@ -1071,6 +1103,10 @@ impl TrackReport {
             "plant_time_s": self.plant_time_s,
             "max_tension_error_n": self.max_tension_error_n,
             "fk_failures": self.fk_failures,
+            "coverage_2sigma": self.sensing.map(|s| s.coverage_2sigma),
+            "sense_max_error_mm": self.sensing.map(|s| s.max_error_m * 1e3),
+            "sense_mean_error_mm": self.sensing.map(|s| s.mean_error_m * 1e3),
+            "mean_sigma_mm": self.sensing.map(|s| s.mean_sigma_m * 1e3),
             "letters": letters,
             "log": self.log.as_ref().map(|p| p.display().to_string()),
         })
