@@ -133,3 +133,97 @@ fn bad_duty_spring_frequency_and_config_exit_2_naming_the_value() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+fn config_file(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("smarod-plant-cfg-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+#[test]
+fn bad_plant_config_values_are_refused_in_one_line_naming_key_value_and_limit() {
+    for (name, text, needles) in [
+        (
+            "huge.toml",
+            "[sma]\nmax_force_n = 1e308\n",
+            vec!["sma.max_force_n", "1e308", "20"],
+        ),
+        (
+            "big.toml",
+            "[sma]\nmax_force_n = 1e6\n",
+            vec!["sma.max_force_n", "1000000"],
+        ),
+        (
+            "step.toml",
+            "[solver]\nstep_s = 1e-9\n",
+            vec!["solver.step_s", "0.0001"],
+        ),
+        (
+            "typo.toml",
+            "[thermal]\nambiant_c = 30.0\n",
+            vec!["unknown key", "ambiant_c", "line 2"],
+        ),
+        (
+            "disks.toml",
+            "[robot]\ndisks = 0\n",
+            vec!["robot.disks", "0"],
+        ),
+        (
+            "mu.toml",
+            "[robot]\ncapstan_mu = -0.1\n",
+            vec!["robot.capstan_mu", "-0.1"],
+        ),
+        (
+            "weak.toml",
+            "[springs]\nstiffness_scale = [0.1, 1.0, 1.0]\n",
+            vec!["springs.stiffness_scale", "0.1"],
+        ),
+    ] {
+        let file = config_file(name, text);
+        let out = smarod(&[
+            "plant-step",
+            "--json",
+            "--plant-config",
+            file.to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{name}: {err}");
+        for needle in needles {
+            assert!(err.contains(needle), "{name}: {err}");
+        }
+    }
+}
+
+#[test]
+fn plant_step_refuses_zero_duty() {
+    let out = smarod(&["plant-step", "--duty", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--duty 0"));
+}
+
+#[test]
+fn plant_compare_json_shows_millimetres_between_the_paper_model_and_the_plant() {
+    let out = smarod(&["plant-compare", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    let cases = v["cases"].as_array().unwrap();
+    assert!(cases.len() >= 10, "{v}");
+    let d = |name: &str| {
+        cases.iter().find(|c| c["case"] == name).unwrap()["difference_mm"]
+            .as_f64()
+            .unwrap()
+    };
+    // The plant is another robot: millimetres apart at 4 N, and more than at 1 N.
+    assert!(
+        d("one tendon 4 N") > 1.0 && d("one tendon 4 N") > d("one tendon 1 N"),
+        "{v}"
+    );
+    assert!(v["max_difference_mm"].as_f64().unwrap() >= d("one tendon 4 N"));
+}

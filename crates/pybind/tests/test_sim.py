@@ -89,3 +89,14 @@ def test_a_python_controller_can_close_the_tension_loop():
         if k * 0.02 > 30.0:
             errors.append(abs(e))
     assert max(errors) < 0.2, max(errors)
+
+
+def test_horizontal_plant_without_tension_lies_on_the_papers_table_3_tips():
+    # The paper's Table 3 "Real" tips, mm; within 1.0 mm for 0-20 g, 2.5 mm for 30 g.
+    for load_g, real, bound in [(0, (-12, 0, 119), 1.0), (10, (-42, 0, 111), 1.0),
+                                (20, (-62, 0, 100), 1.0), (30, (-74, 0, 91), 2.5)]:
+        plant = smarod.SimPlant(config={"robot": {"gravity": [-1, 0, 0], "tendons_slack": True}})
+        plant.set_load_g(load_g)
+        run(plant, [0.0, 0.0, 0.0], 0.1)
+        tip = plant.state()["tip_mm"]
+        assert np.linalg.norm(tip - np.array(real)) <= bound, (load_g, tip)

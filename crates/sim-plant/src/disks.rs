@@ -420,7 +420,8 @@ impl DiskRod {
         load_kg: f64,
         max_iterations: u32,
     ) -> Result<(Shot, u32), DiskRodError> {
-        let tol = 1e-10;
+        // Scaled residual: 1e-8 of EI/L² (1 nN) and of EI/L (0.1 nN·m).
+        let tol = 1e-8;
         let mut x = self.guess.clone();
         let mut shot = self.shoot(&x, tensions, load_kg);
         let mut norm = shot.residual.amax();
@@ -473,12 +474,16 @@ impl DiskRod {
                     shot = st;
                     norm = nt;
                     // A stale Jacobian that converges slowly is refreshed.
-                    if ratio > 0.2 && !fresh {
+                    if ratio > 0.5 && !fresh {
                         self.jacobian = None;
                     }
                     fresh = false;
                 }
                 None => {
+                    if norm < 1e3 * tol {
+                        // At round-off: no step decreases the residual any more.
+                        break;
+                    }
                     if fresh {
                         return Err(DiskRodError::NoConvergence {
                             residual: norm,
