@@ -231,10 +231,6 @@ impl DiskRod {
             s: vec![[0.0; 3]; n],
             distal_m: (0..n).map(|k| [h * (n - k) as f64; 3]).collect(),
         };
-        if let Some(last) = &self.last {
-            // Keep the present path lengths as the reference of the neutral state.
-            let _ = last;
-        }
         self.trial = self.committed.clone();
     }
 
