@@ -9,6 +9,10 @@ pub enum CliError {
     /// Something failed while running (exit code 1).
     #[error("{0}")]
     Runtime(String),
+    /// Stdout was closed under us (`smarod fk … | head -1`): the command ends quietly with
+    /// exit code 141 (128 + SIGPIPE), as a Unix tool killed by the signal would.
+    #[error("stdout closed")]
+    StdoutClosed,
 }
 
 impl CliError {
@@ -17,6 +21,7 @@ impl CliError {
         match self {
             CliError::BadInput(_) => 2,
             CliError::Runtime(_) => 1,
+            CliError::StdoutClosed => 141,
         }
     }
 }

@@ -23,8 +23,12 @@ fn main() {
             e.exit();
         }
     };
-    if let Err(e) = commands::run(cli.command) {
-        eprintln!("error: {e}");
-        std::process::exit(e.exit_code());
+    match commands::run(cli.command) {
+        Ok(()) => {}
+        Err(e @ error::CliError::StdoutClosed) => std::process::exit(e.exit_code()),
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(e.exit_code());
+        }
     }
 }

@@ -191,3 +191,105 @@ fn identify_reads_a_run_log() {
     let out = smarod(&["identify", "--from-log", "/nonexistent.mcap"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+fn table3() -> &'static str {
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/data/table3-samples.csv"
+    )
+}
+
+#[test]
+fn the_papers_table3_gives_a_tip_mass_with_e_held() {
+    // No tension: μ cannot show, so it is held with a warning instead of failing the fit.
+    let out = smarod(&[
+        "identify",
+        "--data",
+        table3(),
+        "--gravity",
+        "-1,0,0",
+        "--fix",
+        "youngs_modulus_pa=77.59e9",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: friction_mu is not identifiable"),
+        "{err}"
+    );
+    let v = json(&out);
+    assert_eq!(v["youngs_modulus_pa"].as_f64().unwrap(), 77.59e9);
+    assert_eq!(v["held"]["youngs_modulus_pa"], "fixed");
+    assert_eq!(v["held"]["friction_mu"], "not identifiable");
+    let m = v["tip_mass_offset_g"].as_f64().unwrap();
+    let ci = v["confidence_intervals"]["tip_mass_offset_g"].as_array().unwrap();
+    // The model sags too little at 0 g (README's Table 3): the fit adds mass at the tip.
+    assert!(m > 0.5 && m < 10.0, "{v}");
+    assert!(ci[0].as_f64().unwrap() < m && m < ci[1].as_f64().unwrap(), "{v}");
+    // Better than the paper's parameters with no tip mass (3.06 mm mean error there).
+    assert!(v["rms_residual_mm"].as_f64().unwrap() < 2.0, "{v}");
+}
+
+#[test]
+fn fixed_parameters_are_held_exactly_and_the_rest_fitted() {
+    let data = temp("fix.csv");
+    model_samples(&data);
+    let out = smarod(&[
+        "identify",
+        "--data",
+        data.to_str().unwrap(),
+        "--fix",
+        "friction_mu=0",
+        "--fix",
+        "youngs_modulus_pa=77.59e9",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = json(&out);
+    assert_eq!(v["friction_mu"].as_f64().unwrap(), 0.0);
+    assert_eq!(v["youngs_modulus_pa"].as_f64().unwrap(), 77.59e9);
+    assert_eq!(v["held"]["friction_mu"], "fixed");
+    assert!(v["held"].get("tip_mass_offset_g").is_none(), "{v}");
+    // Only the tip mass moved: its interval is a real one.
+    let ci = v["confidence_intervals"]["tip_mass_offset_g"].as_array().unwrap();
+    assert!(ci[1].as_f64().unwrap() > ci[0].as_f64().unwrap(), "{v}");
+}
+
+#[test]
+fn a_cut_log_is_read_with_a_warning() {
+    use smarod_controller::StatusFlags;
+    use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus};
+    let samples =
+        identification_samples(&Robot::paper(), &ExperimentDesign::default(), 0.2e-3, 3).unwrap();
+    let path = temp("cut.mcap");
+    let mut log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+    for (i, s) in samples.iter().enumerate() {
+        log.write_cycle(&CycleRecord {
+            time_s: i as f64 * 0.05,
+            desired_n: s.tensions_n,
+            measured_n: s.tensions_n,
+            status: StatusFlags::default(),
+            duties: [0.0; 3],
+            reference_tip_m: s.tip_m,
+            reference_label: None,
+            lead_in: false,
+            estimated_tip_m: s.tip_m,
+            true_tip_m: Some(s.tip_m),
+            load_kg: s.load_kg,
+            backbone_m: &[[0.0; 3]; 2],
+        })
+        .unwrap();
+    }
+    log.finish(RunStatus::Completed, &serde_json::json!({}))
+        .unwrap();
+    // Cut the footer and summary off, as SIGKILL would.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() * 9 / 10]).unwrap();
+    let out = smarod(&["identify", "--from-log", path.to_str().unwrap(), "--json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is cut short"), "{err}");
+    if out.status.success() {
+        assert!(json(&out)["samples"].as_u64().unwrap() > 0);
+    }
+}

@@ -11,7 +11,6 @@
 //! assert_eq!(whut.labels, ["W", "H", "U", "T"]);
 //! ```
 
-pub mod calibrate;
 pub mod log;
 pub mod tension;
 pub mod track;

@@ -5,7 +5,7 @@
 
 use crate::identify::{IdentifyError, Sample};
 use smarod_controller::log::LogData;
-use smarod_cosserat::{Gravity, MAX_LOAD_KG, MAX_TENSION_N};
+use smarod_cosserat::{Gravity, MAX_LOAD_KG, MAX_TENSION_N, TendonMotion};
 
 /// Samples of `log`, at most `max_samples` of them evenly spread over the run (cycles whose
 /// tensions are outside 0–7 N are skipped). `line` of a sample is its cycle number (1-based), which errors then name as its line.
@@ -54,6 +54,7 @@ pub fn samples_from_log(
                 tip_m: tip.position_m,
                 gravity,
                 heat_id: None,
+                motion: [TendonMotion::PullIn; 3],
             });
         }
     }

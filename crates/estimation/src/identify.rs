@@ -18,8 +18,7 @@
 //! component across the bent backbone (several loads, bends in several directions).
 
 use crate::lm::{LmError, LmOptions, levenberg_marquardt};
-use crate::solve::forward_robust;
-use smarod_cosserat::{FkInput, Friction, Gravity, Guess, MAX_LOAD_KG, Robot};
+use smarod_cosserat::{FkInput, Friction, Gravity, Guess, MAX_LOAD_KG, Robot, TendonMotion};
 
 /// One measured sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,6 +35,8 @@ pub struct Sample {
     pub gravity: Gravity,
     /// Samples with the same id were taken at the same heating of the springs.
     pub heat_id: Option<u64>,
+    /// How each tendon reached the sample (friction acts against the motion).
+    pub motion: [TendonMotion; 3],
 }
 
 /// Settings of [`identify`].
@@ -51,6 +52,8 @@ pub struct IdentifyOptions {
     pub initial_mu: f64,
     /// Initial spring stiffness of the search, N/m.
     pub initial_stiffness_n_per_m: f64,
+    /// Parameters held at a given value instead of fitted.
+    pub fixed: Fixed,
 }
 
 impl Default for IdentifyOptions {
@@ -61,8 +64,42 @@ impl Default for IdentifyOptions {
             confidence_z: 1.96,
             initial_mu: 0.05,
             initial_stiffness_n_per_m: 100.0,
+            fixed: Fixed::default(),
         }
     }
+}
+
+/// Values to hold parameters at (`None`: fit it).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Fixed {
+    /// Young's modulus, Pa.
+    pub youngs_modulus_pa: Option<f64>,
+    /// Tip-mass offset, kg.
+    pub tip_mass_offset_kg: Option<f64>,
+    /// Capstan friction coefficient.
+    pub friction_mu: Option<f64>,
+    /// Spring stiffness, N/m.
+    pub spring_stiffness_n_per_m: Option<f64>,
+}
+
+/// Why a parameter was held instead of fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeldReason {
+    /// The caller fixed it ([`IdentifyOptions::fixed`]).
+    Fixed,
+    /// The samples do not determine it; it stays at its starting value.
+    NotIdentifiable,
+}
+
+/// A parameter that was held, not fitted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Held {
+    /// Parameter name, as in [`PARAMETER_NAMES`].
+    pub parameter: &'static str,
+    /// The value it was held at (in the unit its name says).
+    pub value: f64,
+    /// Why.
+    pub reason: HeldReason,
 }
 
 /// A fitted value with its confidence interval.
@@ -92,6 +129,10 @@ pub struct Identification {
     pub friction_mu: Estimate,
     /// Spring stiffness, N/m, when the data has heating groups.
     pub spring_stiffness_n_per_m: Option<Estimate>,
+    /// Parameters held instead of fitted (fixed by the caller, or not identifiable).
+    pub held: Vec<Held>,
+    /// RMS of the tip error over all samples and coordinates at the starting parameters, m.
+    pub rms_start_m: f64,
     /// RMS of the tip error over all samples and coordinates, m.
     pub rms_residual_m: f64,
     /// Largest tip error of a sample (Euclidean), m.
@@ -136,9 +177,9 @@ pub enum IdentifyError {
         /// The model's error.
         source: smarod_cosserat::Error,
     },
-    /// A parameter does not change the fit: the data cannot identify it.
+    /// No parameter is left to fit: every one is fixed or not identifiable.
     #[error(
-        "{parameter} is not identifiable from these samples (vary loads, bend directions and bend angles)"
+        "none of the parameters is identifiable from these samples ({parameter} was the last): vary loads, bend directions and bend angles"
     )]
     NotIdentifiable {
         /// Parameter name.
@@ -149,7 +190,8 @@ pub enum IdentifyError {
 /// Below this a tendon counts as slack in the spring rows.
 const SLACK_N: f64 = 0.05;
 
-const NAMES: [&str; 4] = [
+/// The fitted parameters, in the order of [`Fixed`]'s fields.
+pub const PARAMETER_NAMES: [&str; 4] = [
     "youngs_modulus_pa",
     "tip_mass_offset_g",
     "friction_mu",
@@ -159,8 +201,11 @@ const NAMES: [&str; 4] = [
 /// Tip position and tendon path lengths of one solved sample.
 type TipAndPaths = ([f64; 3], [f64; 3]);
 
-/// Parameter vector: [E / E_start, tip offset in g, μ, (k / 100 N/m)].
+/// Full parameter vector: [E / E_start, tip offset in g, μ, (k / 100 N/m)]; the fit moves
+/// the entries listed in `free`, the others stay at `base`.
 struct Model<'a> {
+    base: Vec<f64>,
+    free: Vec<usize>,
     start: Robot,
     samples: &'a [Sample],
     guesses: Vec<Guess>,
@@ -170,6 +215,15 @@ struct Model<'a> {
 }
 
 impl Model<'_> {
+    /// The full parameter vector with the free entries set to `free_values`.
+    fn full(&self, free_values: &[f64]) -> Vec<f64> {
+        let mut p = self.base.clone();
+        for (&j, &v) in self.free.iter().zip(free_values) {
+            p[j] = v;
+        }
+        p
+    }
+
     fn robot(&self, p: &[f64]) -> Robot {
         let mut r = self.start;
         r.rod.youngs_modulus_pa = self.start.rod.youngs_modulus_pa * p[0];
@@ -182,8 +236,14 @@ impl Model<'_> {
         r
     }
 
-    fn load(&self, s: &Sample, p: &[f64]) -> f64 {
-        (s.load_kg + p[1] * 1e-3).clamp(0.0, MAX_LOAD_KG)
+    /// The model's input for sample `s`: its tensions and motion, its load plus the offset.
+    fn input(&self, s: &Sample, p: &[f64]) -> FkInput {
+        FkInput {
+            load_kg: (s.load_kg + p[1] * 1e-3).clamp(0.0, MAX_LOAD_KG),
+            gravity: s.gravity,
+            motion: s.motion,
+            ..FkInput::new(s.tensions_n)
+        }
     }
 
     /// Tip and tendon lengths of every sample.
@@ -201,17 +261,12 @@ impl Model<'_> {
         let mut out = Vec::with_capacity(self.samples.len());
         for (s, g) in self.samples.iter().zip(&self.guesses) {
             let mut guess = *g;
-            let input = FkInput {
-                load_kg: self.load(s, p),
-                gravity: s.gravity,
-                ..FkInput::new(s.tensions_n)
-            };
-            let fk = forward_robust(&robot, &input, &mut guess).map_err(|source| {
-                IdentifyError::Model {
+            let fk = robot
+                .forward(&self.input(s, p), &mut guess)
+                .map_err(|source| IdentifyError::Model {
                     line: s.line,
                     source,
-                }
-            })?;
+                })?;
             out.push((fk.tip_position_m, fk.tendon_lengths_m));
         }
         Ok(out)
@@ -243,7 +298,9 @@ impl Model<'_> {
 }
 
 /// Fits E, the tip-mass offset, μ (and k when `samples` has heating groups) starting from
-/// `start` (its E is the starting modulus; its other parameters stay fixed).
+/// `start` (its E and tip mass are the starting values; its other parameters stay fixed).
+/// Parameters in [`IdentifyOptions::fixed`] are held at their values; a parameter the samples
+/// do not determine is held at its starting value and listed in [`Identification::held`].
 pub fn identify(
     start: &Robot,
     samples: &[Sample],
@@ -257,58 +314,119 @@ pub fn identify(
             }
         }
     }
-    let fit_k = !pairs.is_empty();
-    let parameters = if fit_k { 4 } else { 3 };
-    if samples.len() < parameters || 3 * samples.len() <= parameters {
-        return Err(IdentifyError::TooFewSamples {
-            samples: samples.len(),
-            parameters,
-            line: samples.last().map_or(0, |s| s.line),
-        });
+    let fixed = options.fixed;
+    let e0 = start.rod.youngs_modulus_pa;
+    // Starting (or held) values in the fit's units.
+    let mut base = vec![
+        fixed.youngs_modulus_pa.map_or(1.0, |e| e / e0),
+        fixed
+            .tip_mass_offset_kg
+            .unwrap_or(start.tip_mass_offset_kg)
+            * 1e3,
+        fixed.friction_mu.unwrap_or(options.initial_mu),
+    ];
+    let with_k = !pairs.is_empty() || fixed.spring_stiffness_n_per_m.is_some();
+    if with_k {
+        base.push(
+            fixed
+                .spring_stiffness_n_per_m
+                .unwrap_or(options.initial_stiffness_n_per_m)
+                / 100.0,
+        );
     }
+    let is_fixed = [
+        fixed.youngs_modulus_pa.is_some(),
+        fixed.tip_mass_offset_kg.is_some(),
+        fixed.friction_mu.is_some(),
+        fixed.spring_stiffness_n_per_m.is_some() || pairs.is_empty(),
+    ];
+    let free: Vec<usize> = (0..base.len()).filter(|&j| !is_fixed[j]).collect();
+    let mut held: Vec<Held> = (0..base.len())
+        .filter(|&j| is_fixed[j] && (j < 3 || fixed.spring_stiffness_n_per_m.is_some()))
+        .map(|j| Held {
+            parameter: PARAMETER_NAMES[j],
+            value: base[j],
+            reason: HeldReason::Fixed,
+        })
+        .collect();
     let mut model = Model {
+        base,
+        free,
         start: *start,
         samples,
         guesses: vec![Guess::default(); samples.len()],
         pairs,
         options,
     };
-    let mut p0 = vec![1.0, start.tip_mass_offset_kg * 1e3, options.initial_mu];
-    if fit_k {
-        p0.push(options.initial_stiffness_n_per_m / 100.0);
-    }
     // Warm starts for every sample at the starting parameters.
     {
+        let p0 = model.base.clone();
         let robot = model.robot(&p0);
-        let loads: Vec<f64> = samples.iter().map(|s| model.load(s, &p0)).collect();
-        for ((s, g), load_kg) in samples.iter().zip(model.guesses.iter_mut()).zip(loads) {
-            let input = FkInput {
-                load_kg,
-                gravity: s.gravity,
-                ..FkInput::new(s.tensions_n)
-            };
-            forward_robust(&robot, &input, g).map_err(|source| IdentifyError::Model {
-                line: s.line,
-                source,
-            })?;
+        let inputs: Vec<FkInput> = samples.iter().map(|s| model.input(s, &p0)).collect();
+        for ((s, g), input) in samples.iter().zip(model.guesses.iter_mut()).zip(inputs) {
+            robot
+                .forward(&input, g)
+                .map_err(|source| IdentifyError::Model {
+                    line: s.line,
+                    source,
+                })?;
         }
     }
+    let n = samples.len();
+    let at_start = model.residuals(&model.base)?;
+    let rows = at_start.len();
+    let rms_start_m = tip_rms(&at_start[..3 * n], options.tip_noise_m);
     let steps = [1e-5, 1e-3, 1e-5, 1e-5];
-    let fit = levenberg_marquardt(&p0, &steps[..parameters], LmOptions::default(), |p| {
-        model.residuals(p)
-    })
-    .map_err(|e| match e {
-        LmError::Residual(e) => e,
-        LmError::Singular { parameter } => IdentifyError::NotIdentifiable {
-            parameter: NAMES[parameter],
-        },
-    })?;
-    let rows = fit.residuals.len();
-    let variance = fit.cost / (rows - parameters) as f64;
+    // Fit what is free; a parameter the samples do not determine is held at its start and
+    // the rest fitted again.
+    let fit = loop {
+        let parameters = model.free.len();
+        if n < parameters || rows <= parameters {
+            return Err(IdentifyError::TooFewSamples {
+                samples: n,
+                parameters,
+                line: samples.last().map_or(0, |s| s.line),
+            });
+        }
+        let p0: Vec<f64> = model.free.iter().map(|&j| model.base[j]).collect();
+        let h: Vec<f64> = model.free.iter().map(|&j| steps[j]).collect();
+        if parameters == 0 {
+            break None;
+        }
+        match levenberg_marquardt(&p0, &h, LmOptions::default(), |p| {
+            model.residuals(&model.full(p))
+        }) {
+            Ok(fit) => break Some(fit),
+            Err(LmError::Residual(e)) => return Err(e),
+            Err(LmError::Singular { parameter }) => {
+                let j = model.free.remove(parameter);
+                if model.free.is_empty() {
+                    return Err(IdentifyError::NotIdentifiable {
+                        parameter: PARAMETER_NAMES[j],
+                    });
+                }
+                held.push(Held {
+                    parameter: PARAMETER_NAMES[j],
+                    value: model.base[j],
+                    reason: HeldReason::NotIdentifiable,
+                });
+            }
+        }
+    };
+    let (params, residuals, iterations) = match &fit {
+        Some(f) => (model.full(&f.params), f.residuals.clone(), f.iterations),
+        None => (model.base.clone(), at_start, 0),
+    };
+    let variance = fit
+        .as_ref()
+        .map_or(0.0, |f| f.cost / (rows - model.free.len()) as f64);
     let z = options.confidence_z;
     let est = |j: usize, scale: f64| {
-        let value = fit.params[j] * scale;
-        let std_error = (variance * fit.jtj_inverse[j][j]).sqrt() * scale.abs();
+        let value = params[j] * scale;
+        let std_error = match (&fit, model.free.iter().position(|&f| f == j)) {
+            (Some(f), Some(k)) => (variance * f.jtj_inverse[k][k]).sqrt() * scale.abs(),
+            _ => 0.0,
+        };
         Estimate {
             value,
             std_error,
@@ -316,20 +434,25 @@ pub fn identify(
             upper: value + z * std_error,
         }
     };
-    let e0 = start.rod.youngs_modulus_pa;
+    // Held values in the units their names say.
+    for h in &mut held {
+        h.value = match h.parameter {
+            "youngs_modulus_pa" => h.value * e0,
+            "spring_stiffness_n_per_m" => h.value * 100.0,
+            _ => h.value,
+        };
+    }
     let youngs = est(0, e0);
     let offset = est(1, 1e-3);
     let mu = est(2, 1.0);
-    let stiffness = fit_k.then(|| est(3, 100.0));
-    let n = samples.len();
-    let tip_rows = &fit.residuals[..3 * n];
-    let rms_residual_m =
-        (tip_rows.iter().map(|v| v * v).sum::<f64>() / (3 * n) as f64).sqrt() * options.tip_noise_m;
+    let stiffness = with_k.then(|| est(3, 100.0));
+    let tip_rows = &residuals[..3 * n];
+    let rms_residual_m = tip_rms(tip_rows, options.tip_noise_m);
     let max_residual_m = tip_rows
         .chunks(3)
         .map(|c| (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt() * options.tip_noise_m)
         .fold(0.0, f64::max);
-    let mut robot = model.robot(&fit.params);
+    let mut robot = model.robot(&params);
     robot.tip_mass_offset_kg = offset.value.max(0.0);
     model.guesses.clear();
     Ok(Identification {
@@ -338,11 +461,21 @@ pub fn identify(
         tip_mass_offset_kg: offset,
         friction_mu: mu,
         spring_stiffness_n_per_m: stiffness,
+        held,
+        rms_start_m,
         rms_residual_m,
         max_residual_m,
         samples: n,
-        iterations: fit.iterations,
+        iterations,
     })
+}
+
+/// RMS over the coordinates of weighted tip rows, back in metres.
+fn tip_rms(tip_rows: &[f64], tip_noise_m: f64) -> f64 {
+    if tip_rows.is_empty() {
+        return 0.0;
+    }
+    (tip_rows.iter().map(|v| v * v).sum::<f64>() / tip_rows.len() as f64).sqrt() * tip_noise_m
 }
 
 /// The columns every sample file must have.
@@ -477,6 +610,7 @@ pub fn parse_samples_csv(text: &str, gravity: Gravity) -> Result<Vec<Sample>, Id
             tip_m: [v[4] * 1e-3, v[5] * 1e-3, v[6] * 1e-3],
             gravity: g,
             heat_id,
+            motion: [TendonMotion::PullIn; 3],
         });
     }
     Ok(samples)

@@ -19,12 +19,12 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod calibrate;
 pub mod from_log;
 pub mod identify;
 pub mod lm;
 pub mod robot_file;
 pub mod routine;
-pub mod solve;
 pub mod synth;
 pub mod weigh;
 

@@ -3,8 +3,9 @@
 //! Tests, benches and `smarod identify --simulate` use it; nothing here touches hardware.
 
 use crate::identify::Sample;
-use crate::solve::forward_robust;
-use smarod_cosserat::{Error, FkInput, FkSolution, Gravity, Guess, Robot, allocate};
+use smarod_cosserat::{
+    Error, FkInput, FkSolution, Gravity, Guess, Robot, TendonMotion, allocate,
+};
 
 /// A seeded normal random source (SplitMix64 + Box–Muller): same seed, same numbers, on
 /// every platform.
@@ -100,7 +101,7 @@ pub fn identification_samples(
                         gravity,
                         ..FkInput::new(tensions_n)
                     };
-                    let fk = forward_robust(truth, &input, &mut guess)?;
+                    let fk = truth.forward(&input, &mut guess)?;
                     let tip_m = fk.tip_position_m.map(|v| v + tip_noise_m * noise.normal());
                     out.push(Sample {
                         line: out.len() + 2,
@@ -109,6 +110,7 @@ pub fn identification_samples(
                         tip_m,
                         gravity,
                         heat_id: None,
+                        motion: [TendonMotion::PullIn; 3],
                     });
                 }
             }
@@ -153,7 +155,7 @@ impl SpringRod {
             gravity: self.gravity,
             ..FkInput::new(tensions_n)
         };
-        forward_robust(&self.robot, &input, guess)
+        self.robot.forward(&input, guess)
     }
 
     /// The equilibrium tensions and shape for heating offsets `heating_m` and `load_kg`,
@@ -227,6 +229,7 @@ pub fn heat_group_samples(
                 tip_m: fk.tip_position_m.map(|v| v + tip_noise_m * noise.normal()),
                 gravity: Gravity::HANGING,
                 heat_id: Some(id as u64),
+                motion: [TendonMotion::PullIn; 3],
             });
         }
     }

@@ -22,7 +22,6 @@
 //! answers [`WeighError::NotObservable`] rather than a number.
 
 use crate::lm::cholesky;
-use crate::solve::forward_robust;
 use smarod_cosserat::{FkInput, Gravity, Guess, MAX_LOAD_KG, Robot, TendonMotion};
 
 /// One settled reading.
@@ -266,14 +265,14 @@ impl Problem<'_> {
             motion: self.motion_after,
             ..FkInput::new([x[3], x[4], x[5]])
         };
-        let fa = forward_robust(self.robot, &after, &mut self.guess_after)?;
+        let fa = self.robot.forward(&after, &mut self.guess_after)?;
         let before = FkInput {
             load_kg: self.config.before_load_kg,
             gravity: self.config.gravity,
             motion: self.motion_before,
             ..FkInput::new([x[0], x[1], x[2]])
         };
-        let fb = forward_robust(self.robot, &before, &mut self.guess_before)?;
+        let fb = self.robot.forward(&before, &mut self.guess_before)?;
         let mut r = Vec::with_capacity(6);
         if self.use_tensions {
             let k = self.config.spring_stiffness_n_per_m;
@@ -431,7 +430,7 @@ fn motions(
                 gravity: config.gravity,
                 ..FkInput::new(before.tensions_n)
             };
-            let fk = forward_robust(robot, &input, &mut Guess::default())?;
+            let fk = robot.forward(&input, &mut Guess::default())?;
             let straight = robot.rod.length_m;
             let mut b = [TendonMotion::PullIn; 3];
             let mut a = [TendonMotion::PullIn; 3];
@@ -657,7 +656,7 @@ pub fn calibrate_stiffness(
             motion,
             ..FkInput::new(f)
         };
-        forward_robust(robot, &input, &mut Guess::default())
+        robot.forward(&input, &mut Guess::default())
     };
     let fb = solve(before.tensions_n, config.before_load_kg, motion_before)?;
     let fa = solve(

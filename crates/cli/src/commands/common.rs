@@ -67,10 +67,7 @@ impl ModelArgs {
     /// The gravity option as the model's type.
     pub fn gravity(&self) -> CliResult<Gravity> {
         Gravity::new(self.gravity).map_err(|e| {
-            CliError::BadInput(format!(
-                "--gravity {},{},{}: {e}",
-                self.gravity[0], self.gravity[1], self.gravity[2]
-            ))
+            CliError::BadInput(format!("--gravity {}: {e}", nums(&self.gravity)))
         })
     }
 
@@ -80,7 +77,7 @@ impl ModelArgs {
         if !self.load_g.is_finite() || self.load_g < 0.0 || self.load_g > max_g {
             return Err(CliError::BadInput(format!(
                 "--load-g {} is out of range: must be within 0..={max_g} g",
-                self.load_g
+                num(self.load_g)
             )));
         }
         Ok(self.load_g * 1e-3)
@@ -113,6 +110,65 @@ pub fn mm(p: [f64; 3]) -> [f64; 3] {
 pub fn print_json(value: &serde_json::Value) -> CliResult {
     let s = serde_json::to_string_pretty(value)
         .map_err(|e| CliError::Runtime(format!("cannot encode JSON: {e}")))?;
-    println!("{s}");
-    Ok(())
+    emit(&s)
+}
+
+/// Writes `line` and a newline to stdout. A closed stdout (the reader of a pipe has gone) is
+/// [`CliError::StdoutClosed`], which ends the command quietly, as Unix tools do.
+pub fn emit(line: &str) -> CliResult {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{line}")
+        .and_then(|()| out.flush())
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::BrokenPipe => CliError::StdoutClosed,
+            _ => CliError::Runtime(format!("cannot write to stdout: {e}")),
+        })
+}
+
+/// `println!` that ends the command quietly on a closed stdout (see [`emit`]).
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::commands::common::emit(&format!($($arg)*))?
+    };
+}
+pub(crate) use say;
+
+/// A number for a message: plain when it reads well, in exponent form when it is very large
+/// or very small (`1e308`, not 309 digits), `NaN` and `inf` as such.
+pub fn num(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Numbers for a message, comma-separated as they are typed (`1e308,0`).
+pub fn nums(v: &[f64]) -> String {
+    v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(",")
+}
+
+/// Warns on stderr that a run log is cut short (no MCAP footer): what it holds is used.
+pub fn warn_if_cut(path: &std::path::Path, log: &smarod_controller::log::LogData) {
+    if !log.complete {
+        eprintln!(
+            "warning: {} is cut short (the run did not finish its log): using the {} cycles it holds",
+            path.display(),
+            log.measured.len()
+        );
+    }
+}
+
+/// Parses a `--seed`: a whole number within 0..=u64::MAX; a negative or fractional seed gets
+/// a range error (exit 2) instead of clap's "unexpected argument". Use with
+/// `allow_hyphen_values = true`.
+pub fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim().parse::<u64>().map_err(|_| {
+        format!(
+            "{s} is out of range: a seed must be a whole number within 0..={}",
+            u64::MAX
+        )
+    })
 }

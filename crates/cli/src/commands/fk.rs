@@ -1,6 +1,6 @@
 //! `smarod fk`: shape sensing from three tendon tensions.
 
-use super::common::{ModelArgs, mm, model_error, print_json};
+use super::common::{ModelArgs, mm, model_error, num, nums, print_json, say};
 use crate::args::parse_list;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
@@ -25,7 +25,8 @@ pub fn run(args: Args) -> CliResult {
     for (i, &t) in args.tensions.iter().enumerate() {
         if !(t.is_finite() && (0.0..=robot.max_tension_n).contains(&t)) {
             return Err(CliError::BadInput(format!(
-                "--tensions: tension {t} N of tendon {} is out of range: must be within 0..={} N",
+                "--tensions: tension {} N of tendon {} is out of range: must be within 0..={} N",
+                num(t),
                 i + 1,
                 robot.max_tension_n
             )));
@@ -56,26 +57,26 @@ pub fn run(args: Args) -> CliResult {
             "residual": sol.residual,
         }));
     }
-    println!(
+    say!(
         "tensions      {:>9.4} {:>9.4} {:>9.4}  N",
         args.tensions[0], args.tensions[1], args.tensions[2]
     );
-    println!("load          {:>9.3}  g", args.model.load_g);
-    println!(
+    say!("load          {:>9.3}  g", args.model.load_g);
+    say!(
         "tip           {:>9.4} {:>9.4} {:>9.4}  mm",
         tip[0], tip[1], tip[2]
     );
-    println!(
+    say!(
         "bend angle    {:>9.3}  deg",
         sol.bend_angle_rad.to_degrees()
     );
-    println!(
+    say!(
         "tendon paths  {:>9.4} {:>9.4} {:>9.4}  mm",
         sol.tendon_lengths_m[0] * 1e3,
         sol.tendon_lengths_m[1] * 1e3,
         sol.tendon_lengths_m[2] * 1e3
     );
-    println!(
+    say!(
         "solver        {} iterations, residual {:.1e}",
         sol.iterations, sol.residual
     );

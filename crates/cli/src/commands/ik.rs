@@ -1,6 +1,6 @@
 //! `smarod ik`: the tensions that put the tip at a target.
 
-use super::common::{ModelArgs, mm, model_error, print_json};
+use super::common::{ModelArgs, mm, model_error, num, nums, print_json, say};
 use crate::args::parse_point;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
@@ -29,18 +29,35 @@ pub fn run(args: Args) -> CliResult {
     if !args.pretension_n.is_finite() || args.pretension_n < 0.0 {
         return Err(CliError::BadInput(format!(
             "--pretension-n {} is out of range: must be finite and >= 0 N",
-            args.pretension_n
+            num(args.pretension_n)
         )));
     }
     let t = &args.target_mm.0;
+    let target_text = nums(t);
     if t.iter().any(|v| !v.is_finite()) {
         return Err(CliError::BadInput(format!(
-            "--target-mm {t:?}: every coordinate must be a finite number"
+            "--target-mm {target_text}: every coordinate must be a finite number"
         )));
     }
-    let target = match t.len() {
-        2 => Target::Xy([t[0] * 1e-3, t[1] * 1e-3]),
-        _ => Target::Xyz([t[0] * 1e-3, t[1] * 1e-3, t[2] * 1e-3]),
+    // No tip gets farther from the base than the rod is long: a target beyond twice that is
+    // refused before the solver (whose steps would overflow on 1e308).
+    let length_mm = robot.rod.length_m * 1e3;
+    let far_mm = t.iter().fold(0.0_f64, |a, &v| a.hypot(v));
+    if far_mm > 2.0 * length_mm {
+        return Err(CliError::BadInput(format!(
+            "target {target_text} mm is unreachable: it is {} mm from the base, and no tip of a {length_mm} mm rod gets farther than {length_mm} mm",
+            num(far_mm)
+        )));
+    }
+    // A coordinate below a femtometre is read as 0: it is far below any tip sensor, and its
+    // square would underflow in the solver (1e-300 mm gave NaN).
+    let m: Vec<f64> = t
+        .iter()
+        .map(|&v| if v.abs() < 1e-12 { 0.0 } else { v * 1e-3 })
+        .collect();
+    let target = match m.len() {
+        2 => Target::Xy([m[0], m[1]]),
+        _ => Target::Xyz([m[0], m[1], m[2]]),
     };
     let input = IkInput {
         target,
@@ -66,34 +83,29 @@ pub fn run(args: Args) -> CliResult {
             "residual": sol.residual,
         }))?;
     } else {
-        println!(
+        say!(
             "tensions      {:>9.4} {:>9.4} {:>9.4}  N",
             sol.tensions_n[0], sol.tensions_n[1], sol.tensions_n[2]
         );
-        println!(
+        say!(
             "moment        {:>9.6} {:>9.6}  N·m (section frame Mx, My)",
             sol.moment_nm[0], sol.moment_nm[1]
         );
-        println!(
+        say!(
             "tip           {:>9.4} {:>9.4} {:>9.4}  mm",
             tip[0], tip[1], tip[2]
         );
-        println!("reachable     {}", sol.reachable);
-        println!("distance      {:>9.4}  mm", sol.distance_m * 1e3);
-        println!(
+        say!("reachable     {}", sol.reachable);
+        say!("distance      {:>9.4}  mm", sol.distance_m * 1e3);
+        say!(
             "bend angle    {:>9.3}  deg",
             sol.bend_angle_rad.to_degrees()
         );
-        println!(
+        say!(
             "solver        {} iterations, residual {:.1e}",
             sol.iterations, sol.residual
         );
     }
-    let target_text = t
-        .iter()
-        .map(|v| format!("{v}"))
-        .collect::<Vec<_>>()
-        .join(",");
     if sol.tension_limited {
         let (i, f) = sol
             .tensions_n

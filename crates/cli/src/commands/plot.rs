@@ -3,6 +3,7 @@
 //! lead-in (the reference holding the first point while the robot gets there), as the metrics
 //! do; the tensions panel shows the whole run.
 
+use super::common::{emit, say, warn_if_cut};
 use crate::error::{CliError, CliResult};
 use plotters::prelude::*;
 use smarod_controller::log::{LogData, TipMsg, read_log};
@@ -33,6 +34,7 @@ const SPRINGS: [RGBColor; 3] = [
 /// Runs `smarod plot`.
 pub fn run(args: Args) -> CliResult {
     let data = read_log(&args.log).map_err(|e| CliError::BadInput(e.to_string()))?;
+    warn_if_cut(&args.log, &data);
     if data.reference.is_empty() {
         return Err(CliError::BadInput(format!(
             "'{}' holds no tracking cycles (no /tip/reference messages)",
@@ -53,9 +55,9 @@ pub fn run(args: Args) -> CliResult {
             "plant_time_s": data.reference.last().map_or(0.0, |m| m.time_s),
             "complete": data.complete,
         });
-        println!("{v}");
+        emit(&v.to_string())?;
     } else {
-        println!(
+        say!(
             "wrote {} ({} cycles, {:.1} s of plant time{})",
             output.display(),
             data.reference.len(),
@@ -67,6 +69,26 @@ pub fn run(args: Args) -> CliResult {
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The legend's mark of a series: a short line in its colour.
+fn legend_mark(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2))
+}
+
+/// Draws a chart's legend box.
+fn legend_box<DB: DrawingBackend, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'_, DB, CT>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.8))
+        .draw()?;
+    Ok(())
+}
 
 /// Draws the three panels into `output`.
 pub fn draw(data: &LogData, output: &Path) -> DrawResult {
@@ -147,23 +169,18 @@ where
     chart
         .draw_series(LineSeries::new(reference, REFERENCE.stroke_width(2)))?
         .label("reference")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], REFERENCE.stroke_width(2)));
+        .legend(legend_mark(REFERENCE));
     if !true_tip.is_empty() {
         chart
             .draw_series(LineSeries::new(true_tip, TRUE_TIP.stroke_width(1)))?
             .label("true tip")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], TRUE_TIP.stroke_width(2)));
+            .legend(legend_mark(TRUE_TIP));
     }
     chart
         .draw_series(LineSeries::new(estimated, ESTIMATED.stroke_width(1)))?
         .label("estimated tip (FK of tensions)")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ESTIMATED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    Ok(())
+        .legend(legend_mark(ESTIMATED));
+    legend_box(&mut chart)
 }
 
 fn error_series(msgs: &[TipMsg], from_s: f64) -> Vec<(f64, f64)> {
@@ -210,18 +227,13 @@ where
         chart
             .draw_series(LineSeries::new(true_tip, TRUE_TIP.stroke_width(1)))?
             .label("true tip")
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], TRUE_TIP.stroke_width(2)));
+            .legend(legend_mark(TRUE_TIP));
     }
     chart
         .draw_series(LineSeries::new(estimated, ESTIMATED.stroke_width(1)))?
         .label("estimated tip")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ESTIMATED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    Ok(())
+        .legend(legend_mark(ESTIMATED));
+    legend_box(&mut chart)
 }
 
 fn draw_tensions<DB: DrawingBackend>(
@@ -269,13 +281,8 @@ where
         chart
             .draw_series(LineSeries::new(measured, color.stroke_width(1)))?
             .label(format!("spring {}", i + 1))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], color.stroke_width(2)));
+            .legend(legend_mark(color));
         chart.draw_series(DashedLineSeries::new(desired, 6, 4, color.stroke_width(1)))?;
     }
-    chart
-        .configure_series_labels()
-        .border_style(BLACK)
-        .background_style(WHITE.mix(0.8))
-        .draw()?;
-    Ok(())
+    legend_box(&mut chart)
 }

@@ -11,7 +11,7 @@ use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::Hardware;
-use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
+use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_controller::log::{LogOptions, RunLog};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{

@@ -5,13 +5,14 @@
 //!
 //! Each pose is approached once from below (the tendons pulling in) and once from above
 //! (paying out), so friction, which acts the opposite way in the two, is told apart from
-//! stiffness, which does not. The fit is Levenberg–Marquardt over warm-started FK with
-//! finite-difference Jacobians.
+//! stiffness, which does not. The fit is [`identify`](crate::identify::identify), the one
+//! identification of the crate, with each sample's tendon motion.
 
-use crate::track::{TensionLoop, TrackError, hardware_error};
+use crate::identify::{IdentifyOptions, Sample, identify};
 use serde::Serialize;
-use smarod_cosserat::{FkInput, Friction, Gravity, Guess, Robot, TendonMotion, Tendons, allocate};
-use smarod_hal::{Hardware, Measurement};
+use smarod_controller::track::{TensionLoop, TrackError};
+use smarod_controller::{Hardware, HardwareError, Measurement};
+use smarod_cosserat::{Gravity, Robot, TendonMotion, Tendons, allocate};
 
 /// Mean tensions (N) and tracked tip (m) over a pose's averaging window.
 type Averages = ([f64; 3], [f64; 3]);
@@ -69,9 +70,9 @@ pub struct Calibration {
     pub tip_mass_offset_kg: f64,
     /// Capstan friction coefficient.
     pub friction_mu: f64,
-    /// RMS tip residual over the samples before the fit, m.
+    /// RMS of the tip error (Euclidean, over the samples) before the fit, m.
     pub rms_before_m: f64,
-    /// RMS tip residual after the fit, m.
+    /// RMS of the tip error (Euclidean, over the samples) after the fit, m.
     pub rms_after_m: f64,
     /// Plant time the calibration took, s.
     pub duration_s: f64,
@@ -79,7 +80,8 @@ pub struct Calibration {
     pub samples: Vec<CalibrationSample>,
 }
 
-/// Drives the poses, records them and fits the model. Returns the calibrated robot.
+/// Drives the poses, records them and fits the model. Returns the calibrated robot (the given
+/// one when the samples cannot be fitted).
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate<H: Hardware, C: TensionLoop>(
     hw: &mut H,
@@ -196,133 +198,52 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
     ))
 }
 
-fn with_params(robot: &Robot, theta: [f64; 3]) -> Robot {
-    let mut r = *robot;
-    r.rod.youngs_modulus_pa = robot.rod.youngs_modulus_pa * theta[0].exp();
-    r.tip_mass_offset_kg = theta[1].max(0.0);
-    let mu = theta[2].max(0.0);
-    r.friction = if mu > 0.0 {
-        Friction::Capstan { mu }
-    } else {
-        Friction::None
-    };
-    r
-}
-
-fn residuals(
-    robot: &Robot,
-    samples: &[CalibrationSample],
-    load_kg: f64,
-    gravity: Gravity,
-) -> Option<Vec<f64>> {
-    let mut out = Vec::with_capacity(samples.len() * 3);
-    for s in samples {
-        let input = FkInput {
-            load_kg,
-            gravity,
-            motion: [if s.pulling_in {
-                TendonMotion::PullIn
-            } else {
-                TendonMotion::PayOut
-            }; 3],
-            ..FkInput::new(s.tensions_n.map(|v| v.clamp(0.0, robot.max_tension_n)))
-        };
-        let fk = robot.forward(&input, &mut Guess::default()).ok()?;
-        for a in 0..3 {
-            out.push(fk.tip_position_m[a] - s.tip_m[a]);
-        }
+fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
+    TrackError::Hardware {
+        kind: e.kind(),
+        time_s,
+        source: Box::new(e),
     }
-    Some(out)
 }
 
-fn rms(r: &[f64]) -> f64 {
-    if r.is_empty() {
-        return 0.0;
-    }
-    (r.iter().map(|v| v * v).sum::<f64>() / (r.len() / 3).max(1) as f64).sqrt()
-}
-
-/// Levenberg–Marquardt on θ = (ln E/E₀, tip mass, μ). Returns the fitted robot and the RMS
-/// residual before and after; keeps the given robot if the data cannot be fitted.
+/// Fits E, tip mass and μ to the samples with [`identify`], starting from `robot` (its μ is
+/// the starting μ). Returns the fitted robot and the RMS Euclidean tip error before and after;
+/// keeps the given robot if the samples cannot be fitted.
 fn fit(
     robot: &Robot,
     samples: &[CalibrationSample],
     load_kg: f64,
     gravity: Gravity,
 ) -> (Robot, f64, f64) {
-    const STEP: [f64; 3] = [1e-4, 1e-5, 1e-4];
-    const LOWER: [f64; 3] = [-0.7, 0.0, 0.0];
-    const UPPER: [f64; 3] = [0.7, 0.05, 0.5];
-    let mut theta = [0.0, robot.tip_mass_offset_kg, robot.friction.mu()];
-    let Some(mut r) = residuals(robot, samples, load_kg, gravity) else {
-        return (*robot, f64::NAN, f64::NAN);
+    let samples: Vec<Sample> = samples
+        .iter()
+        .enumerate()
+        .map(|(i, s)| Sample {
+            line: i + 1,
+            tensions_n: s.tensions_n.map(|v| v.clamp(0.0, robot.max_tension_n)),
+            load_kg,
+            tip_m: s.tip_m,
+            gravity,
+            heat_id: None,
+            motion: [if s.pulling_in {
+                TendonMotion::PullIn
+            } else {
+                TendonMotion::PayOut
+            }; 3],
+        })
+        .collect();
+    let options = IdentifyOptions {
+        initial_mu: robot.friction.mu(),
+        ..IdentifyOptions::default()
     };
-    let before = rms(&r);
-    if samples.len() < 3 {
-        return (*robot, before, before);
+    // identify reports the RMS over coordinates; the calibration's is over samples.
+    let per_sample = 3f64.sqrt();
+    match identify(robot, &samples, options) {
+        Ok(fit) => (
+            fit.robot,
+            fit.rms_start_m * per_sample,
+            fit.rms_residual_m * per_sample,
+        ),
+        Err(_) => (*robot, f64::NAN, f64::NAN),
     }
-    let mut cost: f64 = r.iter().map(|v| v * v).sum();
-    let mut lambda = 1e-3;
-    for _ in 0..40 {
-        let mut jac = vec![[0.0; 3]; r.len()];
-        for k in 0..3 {
-            let mut th = theta;
-            th[k] += STEP[k];
-            let Some(rk) = residuals(&with_params(robot, th), samples, load_kg, gravity) else {
-                return (with_params(robot, theta), before, rms(&r));
-            };
-            for (row, (a, b)) in jac.iter_mut().zip(rk.iter().zip(&r)) {
-                row[k] = (a - b) / STEP[k];
-            }
-        }
-        let mut jtj = [[0.0; 3]; 3];
-        let mut jtr = [0.0; 3];
-        for (row, &ri) in jac.iter().zip(&r) {
-            for i in 0..3 {
-                jtr[i] += row[i] * ri;
-                for j in 0..3 {
-                    jtj[i][j] += row[i] * row[j];
-                }
-            }
-        }
-        let mut improved = false;
-        for _ in 0..8 {
-            let mut a = jtj;
-            for i in 0..3 {
-                a[i][i] += lambda * jtj[i][i].max(1e-12);
-            }
-            let Some(delta) = solve3(a, jtr.map(|v| -v)) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let mut th = theta;
-            for i in 0..3 {
-                th[i] = (th[i] + delta[i]).clamp(LOWER[i], UPPER[i]);
-            }
-            if let Some(rn) = residuals(&with_params(robot, th), samples, load_kg, gravity) {
-                let cn: f64 = rn.iter().map(|v| v * v).sum();
-                if cn < cost {
-                    let gain = cost - cn;
-                    theta = th;
-                    r = rn;
-                    cost = cn;
-                    lambda = (lambda * 0.3).max(1e-9);
-                    improved = gain > 1e-12 * cost.max(1e-30);
-                    break;
-                }
-            }
-            lambda *= 10.0;
-        }
-        if !improved {
-            break;
-        }
-    }
-    (with_params(robot, theta), before, rms(&r))
-}
-
-fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
-    let m = nalgebra::Matrix3::from_fn(|i, j| a[i][j]);
-    let v = nalgebra::Vector3::new(b[0], b[1], b[2]);
-    let x = m.lu().solve(&v)?;
-    Some([x[0], x[1], x[2]])
 }

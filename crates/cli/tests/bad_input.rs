@@ -1,0 +1,108 @@
+//! Inputs a new user might try on `fk`, `ik` and `identify`: each gets one clear line and the
+//! documented exit code (2 bad input, 1 runtime failure), never a panic.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output, Stdio};
+
+fn smarod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// Exit 2 with one line on stderr that contains every one of `needles`.
+fn refused(args: &[&str], needles: &[&str]) -> String {
+    let out = smarod(args);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: {err} lacks {n}");
+    }
+    err
+}
+
+#[test]
+fn fk_into_a_closed_pipe_ends_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(["fk", "--tensions", "0,2,0", "--json"])
+        .stdout(Stdio::from(writer))
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let err = stderr(&out);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err, "", "a closed pipe ends the command quietly");
+    assert_eq!(out.status.code(), Some(141), "{err}");
+    // The same for the table.
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(["ik", "--target-mm", "-37.5,4"])
+        .stdout(Stdio::from(writer))
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    assert_eq!(stderr(&out), "");
+    assert_eq!(out.status.code(), Some(141));
+}
+
+#[test]
+fn far_targets_are_bad_input_with_readable_numbers() {
+    let err = refused(
+        &["ik", "--target-mm", "1e308,0"],
+        &["1e308", "unreachable", "120 mm"],
+    );
+    assert!(!err.contains("000000000"), "{err}");
+    refused(&["ik", "--target-mm", "1e308,0,5"], &["unreachable"]);
+}
+
+#[test]
+fn a_target_a_hair_off_the_axis_is_the_straight_rod() {
+    let out = smarod(&["ik", "--target-mm", "1e-300,0", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["reachable"], true);
+    for t in v["tensions_n"].as_array().unwrap() {
+        assert!(t.as_f64().unwrap().abs() < 1e-9, "{v}");
+    }
+}
+
+#[test]
+fn nan_and_huge_numbers_read_as_typed() {
+    let err = refused(&["ik", "--target-mm", "nan,0"], &["--target-mm NaN,0"]);
+    assert!(!err.contains('['), "{err}");
+    let err = refused(&["fk", "--tensions", "0,2,0", "--load-g", "1e308"], &["--load-g 1e308"]);
+    assert!(!err.contains("000000000"), "{err}");
+    refused(&["fk", "--tensions", "1e300,0,0"], &["tension 1e300 N"]);
+    refused(&["fk", "--tensions", "0,1,0", "--mu", "-1e-300"], &["--mu -1e-300"]);
+}
+
+#[test]
+fn identify_without_a_source_names_both() {
+    refused(&["identify"], &["--data", "--from-log"]);
+}
+
+#[test]
+fn identify_refuses_unknown_or_out_of_range_holds() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/data/table3-samples.csv");
+    refused(
+        &["identify", "--data", data, "--fix", "stiffness=3"],
+        &["unknown parameter 'stiffness'", "friction_mu"],
+    );
+    refused(
+        &["identify", "--data", data, "--fix", "friction_mu=-1"],
+        &["friction_mu = -1 is out of range"],
+    );
+    refused(
+        &["identify", "--data", data, "--fix", "youngs_modulus_pa"],
+        &["is not KEY=VALUE"],
+    );
+}

@@ -1,0 +1,128 @@
+//! Reading a run log back ([`read_log`]), also from a file cut short.
+
+use super::{DutiesMsg, LoadMsg, LogError, MeasuredMsg, TensionsMsg, TipMsg, topics};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A run log read back by [`read_log`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LogData {
+    /// True when the file ends with its summary and footer (finished, by `finish` or `Drop`);
+    /// false for a file cut short (SIGKILL), of which every chunk up to the cut was read.
+    pub complete: bool,
+    /// Metadata records by name (`run`, `outcome`).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// Messages per topic (every topic, including the Foxglove ones).
+    pub counts: BTreeMap<String, usize>,
+    /// `/tensions/desired`.
+    pub desired: Vec<TensionsMsg>,
+    /// `/tensions/measured`.
+    pub measured: Vec<MeasuredMsg>,
+    /// `/duties`.
+    pub duties: Vec<DutiesMsg>,
+    /// `/tip/reference`.
+    pub reference: Vec<TipMsg>,
+    /// `/tip/estimated`.
+    pub estimated: Vec<TipMsg>,
+    /// `/tip/true`.
+    pub true_tip: Vec<TipMsg>,
+    /// `/load/estimate`.
+    pub load: Vec<LoadMsg>,
+    /// Number of backbone points of the last `/robot/backbone` scene.
+    pub last_backbone_points: usize,
+}
+
+impl LogData {
+    /// Messages on `topic`.
+    pub fn count(&self, topic: &str) -> usize {
+        self.counts.get(topic).copied().unwrap_or(0)
+    }
+}
+
+/// Reads a run log: every message of every complete chunk, and the metadata. A file cut short
+/// (SIGKILL) is read up to its last complete chunk and reported with `complete = false`.
+pub fn read_log(path: &Path) -> Result<LogData, LogError> {
+    let bytes = std::fs::read(path).map_err(|source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    read_log_bytes(path, &bytes)
+}
+
+/// [`read_log`] on bytes already in memory (`path` only names them in errors).
+pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
+    if bytes.len() < mcap::MAGIC.len() || &bytes[..mcap::MAGIC.len()] != mcap::MAGIC {
+        return Err(LogError::NotALog {
+            path: path.to_path_buf(),
+            reason: "no MCAP magic at the start".to_string(),
+        });
+    }
+    let mut data = LogData {
+        complete: mcap::read::footer(bytes).is_ok() && bytes.ends_with(mcap::MAGIC),
+        ..LogData::default()
+    };
+    let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
+    // Metadata records sit between chunks; a cut file ends the scan with an error.
+    if let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, options) {
+        for record in reader {
+            match record {
+                Ok(mcap::records::Record::Metadata(m)) => {
+                    data.metadata.insert(m.name, m.metadata);
+                }
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+    }
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, options).map_err(|source| LogError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    for message in stream {
+        let Ok(message) = message else {
+            break; // a chunk cut short: everything before it has been read
+        };
+        let topic = message.channel.topic.clone();
+        *data.counts.entry(topic.clone()).or_insert(0) += 1;
+        let json_err = |source| LogError::Json {
+            path: path.to_path_buf(),
+            topic: topic.clone(),
+            source,
+        };
+        let raw: &[u8] = &message.data;
+        match topic.as_str() {
+            topics::DESIRED_TENSIONS => data
+                .desired
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::MEASURED_TENSIONS => data
+                .measured
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::DUTIES => data
+                .duties
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::REFERENCE_TIP => data
+                .reference
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::ESTIMATED_TIP => data
+                .estimated
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::TRUE_TIP => data
+                .true_tip
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::LOAD => data
+                .load
+                .push(serde_json::from_slice(raw).map_err(json_err)?),
+            topics::BACKBONE => {
+                let v: Value = serde_json::from_slice(raw).map_err(json_err)?;
+                data.last_backbone_points = v["entities"][0]["lines"][0]["points"]
+                    .as_array()
+                    .map_or(0, Vec::len);
+            }
+            _ => {}
+        }
+    }
+    Ok(data)
+}
+

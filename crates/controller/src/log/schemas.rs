@@ -1,0 +1,178 @@
+//! JSON Schemas of the channels. The Foxglove ones describe the fields this log writes, under
+//! Foxglove's schema names, which is what Foxglove keys its panels on.
+
+use super::topics;
+use serde_json::{Value, json};
+
+
+fn number() -> Value {
+    json!({"type": "number"})
+}
+
+fn vec3(description: &str) -> Value {
+    json!({"type": "array", "items": number(), "minItems": 3, "maxItems": 3, "description": description})
+}
+
+fn object(title: &str, properties: Value, required: &[&str]) -> Value {
+    json!({"title": title, "type": "object", "properties": properties, "required": required})
+}
+
+fn time_schema() -> Value {
+    object(
+        "time",
+        json!({"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0}}),
+        &["sec", "nsec"],
+    )
+}
+
+fn xyz_schema() -> Value {
+    object(
+        "foxglove.Vector3",
+        json!({"x": number(), "y": number(), "z": number()}),
+        &["x", "y", "z"],
+    )
+}
+
+fn quaternion_schema() -> Value {
+    object(
+        "foxglove.Quaternion",
+        json!({"x": number(), "y": number(), "z": number(), "w": number()}),
+        &["x", "y", "z", "w"],
+    )
+}
+
+fn color_schema() -> Value {
+    object(
+        "foxglove.Color",
+        json!({"r": number(), "g": number(), "b": number(), "a": number()}),
+        &["r", "g", "b", "a"],
+    )
+}
+
+fn pose_schema() -> Value {
+    object(
+        "foxglove.Pose",
+        json!({"position": xyz_schema(), "orientation": quaternion_schema()}),
+        &["position", "orientation"],
+    )
+}
+
+pub(super) fn schema_for(topic: &str) -> (&'static str, Value) {
+    let time_s =
+        json!({"type": "number", "description": "plant time since the start of the run, s"});
+    match topic {
+        topics::DESIRED_TENSIONS => (
+            "smarod.Tensions",
+            object(
+                "smarod.Tensions",
+                json!({"time_s": time_s, "tension_n": vec3("tensions of springs 1, 2, 3, N")}),
+                &["time_s", "tension_n"],
+            ),
+        ),
+        topics::MEASURED_TENSIONS => (
+            "smarod.MeasuredTensions",
+            object(
+                "smarod.MeasuredTensions",
+                json!({"time_s": time_s, "tension_n": vec3("load-cell tensions of springs 1, 2, 3, N"),
+                       "status": {"type": "integer", "minimum": 0, "description": "status flag bits"}}),
+                &["time_s", "tension_n", "status"],
+            ),
+        ),
+        topics::DUTIES => (
+            "smarod.Duties",
+            object(
+                "smarod.Duties",
+                json!({"time_s": time_s, "duty": vec3("PWM duties of springs 1, 2, 3, in [0, 1]")}),
+                &["time_s", "duty"],
+            ),
+        ),
+        topics::REFERENCE_TIP | topics::ESTIMATED_TIP | topics::TRUE_TIP => (
+            "smarod.Tip",
+            object(
+                "smarod.Tip",
+                json!({"time_s": time_s, "position_m": vec3("tip position in the base frame, m"),
+                       "error_m": {"type": "number", "description": "distance to the reference tip, m"},
+                       "label": {"type": "string", "description": "letter of the drawing"},
+                       "lead_in": {"type": "boolean", "description": "reference held at the first point, not counted in the metrics"}}),
+                &["time_s", "position_m"],
+            ),
+        ),
+        topics::LOAD => (
+            "smarod.Load",
+            object(
+                "smarod.Load",
+                json!({"time_s": time_s, "load_kg": {"type": "number", "description": "carried mass, kg"}}),
+                &["time_s", "load_kg"],
+            ),
+        ),
+        topics::BACKBONE => {
+            let line = object(
+                "foxglove.LinePrimitive",
+                json!({"type": {"type": "integer", "description": "0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"},
+                       "pose": pose_schema(), "thickness": number(), "scale_invariant": {"type": "boolean"},
+                       "points": {"type": "array", "items": xyz_schema()}, "color": color_schema(),
+                       "colors": {"type": "array", "items": color_schema()},
+                       "indices": {"type": "array", "items": {"type": "integer"}}}),
+                &[
+                    "type",
+                    "pose",
+                    "thickness",
+                    "scale_invariant",
+                    "points",
+                    "color",
+                    "colors",
+                    "indices",
+                ],
+            );
+            let sphere = object(
+                "foxglove.SpherePrimitive",
+                json!({"pose": pose_schema(), "size": xyz_schema(), "color": color_schema()}),
+                &["pose", "size", "color"],
+            );
+            let entity = object(
+                "foxglove.SceneEntity",
+                json!({"timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
+                       "lifetime": time_schema(), "frame_locked": {"type": "boolean"},
+                       "metadata": {"type": "array"}, "arrows": {"type": "array"}, "cubes": {"type": "array"},
+                       "spheres": {"type": "array", "items": sphere}, "cylinders": {"type": "array"},
+                       "lines": {"type": "array", "items": line}, "triangles": {"type": "array"},
+                       "texts": {"type": "array"}, "models": {"type": "array"}}),
+                &["timestamp", "frame_id", "id", "lines"],
+            );
+            (
+                "foxglove.SceneUpdate",
+                object(
+                    "foxglove.SceneUpdate",
+                    json!({"deletions": {"type": "array"}, "entities": {"type": "array", "items": entity}}),
+                    &["deletions", "entities"],
+                ),
+            )
+        }
+        topics::TF => (
+            "foxglove.FrameTransform",
+            object(
+                "foxglove.FrameTransform",
+                json!({"timestamp": time_schema(), "parent_frame_id": {"type": "string"},
+                       "child_frame_id": {"type": "string"}, "translation": xyz_schema(),
+                       "rotation": quaternion_schema()}),
+                &[
+                    "timestamp",
+                    "parent_frame_id",
+                    "child_frame_id",
+                    "translation",
+                    "rotation",
+                ],
+            ),
+        ),
+        _ => (
+            "foxglove.PosesInFrame",
+            object(
+                "foxglove.PosesInFrame",
+                json!({"timestamp": time_schema(), "frame_id": {"type": "string"},
+                       "poses": {"type": "array", "items": pose_schema()}}),
+                &["timestamp", "frame_id", "poses"],
+            ),
+        ),
+    }
+}
+
