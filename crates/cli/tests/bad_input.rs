@@ -79,10 +79,16 @@ fn a_target_a_hair_off_the_axis_is_the_straight_rod() {
 fn nan_and_huge_numbers_read_as_typed() {
     let err = refused(&["ik", "--target-mm", "nan,0"], &["--target-mm NaN,0"]);
     assert!(!err.contains('['), "{err}");
-    let err = refused(&["fk", "--tensions", "0,2,0", "--load-g", "1e308"], &["--load-g 1e308"]);
+    let err = refused(
+        &["fk", "--tensions", "0,2,0", "--load-g", "1e308"],
+        &["--load-g 1e308"],
+    );
     assert!(!err.contains("000000000"), "{err}");
     refused(&["fk", "--tensions", "1e300,0,0"], &["tension 1e300 N"]);
-    refused(&["fk", "--tensions", "0,1,0", "--mu", "-1e-300"], &["--mu -1e-300"]);
+    refused(
+        &["fk", "--tensions", "0,1,0", "--mu", "-1e-300"],
+        &["--mu -1e-300"],
+    );
 }
 
 #[test]
@@ -92,7 +98,10 @@ fn identify_without_a_source_names_both() {
 
 #[test]
 fn identify_refuses_unknown_or_out_of_range_holds() {
-    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/data/table3-samples.csv");
+    let data = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/data/table3-samples.csv"
+    );
     refused(
         &["identify", "--data", data, "--fix", "stiffness=3"],
         &["unknown parameter 'stiffness'", "friction_mu"],

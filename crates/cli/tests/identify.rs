@@ -223,10 +223,15 @@ fn the_papers_table3_gives_a_tip_mass_with_e_held() {
     assert_eq!(v["held"]["youngs_modulus_pa"], "fixed");
     assert_eq!(v["held"]["friction_mu"], "not identifiable");
     let m = v["tip_mass_offset_g"].as_f64().unwrap();
-    let ci = v["confidence_intervals"]["tip_mass_offset_g"].as_array().unwrap();
+    let ci = v["confidence_intervals"]["tip_mass_offset_g"]
+        .as_array()
+        .unwrap();
     // The model sags too little at 0 g (README's Table 3): the fit adds mass at the tip.
     assert!(m > 0.5 && m < 10.0, "{v}");
-    assert!(ci[0].as_f64().unwrap() < m && m < ci[1].as_f64().unwrap(), "{v}");
+    assert!(
+        ci[0].as_f64().unwrap() < m && m < ci[1].as_f64().unwrap(),
+        "{v}"
+    );
     // Better than the paper's parameters with no tip mass (3.06 mm mean error there).
     assert!(v["rms_residual_mm"].as_f64().unwrap() < 2.0, "{v}");
 }
@@ -245,14 +250,20 @@ fn fixed_parameters_are_held_exactly_and_the_rest_fitted() {
         "youngs_modulus_pa=77.59e9",
         "--json",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v = json(&out);
     assert_eq!(v["friction_mu"].as_f64().unwrap(), 0.0);
     assert_eq!(v["youngs_modulus_pa"].as_f64().unwrap(), 77.59e9);
     assert_eq!(v["held"]["friction_mu"], "fixed");
     assert!(v["held"].get("tip_mass_offset_g").is_none(), "{v}");
     // Only the tip mass moved: its interval is a real one.
-    let ci = v["confidence_intervals"]["tip_mass_offset_g"].as_array().unwrap();
+    let ci = v["confidence_intervals"]["tip_mass_offset_g"]
+        .as_array()
+        .unwrap();
     assert!(ci[1].as_f64().unwrap() > ci[0].as_f64().unwrap(), "{v}");
 }
 

@@ -319,10 +319,7 @@ pub fn identify(
     // Starting (or held) values in the fit's units.
     let mut base = vec![
         fixed.youngs_modulus_pa.map_or(1.0, |e| e / e0),
-        fixed
-            .tip_mass_offset_kg
-            .unwrap_or(start.tip_mass_offset_kg)
-            * 1e3,
+        fixed.tip_mass_offset_kg.unwrap_or(start.tip_mass_offset_kg) * 1e3,
         fixed.friction_mu.unwrap_or(options.initial_mu),
     ];
     let with_k = !pairs.is_empty() || fixed.spring_stiffness_n_per_m.is_some();

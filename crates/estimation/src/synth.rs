@@ -3,9 +3,7 @@
 //! Tests, benches and `smarod identify --simulate` use it; nothing here touches hardware.
 
 use crate::identify::Sample;
-use smarod_cosserat::{
-    Error, FkInput, FkSolution, Gravity, Guess, Robot, TendonMotion, allocate,
-};
+use smarod_cosserat::{Error, FkInput, FkSolution, Gravity, Guess, Robot, TendonMotion, allocate};
 
 /// A seeded normal random source (SplitMix64 + Box–Muller): same seed, same numbers, on
 /// every platform.

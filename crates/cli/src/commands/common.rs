@@ -66,9 +66,8 @@ impl ModelArgs {
 
     /// The gravity option as the model's type.
     pub fn gravity(&self) -> CliResult<Gravity> {
-        Gravity::new(self.gravity).map_err(|e| {
-            CliError::BadInput(format!("--gravity {}: {e}", nums(&self.gravity)))
-        })
+        Gravity::new(self.gravity)
+            .map_err(|e| CliError::BadInput(format!("--gravity {}: {e}", nums(&self.gravity))))
     }
 
     /// The load in kilograms, checked against the model's range.

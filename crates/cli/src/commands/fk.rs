@@ -1,6 +1,6 @@
 //! `smarod fk`: shape sensing from three tendon tensions.
 
-use super::common::{ModelArgs, mm, model_error, num, nums, print_json, say};
+use super::common::{ModelArgs, mm, model_error, num, print_json, say};
 use crate::args::parse_list;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
@@ -59,12 +59,16 @@ pub fn run(args: Args) -> CliResult {
     }
     say!(
         "tensions      {:>9.4} {:>9.4} {:>9.4}  N",
-        args.tensions[0], args.tensions[1], args.tensions[2]
+        args.tensions[0],
+        args.tensions[1],
+        args.tensions[2]
     );
     say!("load          {:>9.3}  g", args.model.load_g);
     say!(
         "tip           {:>9.4} {:>9.4} {:>9.4}  mm",
-        tip[0], tip[1], tip[2]
+        tip[0],
+        tip[1],
+        tip[2]
     );
     say!(
         "bend angle    {:>9.3}  deg",
@@ -78,7 +82,8 @@ pub fn run(args: Args) -> CliResult {
     );
     say!(
         "solver        {} iterations, residual {:.1e}",
-        sol.iterations, sol.residual
+        sol.iterations,
+        sol.residual
     );
     Ok(())
 }

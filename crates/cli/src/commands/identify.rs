@@ -247,8 +247,7 @@ pub fn run(args: Args) -> CliResult {
         }));
     }
     say!("parameter               value          95 % interval");
-    let row = |name: &str, key: &str, e: Estimate, unit: &str, prec: usize| match held_reason(key)
-    {
+    let row = |name: &str, key: &str, e: Estimate, unit: &str, prec: usize| match held_reason(key) {
         Some(why) => format!("{name:<22}  {:>12.prec$}  held ({why})  {unit}", e.value),
         None => format!(
             "{name:<22}  {:>12.prec$}  [{:.prec$}, {:.prec$}]  {unit}",
@@ -262,9 +261,15 @@ pub fn run(args: Args) -> CliResult {
         upper: e.upper * 1e-9,
     };
     let e = e_gpa(fit.youngs_modulus_pa);
-    say!("{}", row("Young's modulus", "youngs_modulus_pa", e, "GPa", 3));
+    say!(
+        "{}",
+        row("Young's modulus", "youngs_modulus_pa", e, "GPa", 3)
+    );
     say!("{}", row("tip mass offset", "tip_mass_offset_g", m, "g", 3));
-    say!("{}", row("friction mu", "friction_mu", fit.friction_mu, "", 4));
+    say!(
+        "{}",
+        row("friction mu", "friction_mu", fit.friction_mu, "", 4)
+    );
     match k {
         Some(k) => say!(
             "{}",

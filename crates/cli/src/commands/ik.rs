@@ -85,15 +85,20 @@ pub fn run(args: Args) -> CliResult {
     } else {
         say!(
             "tensions      {:>9.4} {:>9.4} {:>9.4}  N",
-            sol.tensions_n[0], sol.tensions_n[1], sol.tensions_n[2]
+            sol.tensions_n[0],
+            sol.tensions_n[1],
+            sol.tensions_n[2]
         );
         say!(
             "moment        {:>9.6} {:>9.6}  N·m (section frame Mx, My)",
-            sol.moment_nm[0], sol.moment_nm[1]
+            sol.moment_nm[0],
+            sol.moment_nm[1]
         );
         say!(
             "tip           {:>9.4} {:>9.4} {:>9.4}  mm",
-            tip[0], tip[1], tip[2]
+            tip[0],
+            tip[1],
+            tip[2]
         );
         say!("reachable     {}", sol.reachable);
         say!("distance      {:>9.4}  mm", sol.distance_m * 1e3);
@@ -103,7 +108,8 @@ pub fn run(args: Args) -> CliResult {
         );
         say!(
             "solver        {} iterations, residual {:.1e}",
-            sol.iterations, sol.residual
+            sol.iterations,
+            sol.residual
         );
     }
     if sol.tension_limited {

@@ -76,8 +76,8 @@ fn legend_mark(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)
 }
 
 /// Draws a chart's legend box.
-fn legend_box<DB: DrawingBackend, CT: plotters::coord::CoordTranslate>(
-    chart: &mut ChartContext<'_, DB, CT>,
+fn legend_box<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -281,7 +281,7 @@ where
         chart
             .draw_series(LineSeries::new(measured, color.stroke_width(1)))?
             .label(format!("spring {}", i + 1))
-            .legend(legend_mark(color));
+            .legend(legend_mark(*color));
         chart.draw_series(DashedLineSeries::new(desired, 6, 4, color.stroke_width(1)))?;
     }
     legend_box(&mut chart)

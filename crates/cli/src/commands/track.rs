@@ -11,13 +11,13 @@ use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::Hardware;
-use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_controller::log::{LogOptions, RunLog};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
     Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
 };
 use smarod_controller::trajectory::{Drawing, ProjectionOptions, Timing, project};
+use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
 
 /// `--correction`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -125,4 +125,3 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
     }
     Ok(data)
 }
-

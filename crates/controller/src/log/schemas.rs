@@ -4,7 +4,6 @@
 use super::topics;
 use serde_json::{Value, json};
 
-
 fn number() -> Value {
     json!({"type": "number"})
 }
@@ -175,4 +174,3 @@ pub(super) fn schema_for(topic: &str) -> (&'static str, Value) {
         ),
     }
 }
-

@@ -394,4 +394,3 @@ fn backbone_scene(time_s: f64, backbone_m: &[[f64; 3]]) -> Value {
         }]
     })
 }
-
