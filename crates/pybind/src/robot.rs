@@ -557,3 +557,4 @@ fn target_of(t: &PyArrayLike1<'_, f64, AllowTypeChange>) -> PyResult<Target> {
             v.len()
         ))),
     }
+}

@@ -192,4 +192,3 @@ impl InverseBatch {
         format!("InverseBatch(rows={}, failed={failed})", self.rows)
     }
 }
-

@@ -5,8 +5,6 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use smarod_cosserat::{FkSolution, IkSolution};
 
-}
-
 fn array3x3<'py>(py: Python<'py>, m: &[[f64; 3]; 3]) -> PyResult<Bound<'py, PyArray2<f64>>> {
     PyArray1::from_slice(py, m.as_flattened()).reshape([3, 3])
 }
@@ -159,4 +157,3 @@ impl InverseResult {
         )
     }
 }
-
