@@ -11,7 +11,6 @@ use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::Hardware;
-use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_controller::log::{LogOptions, RunLog};
 use smarod_controller::sense::{SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
@@ -19,6 +18,7 @@ use smarod_controller::track::{
     Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
 };
 use smarod_controller::trajectory::{Drawing, ProjectionOptions, Timing, project};
+use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
 
 /// `--correction`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
