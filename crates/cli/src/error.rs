@@ -1,4 +1,5 @@
-//! CLI errors and their exit codes: 2 for bad input, 1 for a runtime failure.
+//! CLI errors and their exit codes: 2 for bad input, 1 for a runtime failure, 130 when
+//! Ctrl-C stopped the run.
 
 /// An error that ends a `smarod` command.
 #[derive(Debug, thiserror::Error)]
@@ -9,6 +10,9 @@ pub enum CliError {
     /// Something failed while running (exit code 1).
     #[error("{0}")]
     Runtime(String),
+    /// Ctrl-C stopped the run; the outputs are off (exit code 130, as a shell reports SIGINT).
+    #[error("stopped")]
+    Stopped,
 }
 
 impl CliError {
@@ -17,6 +21,7 @@ impl CliError {
         match self {
             CliError::BadInput(_) => 2,
             CliError::Runtime(_) => 1,
+            CliError::Stopped => 130,
         }
     }
 }

@@ -24,7 +24,10 @@ fn main() {
         }
     };
     if let Err(e) = commands::run(cli.command) {
-        eprintln!("error: {e}");
+        match &e {
+            error::CliError::Stopped => eprintln!("stopped"),
+            _ => eprintln!("error: {e}"),
+        }
         std::process::exit(e.exit_code());
     }
 }

@@ -61,3 +61,31 @@ pub fn run(command: Command) -> CliResult {
         Command::Weigh(a) => weigh::run(a),
     }
 }
+
+/// A job's error as the CLI reports it: an option named by its flag (`--max-speed-mm-s`),
+/// exit 2 for bad input, 1 for a runtime failure, 130 when stopped.
+pub fn job_error(e: smarod_jobs::JobError) -> crate::error::CliError {
+    use crate::error::CliError;
+    use smarod_jobs::JobError;
+    match e {
+        JobError::BadOption { option, message } => {
+            CliError::BadInput(format!("--{} {message}", option.replace('_', "-")))
+        }
+        JobError::BadInput(m) => CliError::BadInput(m),
+        JobError::Stopped => CliError::Stopped,
+        other => CliError::Runtime(other.to_string()),
+    }
+}
+
+/// A flag Ctrl-C sets: the job stops at its next step, switches the outputs off and the
+/// command exits 130. Installed once per process.
+pub fn stop_on_ctrl_c() -> std::sync::Arc<std::sync::atomic::AtomicBool> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // Only one handler per process: a failure here loses Ctrl-C, not the run.
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
+    }
+    stop
+}

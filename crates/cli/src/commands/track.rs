@@ -1,23 +1,20 @@
-//! `smarod track`: the whole loop — trajectory → IK → tension controllers → duties, FK
-//! shape sensing every cycle — on the simulated plant (default) or the robot (`--port`).
+//! `smarod track`: the whole loop — trajectory → IK → tension controllers → duties, FK shape
+//! sensing every cycle — on the simulated plant (default) or the robot (`--port`). The job is
+//! [`smarod_jobs::track_simulated`]; this file parses the flags and prints the outcome.
 
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::common::{ModelArgs, print_json};
-use super::plant_step::{PlantArgs, plant_error};
+use super::plant_step::PlantArgs;
 use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
-use smarod_controller::Hardware;
-use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
-use smarod_controller::log::{LogOptions, RunLog};
-use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
-use smarod_controller::track::{
-    Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
+use smarod_controller::calibrate::Calibration;
+use smarod_controller::track::{ErrorStats, TrackReport};
+use smarod_jobs::{
+    ControllerKind, CorrectionKind, LogChoice, PlantSpec, TrackHooks, TrackOptions, TrackOutcome,
+    TrackProgress,
 };
-use smarod_controller::trajectory::{Drawing, ProjectionOptions, Timing, project};
 
 /// `--correction`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -37,6 +34,10 @@ pub enum CalibrateArg {
     Auto,
     /// Use the model as given.
     Off,
+}
+
+fn defaults() -> TrackOptions {
+    TrackOptions::default()
 }
 
 /// Track a drawing with the tip and report the error in % of the robot length.
@@ -60,17 +61,17 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
     /// Largest tip speed along the drawing, mm/s (the heart then takes about 2.8 minutes).
-    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults().max_speed_mm_s, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
     /// Path length at the start over which the speed ramps up from a fifth of the maximum, mm.
-    #[arg(long, default_value_t = 3.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults().ease_in_mm, allow_hyphen_values = true)]
     pub ease_in_mm: f64,
     /// Time the reference waits at each sharp corner, s, so the slow springs catch up.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults().corner_dwell_s, allow_hyphen_values = true)]
     pub corner_dwell_s: f64,
     /// Tension added to all three tendons, N: holds every spring above its cold rest tension
     /// so that the slack side can still let go by cooling.
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults().pretension_n, allow_hyphen_values = true)]
     pub pretension_n: f64,
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
@@ -80,7 +81,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = CalibrateArg::Auto)]
     pub calibrate: CalibrateArg,
     /// Integral gain of the outer correction, 1/s.
-    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = defaults().correction_gain_per_s, allow_hyphen_values = true)]
     pub correction_gain_per_s: f64,
     /// Run log (MCAP). Default: track-NAME.mcap in the current folder.
     #[arg(long, value_name = "FILE")]
@@ -98,192 +99,114 @@ pub struct Args {
     pub json: bool,
 }
 
+impl Args {
+    /// The job's options these flags describe.
+    fn options(&self) -> CliResult<TrackOptions> {
+        Ok(TrackOptions {
+            trajectory: self.trajectory.clone(),
+            robot: self.model.robot()?,
+            mu: self.model.mu,
+            gravity: self.model.gravity()?,
+            load_g: self.model.load_g,
+            assume_load_g: self.assume_load_g,
+            adapt: self.adapt,
+            controller: match self.controller {
+                ControllerArg::Rbf => ControllerKind::Rbf,
+                ControllerArg::Pid => ControllerKind::Pid,
+            },
+            max_speed_mm_s: self.max_speed_mm_s,
+            ease_in_mm: self.ease_in_mm,
+            corner_dwell_s: self.corner_dwell_s,
+            pretension_n: self.pretension_n,
+            correction: match self.correction {
+                CorrectionArg::Off => CorrectionKind::Off,
+                CorrectionArg::Estimated => CorrectionKind::Estimated,
+                CorrectionArg::Tracked => CorrectionKind::Tracked,
+            },
+            correction_gain_per_s: self.correction_gain_per_s,
+            calibrate: self.calibrate == CalibrateArg::Auto,
+            log: match (&self.log, self.no_log) {
+                (_, true) => LogChoice::Off,
+                (Some(p), false) => LogChoice::File(p.clone()),
+                (None, false) => LogChoice::Default,
+            },
+            ..TrackOptions::default()
+        })
+    }
+}
+
 /// Runs `smarod track`.
 pub fn run(args: Args) -> CliResult {
-    let model = &args.model;
-    let load_kg = model.load_kg()?;
-    let max_g = smarod_cosserat::MAX_LOAD_KG * 1e3;
-    let mut believed_kg = match args.assume_load_g {
-        Some(g) if g.is_finite() && (0.0..=max_g).contains(&g) => g * 1e-3,
-        Some(g) => {
-            return Err(CliError::BadInput(format!(
-                "--assume-load-g {g} is out of range: must be within 0..={max_g} g"
-            )));
-        }
-        None => load_kg,
-    };
-    let robot = model.robot()?;
-    let gravity = model.gravity()?;
-    if !(args.max_speed_mm_s.is_finite() && args.max_speed_mm_s > 0.0) {
-        return Err(CliError::BadInput(format!(
-            "--max-speed-mm-s {} is out of range: must be > 0 mm/s",
-            args.max_speed_mm_s
-        )));
-    }
-    let mut weighed_plant = None;
-    let mut weighing = serde_json::Value::Null;
-    if args.adapt {
-        if args.port.is_some() {
-            return Err(CliError::BadInput(
-                "--adapt runs in simulation only for now (use smarod weigh --port, then --load-g)"
-                    .into(),
-            ));
-        }
-        let mut plant = args.plant.plant()?;
-        let (estimate, summary) =
-            super::weigh::weigh_plant_default(&mut plant, &robot, gravity, load_kg)?;
-        believed_kg = estimate;
-        weighing = summary;
-        weighed_plant = Some(plant);
-    }
-    let drawing = Drawing::from_name_or_file(&args.trajectory)
-        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
-    if !(args.ease_in_mm.is_finite() && args.ease_in_mm >= 0.0) {
-        return Err(CliError::BadInput(format!(
-            "--ease-in-mm {} is out of range: must be >= 0 mm",
-            args.ease_in_mm
-        )));
-    }
-    if !(args.corner_dwell_s.is_finite() && args.corner_dwell_s >= 0.0) {
-        return Err(CliError::BadInput(format!(
-            "--corner-dwell-s {} is out of range: must be >= 0 s",
-            args.corner_dwell_s
-        )));
-    }
-    let timing = Timing {
-        max_speed_m_per_s: args.max_speed_mm_s * 1e-3,
-        corner_dwell_s: args.corner_dwell_s,
-        ease_in_m: args.ease_in_mm * 1e-3,
-        ..Timing::default()
-    };
-    let trajectory = drawing
-        .timed(&timing)
-        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
-    let projection = ProjectionOptions {
-        load_kg: believed_kg,
-        gravity,
-        pretension_n: args.pretension_n,
-    };
-    // Refuse unreachable points before anything moves.
-    project(&trajectory, &robot, &projection)
-        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
-
-    let config = TrackConfig {
-        load_kg: believed_kg,
-        gravity: gravity.unit(),
-        pretension_n: args.pretension_n,
-        correction: match args.correction {
-            CorrectionArg::Off => None,
-            CorrectionArg::Estimated => Some(Correction {
-                source: CorrectionSource::Estimated,
-                gain_per_s: args.correction_gain_per_s,
-                ..default_correction()
-            }),
-            CorrectionArg::Tracked => Some(Correction {
-                source: CorrectionSource::Tracked,
-                gain_per_s: args.correction_gain_per_s,
-                ..default_correction()
-            }),
-        },
-        ..TrackConfig::default()
-    };
-
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second handler cannot be installed (tests run commands in one process only
-        // through the binary), so a failure here only loses Ctrl-C, not the run.
-        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
-            eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
-        }
-    }
-
-    let log_path = if args.no_log {
-        None
-    } else {
-        Some(
-            args.log
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("track-{}.mcap", trajectory.name))),
-        )
-    };
-    let run_config = json!({
-        "command": "track",
-        "trajectory": args.trajectory,
-        "points": trajectory.drawing_points(),
-        "load_g": args.model.load_g,
-        "believed_load_g": believed_kg * 1e3,
-        "adapt": args.adapt,
-        "weighing": weighing,
-        "mu": args.model.mu,
-        "controller": format!("{:?}", args.controller).to_lowercase(),
-        "max_speed_mm_s": args.max_speed_mm_s,
-        "ease_in_mm": args.ease_in_mm,
-        "corner_dwell_s": args.corner_dwell_s,
-        "correction": format!("{:?}", args.correction).to_lowercase(),
-        "seed": args.plant.seed,
-        "plant_config": args.plant.plant_config.as_ref().map(|p| p.display().to_string()),
-        "port": args.port,
-        "track": config,
+    let options = args.options()?;
+    let stop = super::stop_on_ctrl_c();
+    let bar = (!args.json).then(|| {
+        let bar = indicatif::ProgressBar::hidden();
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}%  plant {msg}  (wall {elapsed})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
     });
-
-    let (report, calibration) = match &args.port {
+    let mut hooks = TrackHooks {
+        stop: Some(stop),
+        ..TrackHooks::default()
+    };
+    if let Some(bar) = bar.clone() {
+        let started = bar.clone();
+        hooks.started = Some(Box::new(move |cycles| {
+            started.set_length(cycles);
+            started.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }));
+        hooks.progress = Some(Box::new(move |p: &TrackProgress| {
+            if p.cycle % 25 == 0 || p.cycle == p.cycles {
+                bar.set_position(p.cycle);
+                bar.set_message(format!(
+                    "{:.0}/{:.0} s  error {:.2} % (max {:.2} %)",
+                    p.plant_time_s, p.duration_s, p.error_pct, p.max_error_pct
+                ));
+            }
+        }));
+    }
+    let out = match &args.port {
         Some(port) => {
             let mut robot_hw = smarod_hal_arduino::ArduinoRobot::open(
                 port,
                 smarod_hal_arduino::ArduinoConfig::default(),
             )
             .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
-            run_loop(
-                &args,
-                &robot,
-                &trajectory,
-                &projection,
-                config,
-                &mut robot_hw,
-                log_path,
-                &run_config,
-                stop,
-            )?
+            smarod_jobs::track_on_hardware(&options, &mut robot_hw, port, &mut hooks)
         }
         None => {
-            let mut plant = match weighed_plant {
-                Some(p) => p,
-                None => args.plant.plant()?,
-            };
-            plant.set_load_kg(load_kg).map_err(plant_error)?;
-            run_loop(
-                &args,
-                &robot,
-                &trajectory,
-                &projection,
-                config,
-                &mut plant,
-                log_path,
-                &run_config,
-                stop,
-            )?
+            let plant =
+                PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;
+            smarod_jobs::track_simulated(&options, &plant, args.plant.seed, &mut hooks)
         }
     };
-
-    if args.json {
-        let mut summary = report.summary_json();
-        if let Some(obj) = summary.as_object_mut() {
-            obj.insert("calibration".into(), calibration_json(calibration.as_ref()));
-            obj.insert("true_load_g".into(), json!(args.model.load_g));
-            obj.insert("believed_load_g".into(), json!(believed_kg * 1e3));
-            obj.insert("weighing".into(), run_config["weighing"].clone());
-        }
-        return print_json(&summary);
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
     }
+    let outcome = out.map_err(super::job_error)?;
+    if args.json {
+        print_json(&outcome_json(&outcome))?;
+    } else {
+        print_table(&args, &outcome);
+    }
+    if outcome.report.status == "stopped" {
+        return Err(CliError::Stopped);
+    }
+    Ok(())
+}
+
+fn print_table(args: &Args, outcome: &TrackOutcome) {
     if args.adapt || args.assume_load_g.is_some() {
         println!(
             "load            true {:.1} g, controller believes {:.2} g",
-            args.model.load_g,
-            believed_kg * 1e3
+            outcome.true_load_g, outcome.believed_load_g
         );
     }
-    if let Some(c) = &calibration {
+    if let Some(c) = &outcome.calibration {
         println!(
             "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3}; tip residual {:.2} -> {:.2} mm rms",
             c.samples.len(),
@@ -295,11 +218,55 @@ pub fn run(args: Args) -> CliResult {
             c.rms_after_m * 1e3
         );
     }
-    print!("{}", report.table());
-    if let Some(p) = &report.log {
+    print!("{}", table(&outcome.report));
+    if let Some(p) = &outcome.report.log {
         println!("log: {}", p.display());
     }
-    Ok(())
+}
+
+/// The `--json` object: the report's metrics, the calibration and the loads.
+pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
+    let r = &outcome.report;
+    let letters: Vec<serde_json::Value> = r
+        .labels
+        .iter()
+        .map(|l| {
+            json!({
+                "label": l.label,
+                "max_error_pct": l.tracked.map(|s| s.max_pct),
+                "mean_error_pct": l.tracked.map(|s| s.mean_pct),
+                "max_error_est_pct": l.estimated.max_pct,
+                "mean_error_est_pct": l.estimated.mean_pct,
+            })
+        })
+        .collect();
+    let weighing = match &outcome.weighing {
+        None => serde_json::Value::Null,
+        Some(w) => json!({
+            "estimated_load_g": w.estimated_load_g,
+            "uncertainty_g": w.uncertainty_g,
+            "observation": w.observation,
+        }),
+    };
+    json!({
+        "status": r.status,
+        "trajectory": r.trajectory,
+        "max_error_pct": r.tracked.map(|s| s.max_pct),
+        "mean_error_pct": r.tracked.map(|s| s.mean_pct),
+        "max_error_est_pct": r.estimated.max_pct,
+        "mean_error_est_pct": r.estimated.mean_pct,
+        "points": r.points,
+        "cycles": r.cycles,
+        "plant_time_s": r.plant_time_s,
+        "max_tension_error_n": r.max_tension_error_n,
+        "fk_failures": r.fk_failures,
+        "letters": letters,
+        "log": r.log.as_ref().map(|p| p.display().to_string()),
+        "calibration": calibration_json(outcome.calibration.as_ref()),
+        "true_load_g": outcome.true_load_g,
+        "believed_load_g": outcome.believed_load_g,
+        "weighing": weighing,
+    })
 }
 
 fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
@@ -317,106 +284,34 @@ fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
     }
 }
 
-fn default_correction() -> Correction {
-    Correction {
-        source: CorrectionSource::Estimated,
-        gain_per_s: 0.5,
-        max_m: 10e-3,
-    }
-}
-
-fn controllers(arg: ControllerArg) -> CliResult<[Box<dyn TensionController>; 3]> {
-    let one = || -> CliResult<Box<dyn TensionController>> {
-        Ok(match arg {
-            ControllerArg::Rbf => Box::new(
-                RbfSmc::new(RbfSmcConfig::default())
-                    .map_err(|e| CliError::Runtime(e.to_string()))?,
-            ),
-            ControllerArg::Pid => Box::new(
-                Pid::new(PidConfig::default()).map_err(|e| CliError::Runtime(e.to_string()))?,
-            ),
-        })
+/// The readable table: one row for the trajectory, one per letter.
+fn table(r: &TrackReport) -> String {
+    let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
+    let mut out = format!(
+        "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
+        "part", "max true", "mean true", "max estimated", "mean estimated"
+    );
+    out.push_str(&format!(
+        "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
+        "", "(% L)", "(% L)", "(% L)", "(% L)"
+    ));
+    let mut row = |name: &str, tracked: Option<ErrorStats>, est: ErrorStats| {
+        out.push_str(&format!(
+            "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
+            name,
+            pct(tracked.map(|s| s.max_pct)),
+            pct(tracked.map(|s| s.mean_pct)),
+            pct(Some(est.max_pct)),
+            pct(Some(est.mean_pct)),
+        ));
     };
-    Ok([one()?, one()?, one()?])
-}
-
-#[allow(clippy::too_many_arguments)]
-fn run_loop<H: Hardware>(
-    args: &Args,
-    robot: &smarod_cosserat::Robot,
-    trajectory: &smarod_controller::trajectory::Trajectory,
-    projection: &ProjectionOptions,
-    mut config: TrackConfig,
-    hardware: &mut H,
-    log_path: Option<PathBuf>,
-    run_config: &serde_json::Value,
-    stop: Arc<AtomicBool>,
-) -> CliResult<(TrackReport, Option<Calibration>)> {
-    let mut ctl = controllers(args.controller)?;
-    let runtime = |e: TrackError| CliError::Runtime(e.to_string());
-    let mut robot = *robot;
-    let mut calibration = None;
-    if args.calibrate == CalibrateArg::Auto {
-        let first = hardware
-            .read()
-            .map_err(|e| CliError::Runtime(format!("reading the hardware: {e}")))?;
-        if first.tracked_tip_m.is_some() {
-            let (fitted, c) = calibrate(
-                hardware,
-                &mut ctl,
-                &robot,
-                projection.load_kg,
-                projection.gravity,
-                &CalibrationConfig {
-                    pretension_n: args.pretension_n,
-                    ..CalibrationConfig::default()
-                },
-            )
-            .map_err(runtime)?;
-            robot = fitted;
-            calibration = Some(c);
-            // The last pose leaves springs hot: give them time to cool to the first point.
-            config.lead_in_s = config.lead_in_s.max(30.0);
-        }
+    row(&r.trajectory, r.tracked, r.estimated);
+    for l in &r.labels {
+        row(&format!("  {}", l.label), l.tracked, l.estimated);
     }
-    let projected = project(trajectory, &robot, projection)
-        .map_err(|e| CliError::BadInput(format!("--trajectory {}: {e}", args.trajectory)))?;
-    let mut tracker = Tracker::new(&robot, &projected, config)
-        .map_err(|e| CliError::BadInput(e.to_string()))?
-        .with_stop(stop);
-    if let Some(path) = &log_path {
-        let log = RunLog::create(path, run_config, LogOptions::default())
-            .map_err(|e| CliError::Runtime(format!("--log {}: {e}", path.display())))?;
-        tracker = tracker.with_log(log);
-    }
-    let bar = (!args.json).then(|| {
-        let bar = indicatif::ProgressBar::new(tracker.cycles());
-        bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {percent:>3}%  plant {msg}  (wall {elapsed})",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
-        bar
-    });
-    if let Some(bar) = bar.clone() {
-        tracker = tracker.with_progress(move |p: &Progress| {
-            if p.cycle % 25 == 0 || p.cycle == p.cycles {
-                bar.set_position(p.cycle);
-                bar.set_message(format!(
-                    "{:.0}/{:.0} s  error {:.2} % (max {:.2} %)",
-                    p.plant_time_s, p.duration_s, p.error_pct, p.max_error_pct
-                ));
-            }
-        });
-    }
-    let out = tracker.run(hardware, &mut ctl);
-    if let Some(bar) = bar {
-        bar.finish_and_clear();
-    }
-    let report = out.map_err(|e| match e {
-        TrackError::BadConfig { .. } => CliError::BadInput(e.to_string()),
-        other => CliError::Runtime(other.to_string()),
-    })?;
-    Ok((report, calibration))
+    out.push_str(&format!(
+        "{} points, {} cycles, {:.1} s of plant time, {}\n",
+        r.points, r.cycles, r.plant_time_s, r.status
+    ));
+    out
 }

@@ -1,0 +1,223 @@
+//! The runs the CLI and Python start, as library calls.
+//!
+//! `smarod track` and `smarod weigh` are jobs: check every input before anything moves, build
+//! the simulated plant (or take a [`Hardware`]), calibrate or weigh first when asked, run, and
+//! hand back a typed outcome. The command line parses its arguments into [`TrackOptions`] /
+//! [`WeighOptions`] and prints the outcome (table or JSON); the Python module calls the same
+//! functions, so both give the same numbers for the same options and seed.
+//!
+//! The options' [`Default`] is what the CLI runs without flags.
+//!
+//! Every run is bounded before it starts ([`limits`]): a run whose plant time, cycle count or
+//! log size would pass the limit is refused with [`JobError::BadOption`]. Whatever ends a run
+//! (success, an error, the stop flag) the heaters and the pump are switched off.
+//!
+//! ```no_run
+//! use smarod_jobs::{LogChoice, PlantSpec, TrackOptions, track_simulated};
+//! let options = TrackOptions { trajectory: "circle".into(), log: LogChoice::Off, ..TrackOptions::default() };
+//! let outcome = track_simulated(&options, &PlantSpec::default(), 0, &Default::default()).unwrap();
+//! println!("{:?}", outcome.report.tracked.map(|s| s.max_pct));
+//! ```
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement};
+
+mod plant;
+mod track;
+mod weigh;
+
+pub use plant::PlantSpec;
+pub use track::{
+    ControllerKind, CorrectionKind, LogChoice, TrackHooks, TrackOptions, TrackOutcome,
+    TrackProgress, Weighing, track_on_hardware, track_simulated,
+};
+pub use weigh::{
+    FrictionRule, Observation, WeighOptions, WeighOutcome, WeighStatus, weigh_on_hardware,
+    weigh_simulated,
+};
+
+/// The bounds every run is checked against before it starts.
+pub mod limits {
+    /// Longest run, s of plant time (lead-in, calibration and weighing included): one hour.
+    pub const MAX_PLANT_TIME_S: f64 = 3600.0;
+    /// Most control cycles of one tracking run (one hour at 50 Hz).
+    pub const MAX_CYCLES: u64 = 180_000;
+    /// Largest run log, bytes (estimated from the cycles before the run starts): 1 GiB.
+    pub const MAX_LOG_BYTES: u64 = 1 << 30;
+    /// Log bytes one control cycle writes, an upper estimate (the heart writes about 1.3 kB
+    /// per cycle).
+    pub const LOG_BYTES_PER_CYCLE: u64 = 2048;
+}
+
+/// Why a job refused to start or failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum JobError {
+    /// An option is out of range or unusable. `option` is the option's name in the library
+    /// (`max_speed_mm_s`); the CLI shows it as `--max-speed-mm-s`. `message` starts with the
+    /// value and says the limit.
+    #[error("{option} {message}")]
+    BadOption {
+        /// The option's name.
+        option: &'static str,
+        /// The value and what is wrong with it.
+        message: String,
+    },
+    /// An input is unusable (a message of its own, naming it).
+    #[error("{0}")]
+    BadInput(String),
+    /// The run failed while running (hardware, solver, log).
+    #[error("{0}")]
+    Runtime(String),
+    /// The stop flag was set (Ctrl-C); the outputs are off.
+    #[error("stopped")]
+    Stopped,
+}
+
+impl JobError {
+    fn bad(option: &'static str, message: impl Into<String>) -> Self {
+        JobError::BadOption {
+            option,
+            message: message.into(),
+        }
+    }
+}
+
+/// Result alias of the jobs.
+pub type JobResult<T> = Result<T, JobError>;
+
+/// The error of a [`Guarded`] hardware: the backend's, or the stop flag.
+#[derive(Debug, thiserror::Error)]
+pub enum GuardError<E: HardwareError> {
+    /// The backend failed.
+    #[error(transparent)]
+    Hardware(E),
+    /// The stop flag is set.
+    #[error("stopped")]
+    Stopped,
+}
+
+impl<E: HardwareError> HardwareError for GuardError<E> {
+    fn kind(&self) -> ErrorKind {
+        match self {
+            GuardError::Hardware(e) => e.kind(),
+            GuardError::Stopped => ErrorKind::Other,
+        }
+    }
+}
+
+/// A hardware that refuses to go on once the stop flag is set (while `armed`), so routines
+/// without a stop flag of their own (calibration, weighing) end at the next read or wait, and
+/// that switches the outputs off when dropped, whatever way the job ends.
+pub(crate) struct Guarded<'a, H: Hardware> {
+    hw: &'a mut H,
+    stop: Option<Arc<AtomicBool>>,
+    /// Whether the stop flag turns reads and waits into errors (off while the tracker runs:
+    /// it has its own flag and ends cleanly with a report).
+    pub(crate) armed: bool,
+}
+
+impl<'a, H: Hardware> Guarded<'a, H> {
+    pub(crate) fn new(hw: &'a mut H, stop: Option<Arc<AtomicBool>>) -> Self {
+        Self {
+            hw,
+            stop,
+            armed: true,
+        }
+    }
+
+    pub(crate) fn stopped(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
+    fn check(&self) -> Result<(), GuardError<H::Error>> {
+        if self.armed && self.stopped() {
+            Err(GuardError::Stopped)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// The wrapped hardware.
+    pub(crate) fn inner(&mut self) -> &mut H {
+        self.hw
+    }
+}
+
+impl<H: Hardware> Drop for Guarded<'_, H> {
+    fn drop(&mut self) {
+        // Best effort: the job's own error (if any) is the one to report.
+        let _ = self.hw.outputs_off();
+    }
+}
+
+impl<H: Hardware> Hardware for Guarded<'_, H> {
+    type Error = GuardError<H::Error>;
+
+    fn read(&mut self) -> Result<Measurement, Self::Error> {
+        self.check()?;
+        self.hw.read().map_err(GuardError::Hardware)
+    }
+
+    fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), Self::Error> {
+        self.hw.set_duties(duties).map_err(GuardError::Hardware)
+    }
+
+    fn set_pump(&mut self, on: bool) -> Result<(), Self::Error> {
+        self.hw.set_pump(on).map_err(GuardError::Hardware)
+    }
+
+    fn tare(&mut self) -> Result<(), Self::Error> {
+        self.hw.tare().map_err(GuardError::Hardware)
+    }
+
+    fn now_s(&self) -> f64 {
+        self.hw.now_s()
+    }
+
+    fn wait_until(&mut self, time_s: f64) -> Result<(), Self::Error> {
+        self.check()?;
+        self.hw.wait_until(time_s).map_err(GuardError::Hardware)
+    }
+
+    fn outputs_off(&mut self) -> Result<(), Self::Error> {
+        self.hw.outputs_off().map_err(GuardError::Hardware)
+    }
+}
+
+/// Checks a finite value against a closed range; `unit` and the range go in the message.
+pub(crate) fn in_range(
+    option: &'static str,
+    value: f64,
+    lo: f64,
+    hi: f64,
+    unit: &str,
+) -> JobResult<f64> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(JobError::bad(
+            option,
+            format!("{value} is out of range: must be within {lo}..={hi} {unit}"),
+        ))
+    }
+}
+
+/// Checks a finite value in the half-open range (0, hi].
+pub(crate) fn positive_up_to(
+    option: &'static str,
+    value: f64,
+    hi: f64,
+    unit: &str,
+) -> JobResult<f64> {
+    if value.is_finite() && value > 0.0 && value <= hi {
+        Ok(value)
+    } else {
+        Err(JobError::bad(
+            option,
+            format!("{value} is out of range: must be within 0 (exclusive) ..={hi} {unit}"),
+        ))
+    }
+}

@@ -1,0 +1,618 @@
+//! The tracking job (`smarod track`, `smarod.track`): trajectory → IK → tension controllers →
+//! duties, FK shape sensing every cycle, optionally after a calibration and a weighing.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use serde_json::json;
+use smarod_controller::Hardware;
+use smarod_controller::calibrate::{Calibration, CalibrationConfig, calibrate};
+use smarod_controller::log::{LogOptions, RunLog};
+use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
+use smarod_controller::track::{
+    Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
+};
+use smarod_controller::trajectory::{
+    BUILTIN_NAMES, Drawing, ProjectionOptions, Timing, Trajectory, project,
+};
+use smarod_cosserat::{Friction, Gravity, Robot};
+use smarod_sim_plant::PlantError;
+
+use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits};
+
+/// The tension controller of each spring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ControllerKind {
+    /// RBF network + sliding mode (the paper's).
+    #[default]
+    Rbf,
+    /// PID with anti-windup (baseline).
+    Pid,
+}
+
+impl ControllerKind {
+    /// The name the CLI and the run log use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ControllerKind::Rbf => "rbf",
+            ControllerKind::Pid => "pid",
+        }
+    }
+}
+
+/// The outer position correction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CorrectionKind {
+    /// No outer loop: tensions from the IK alone.
+    #[default]
+    Off,
+    /// On the tip estimated from the measured tensions (shape sensing).
+    Estimated,
+    /// On an external tracker's tip (the simulator has one).
+    Tracked,
+}
+
+impl CorrectionKind {
+    /// The name the CLI and the run log use.
+    pub fn name(self) -> &'static str {
+        match self {
+            CorrectionKind::Off => "off",
+            CorrectionKind::Estimated => "estimated",
+            CorrectionKind::Tracked => "tracked",
+        }
+    }
+}
+
+/// Everything a tracking run takes besides the plant and the seed. In the units the CLI
+/// speaks (mm, g, mm/s); the job converts to SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackOptions {
+    /// A built-in drawing (heart, w, h, u, t, whut, circle, square) or a CSV file of
+    /// x_mm,y_mm[,t_s].
+    pub trajectory: String,
+    /// The controller's model of the robot.
+    pub robot: Robot,
+    /// Capstan friction of the model, overriding the robot's (0: none).
+    pub mu: Option<f64>,
+    /// Gravity direction, base frame.
+    pub gravity: Gravity,
+    /// Mass on the tip, g: on the simulated plant, and what the controller believes unless
+    /// `assume_load_g` or `adapt` says otherwise.
+    pub load_g: f64,
+    /// The load the controller believes instead of `load_g`, g.
+    pub assume_load_g: Option<f64>,
+    /// Weigh first (the weighing job with its defaults), then track with the estimate.
+    pub adapt: bool,
+    /// Tension controller per spring.
+    pub controller: ControllerKind,
+    /// Largest tip speed along the drawing, mm/s.
+    pub max_speed_mm_s: f64,
+    /// Path length at the start over which the speed ramps up from a fifth of the maximum, mm.
+    pub ease_in_mm: f64,
+    /// Time the reference waits at each sharp corner, s.
+    pub corner_dwell_s: f64,
+    /// Tension added to all three tendons, N.
+    pub pretension_n: f64,
+    /// Outer position correction.
+    pub correction: CorrectionKind,
+    /// Integral gain of the outer correction, 1/s.
+    pub correction_gain_per_s: f64,
+    /// Largest shift of the target by the correction, mm.
+    pub correction_max_mm: f64,
+    /// Calibrate the model on a ring of poses first when the hardware has a tip tracker.
+    pub calibrate: bool,
+    /// The run log (MCAP).
+    pub log: LogChoice,
+}
+
+impl Default for TrackOptions {
+    fn default() -> Self {
+        Self {
+            trajectory: "heart".into(),
+            robot: Robot::paper(),
+            mu: None,
+            gravity: Gravity::HANGING,
+            load_g: 0.0,
+            assume_load_g: None,
+            adapt: false,
+            controller: ControllerKind::Rbf,
+            max_speed_mm_s: 0.8,
+            ease_in_mm: 3.0,
+            corner_dwell_s: 1.0,
+            pretension_n: 0.5,
+            correction: CorrectionKind::Off,
+            correction_gain_per_s: 0.5,
+            correction_max_mm: 10.0,
+            calibrate: true,
+            log: LogChoice::Default,
+        }
+    }
+}
+
+/// Where the run log goes.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum LogChoice {
+    /// No log.
+    Off,
+    /// `track-NAME.mcap` in the current folder (NAME: the drawing's name).
+    #[default]
+    Default,
+    /// This file.
+    File(PathBuf),
+}
+
+impl LogChoice {
+    fn path(&self, trajectory_name: &str) -> Option<PathBuf> {
+        match self {
+            LogChoice::Off => None,
+            LogChoice::Default => Some(PathBuf::from(format!("track-{trajectory_name}.mcap"))),
+            LogChoice::File(p) => Some(p.clone()),
+        }
+    }
+}
+
+/// What the weighing of `adapt` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weighing {
+    /// Estimated load, g.
+    pub estimated_load_g: f64,
+    /// Its 1σ uncertainty, g.
+    pub uncertainty_g: f64,
+    /// The evidence used (`tensions`, `tracker`, `both`).
+    pub observation: &'static str,
+}
+
+impl Weighing {
+    fn json(w: Option<&Weighing>) -> serde_json::Value {
+        match w {
+            None => serde_json::Value::Null,
+            Some(w) => json!({
+                "estimated_load_g": w.estimated_load_g,
+                "uncertainty_g": w.uncertainty_g,
+                "observation": w.observation,
+            }),
+        }
+    }
+}
+
+/// The result of a tracking job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackOutcome {
+    /// The tracker's report (status, errors per trajectory and letter, log path).
+    pub report: TrackReport,
+    /// The calibration run before, if any.
+    pub calibration: Option<Calibration>,
+    /// The load on the plant, g (`TrackOptions::load_g`).
+    pub true_load_g: f64,
+    /// The load the controller used, g.
+    pub believed_load_g: f64,
+    /// The weighing of `adapt`, if any.
+    pub weighing: Option<Weighing>,
+}
+
+/// What the progress callback sees.
+pub type TrackProgress = Progress;
+
+/// The progress callback of a job.
+pub type ProgressFn<'a> = Box<dyn FnMut(&Progress) + 'a>;
+
+/// The hooks a caller gives a job: a stop flag (Ctrl-C) and a progress callback.
+#[derive(Default)]
+pub struct TrackHooks<'a> {
+    /// Set it to end the run (calibration and weighing included) at the next cycle.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Called every control cycle of the tracking run.
+    pub progress: Option<ProgressFn<'a>>,
+    /// Called once the tracker is built, with its number of cycles (to size a progress bar).
+    pub started: Option<Box<dyn FnMut(u64) + 'a>>,
+}
+
+impl std::fmt::Debug for TrackHooks<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TrackHooks")
+            .field("stop", &self.stop)
+            .field("progress", &self.progress.is_some())
+            .finish()
+    }
+}
+
+/// Maps a plant error: bad configurations are input errors, failures of the rod are runtime.
+pub(crate) fn plant_error(e: PlantError) -> JobError {
+    match e {
+        PlantError::Rod { .. } => JobError::Runtime(e.to_string()),
+        _ => JobError::BadInput(e.to_string()),
+    }
+}
+
+/// Checked inputs of a run, before anything moves.
+struct Prepared {
+    robot: Robot,
+    load_kg: f64,
+    believed_kg: f64,
+    trajectory: Trajectory,
+    projection: ProjectionOptions,
+    config: TrackConfig,
+    log: Option<PathBuf>,
+}
+
+fn trajectory_error(name: &str, e: impl std::fmt::Display) -> JobError {
+    JobError::bad("trajectory", format!("{name}: {e}"))
+}
+
+/// The drawing of a built-in name or a CSV file; a path that does not exist says so.
+fn drawing(name: &str) -> JobResult<Drawing> {
+    let builtin = BUILTIN_NAMES.contains(&name.to_ascii_lowercase().as_str());
+    let looks_like_file = name.contains('/')
+        || name.contains(std::path::MAIN_SEPARATOR)
+        || name.to_ascii_lowercase().ends_with(".csv");
+    if !builtin && looks_like_file && !Path::new(name).exists() {
+        return Err(trajectory_error(
+            name,
+            "file not found (and not a built-in drawing)",
+        ));
+    }
+    let d = Drawing::from_name_or_file(name).map_err(|e| trajectory_error(name, e))?;
+    if d.points.len() < 2 {
+        return Err(trajectory_error(
+            name,
+            format!(
+                "has {} point(s): a trajectory needs at least 2",
+                d.points.len()
+            ),
+        ));
+    }
+    Ok(d)
+}
+
+/// The log's folder must exist before anything moves.
+fn check_log_path(path: &Path) -> JobResult<()> {
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent {
+        if !dir.is_dir() {
+            return Err(JobError::bad(
+                "log",
+                format!(
+                    "{}: the folder {} does not exist",
+                    path.display(),
+                    dir.display()
+                ),
+            ));
+        }
+    }
+    if path.is_dir() {
+        return Err(JobError::bad(
+            "log",
+            format!("{}: is a folder, not a file", path.display()),
+        ));
+    }
+    Ok(())
+}
+
+fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
+    let max_g = smarod_cosserat::MAX_LOAD_KG * 1e3;
+    let load_kg = in_range("load_g", options.load_g, 0.0, max_g, "g")? * 1e-3;
+    let believed_kg = match options.assume_load_g {
+        Some(g) => in_range("assume_load_g", g, 0.0, max_g, "g")? * 1e-3,
+        None => load_kg,
+    };
+    if options.adapt && options.assume_load_g.is_some() {
+        return Err(JobError::bad(
+            "assume_load_g",
+            "cannot be given with adapt (the weighing finds the load)",
+        ));
+    }
+    let mut robot = options.robot;
+    if let Some(mu) = options.mu {
+        if !mu.is_finite() || mu < 0.0 {
+            return Err(JobError::bad(
+                "mu",
+                format!("{mu} is out of range: the friction coefficient must be finite and >= 0"),
+            ));
+        }
+        robot.friction = if mu > 0.0 {
+            Friction::Capstan { mu }
+        } else {
+            Friction::None
+        };
+    }
+    // The timing's own limit is in m/s; say it in the option's unit, naming the option.
+    let max_speed_mm_s = options.max_speed_mm_s;
+    if !(max_speed_mm_s.is_finite() && max_speed_mm_s > 0.0 && max_speed_mm_s <= 100.0) {
+        return Err(JobError::bad(
+            "max_speed_mm_s",
+            format!("{max_speed_mm_s} is out of range: must be within 0 (exclusive) ..=100 mm/s"),
+        ));
+    }
+    if !(options.ease_in_mm.is_finite() && options.ease_in_mm >= 0.0) {
+        return Err(JobError::bad(
+            "ease_in_mm",
+            format!("{} is out of range: must be >= 0 mm", options.ease_in_mm),
+        ));
+    }
+    if !(options.corner_dwell_s.is_finite() && (0.0..=60.0).contains(&options.corner_dwell_s)) {
+        return Err(JobError::bad(
+            "corner_dwell_s",
+            format!(
+                "{} is out of range: must be within 0..=60 s",
+                options.corner_dwell_s
+            ),
+        ));
+    }
+    let drawing = drawing(&options.trajectory)?;
+    let log = options.log.path(&drawing.name);
+    if let Some(path) = &log {
+        check_log_path(path)?;
+    }
+    let timing = Timing {
+        max_speed_m_per_s: max_speed_mm_s * 1e-3,
+        corner_dwell_s: options.corner_dwell_s,
+        ease_in_m: options.ease_in_mm * 1e-3,
+        ..Timing::default()
+    };
+    let trajectory = drawing
+        .timed(&timing)
+        .map_err(|e| trajectory_error(&options.trajectory, e))?;
+    let correction = |source| {
+        Some(Correction {
+            source,
+            gain_per_s: options.correction_gain_per_s,
+            max_m: options.correction_max_mm * 1e-3,
+        })
+    };
+    let config = TrackConfig {
+        load_kg: believed_kg,
+        gravity: options.gravity.unit(),
+        pretension_n: options.pretension_n,
+        correction: match options.correction {
+            CorrectionKind::Off => None,
+            CorrectionKind::Estimated => correction(CorrectionSource::Estimated),
+            CorrectionKind::Tracked => correction(CorrectionSource::Tracked),
+        },
+        ..TrackConfig::default()
+    };
+    check_bounds(&trajectory, &config, options, log.is_some())?;
+    let projection = ProjectionOptions {
+        load_kg: believed_kg,
+        gravity: options.gravity,
+        pretension_n: options.pretension_n,
+    };
+    // Refuse unreachable points before anything moves.
+    project(&trajectory, &robot, &projection)
+        .map_err(|e| trajectory_error(&options.trajectory, e))?;
+    Ok(Prepared {
+        robot,
+        load_kg,
+        believed_kg,
+        trajectory,
+        projection,
+        config,
+        log,
+    })
+}
+
+/// Refuses a run whose plant time, cycles or log would pass the [`limits`].
+fn check_bounds(
+    trajectory: &Trajectory,
+    config: &TrackConfig,
+    options: &TrackOptions,
+    logged: bool,
+) -> JobResult<()> {
+    // Calibration (when it runs) lengthens the lead-in to 30 s.
+    let lead_in_s = if options.calibrate {
+        config.lead_in_s.max(30.0)
+    } else {
+        config.lead_in_s
+    };
+    let plant_time_s = trajectory.duration_s() + lead_in_s + config.tail_s;
+    let why = if plant_time_s > limits::MAX_PLANT_TIME_S {
+        Some(format!(
+            "{plant_time_s:.3e} s of plant time (limit {} s)",
+            limits::MAX_PLANT_TIME_S
+        ))
+    } else {
+        let cycles = (plant_time_s * config.rate_hz).ceil();
+        let log_bytes = cycles * limits::LOG_BYTES_PER_CYCLE as f64;
+        if cycles > limits::MAX_CYCLES as f64 {
+            Some(format!(
+                "{cycles:.0} control cycles (limit {})",
+                limits::MAX_CYCLES
+            ))
+        } else if logged && log_bytes > limits::MAX_LOG_BYTES as f64 {
+            Some(format!(
+                "a log of about {:.0} MB (limit {} MB)",
+                log_bytes / 1e6,
+                limits::MAX_LOG_BYTES / 1_000_000
+            ))
+        } else {
+            None
+        }
+    };
+    match why {
+        None => Ok(()),
+        Some(why) => Err(JobError::bad(
+            "max_speed_mm_s",
+            format!(
+                "{}: the run of '{}' would take {why}; raise the speed or shorten the drawing",
+                options.max_speed_mm_s, options.trajectory
+            ),
+        )),
+    }
+}
+
+fn controllers(kind: ControllerKind) -> JobResult<[Box<dyn TensionController>; 3]> {
+    let one = || -> JobResult<Box<dyn TensionController>> {
+        Ok(match kind {
+            ControllerKind::Rbf => Box::new(
+                RbfSmc::new(RbfSmcConfig::default())
+                    .map_err(|e| JobError::Runtime(e.to_string()))?,
+            ),
+            ControllerKind::Pid => Box::new(
+                Pid::new(PidConfig::default()).map_err(|e| JobError::Runtime(e.to_string()))?,
+            ),
+        })
+    };
+    Ok([one()?, one()?, one()?])
+}
+
+/// The run's configuration as the log records it.
+fn run_config(
+    options: &TrackOptions,
+    p: &Prepared,
+    weighing: Option<&Weighing>,
+    seed: Option<u64>,
+    plant_source: Option<&str>,
+    port: Option<&str>,
+) -> serde_json::Value {
+    json!({
+        "command": "track",
+        "trajectory": options.trajectory,
+        "points": p.trajectory.drawing_points(),
+        "load_g": options.load_g,
+        "believed_load_g": p.believed_kg * 1e3,
+        "adapt": options.adapt,
+        "weighing": Weighing::json(weighing),
+        "mu": options.mu,
+        "controller": options.controller.name(),
+        "max_speed_mm_s": options.max_speed_mm_s,
+        "ease_in_mm": options.ease_in_mm,
+        "corner_dwell_s": options.corner_dwell_s,
+        "correction": options.correction.name(),
+        "seed": seed,
+        "plant_config": plant_source,
+        "port": port,
+        "track": p.config,
+    })
+}
+
+/// Tracks on a fresh simulated plant with `seed`, carrying `options.load_g`.
+pub fn track_simulated(
+    options: &TrackOptions,
+    plant: &PlantSpec,
+    seed: u64,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<TrackOutcome> {
+    let mut prepared = prepare(options)?;
+    let mut sim = plant.plant(seed)?;
+    let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
+    let mut weighing = None;
+    if options.adapt {
+        let (estimate_kg, w) = crate::weigh::weigh_for_adapt(
+            &mut hw,
+            &prepared.robot,
+            options.gravity,
+            prepared.load_kg,
+        )?;
+        prepared.believed_kg = estimate_kg;
+        prepared.config.load_kg = estimate_kg;
+        prepared.projection.load_kg = estimate_kg;
+        weighing = Some(w);
+    }
+    hw.inner()
+        .set_load_kg(prepared.load_kg)
+        .map_err(plant_error)?;
+    let config = run_config(
+        options,
+        &prepared,
+        weighing.as_ref(),
+        Some(seed),
+        plant.source.as_deref(),
+        None,
+    );
+    run(options, prepared, &mut hw, &config, weighing, hooks)
+}
+
+/// Tracks on a hardware (the robot: `port` names it in the log). `adapt` runs in simulation
+/// only.
+pub fn track_on_hardware<H: Hardware>(
+    options: &TrackOptions,
+    hardware: &mut H,
+    port: &str,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<TrackOutcome> {
+    if options.adapt {
+        return Err(JobError::bad(
+            "adapt",
+            "runs in simulation only for now (weigh on the robot, then give load_g)",
+        ));
+    }
+    let prepared = prepare(options)?;
+    let config = run_config(options, &prepared, None, None, None, Some(port));
+    let mut hw = Guarded::new(hardware, hooks.stop.clone());
+    run(options, prepared, &mut hw, &config, None, hooks)
+}
+
+fn run<H: Hardware>(
+    options: &TrackOptions,
+    p: Prepared,
+    hw: &mut Guarded<'_, H>,
+    run_config: &serde_json::Value,
+    weighing: Option<Weighing>,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<TrackOutcome> {
+    let mut ctl = controllers(options.controller)?;
+    let mut robot = p.robot;
+    let mut config = p.config;
+    let mut calibration = None;
+    let stopped_or = |hw: &Guarded<'_, H>, e: String| {
+        if hw.stopped() {
+            JobError::Stopped
+        } else {
+            JobError::Runtime(e)
+        }
+    };
+    if options.calibrate {
+        let first = hw
+            .read()
+            .map_err(|e| stopped_or(hw, format!("reading the hardware: {e}")))?;
+        if first.tracked_tip_m.is_some() {
+            let fitted = calibrate(
+                hw,
+                &mut ctl,
+                &robot,
+                p.projection.load_kg,
+                p.projection.gravity,
+                &CalibrationConfig {
+                    pretension_n: options.pretension_n,
+                    ..CalibrationConfig::default()
+                },
+            );
+            let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
+            robot = fitted;
+            calibration = Some(c);
+            // The last pose leaves springs hot: give them time to cool to the first point.
+            config.lead_in_s = config.lead_in_s.max(30.0);
+        }
+    }
+    let projected = project(&p.trajectory, &robot, &p.projection)
+        .map_err(|e| trajectory_error(&options.trajectory, e))?;
+    let mut tracker =
+        Tracker::new(&robot, &projected, config).map_err(|e| JobError::BadInput(e.to_string()))?;
+    if let Some(stop) = &hooks.stop {
+        tracker = tracker.with_stop(stop.clone());
+    }
+    if let Some(path) = &p.log {
+        let log = RunLog::create(path, run_config, LogOptions::default())
+            .map_err(|e| JobError::bad("log", format!("{}: {e}", path.display())))?;
+        tracker = tracker.with_log(log);
+    }
+    if let Some(started) = hooks.started.as_mut() {
+        started(tracker.cycles());
+    }
+    if let Some(progress) = hooks.progress.as_mut() {
+        tracker = tracker.with_progress(|p: &Progress| progress(p));
+    }
+    // The tracker has its own stop flag and ends with a report.
+    hw.armed = false;
+    let report = tracker.run(hw, &mut ctl).map_err(|e| match e {
+        TrackError::BadConfig { .. } => JobError::BadInput(e.to_string()),
+        other => JobError::Runtime(other.to_string()),
+    })?;
+    Ok(TrackOutcome {
+        report,
+        calibration,
+        true_load_g: options.load_g,
+        believed_load_g: p.believed_kg * 1e3,
+        weighing,
+    })
+}
