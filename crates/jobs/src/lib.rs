@@ -15,7 +15,7 @@
 //! ```no_run
 //! use smarod_jobs::{LogChoice, PlantSpec, TrackOptions, track_simulated};
 //! let options = TrackOptions { trajectory: "circle".into(), log: LogChoice::Off, ..TrackOptions::default() };
-//! let outcome = track_simulated(&options, &PlantSpec::default(), 0, &Default::default()).unwrap();
+//! let outcome = track_simulated(&options, &PlantSpec::default(), 0, &mut Default::default()).unwrap();
 //! println!("{:?}", outcome.report.tracked.map(|s| s.max_pct));
 //! ```
 
@@ -46,8 +46,8 @@ pub mod limits {
     pub const MAX_CYCLES: u64 = 180_000;
     /// Largest run log, bytes (estimated from the cycles before the run starts): 1 GiB.
     pub const MAX_LOG_BYTES: u64 = 1 << 30;
-    /// Log bytes one control cycle writes, an upper estimate (the heart writes about 1.3 kB
-    /// per cycle).
+    /// Log bytes one control cycle writes, an upper estimate (the heart's log: 7.4 MB for
+    /// 9,880 cycles, 750 B each).
     pub const LOG_BYTES_PER_CYCLE: u64 = 2048;
 }
 
