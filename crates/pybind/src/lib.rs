@@ -19,6 +19,7 @@
 
 pub mod batch;
 mod errors;
+mod jobs;
 mod robot;
 mod sim;
 
@@ -27,6 +28,8 @@ mod sim;
 mod _native {
     #[pymodule_export]
     use crate::errors::SolveError;
+    #[pymodule_export]
+    use crate::jobs::{PyTrackReport, PyWeighReport, track, weigh};
     #[pymodule_export]
     use crate::robot::{ForwardBatch, ForwardResult, InverseBatch, InverseResult, PyRobot};
     #[pymodule_export]

@@ -27,6 +27,10 @@ from smarod._native import (
     Robot,
     SimPlant,
     SolveError,
+    TrackReport,
+    WeighReport,
+    track,
+    weigh,
 )
 
 from smarod.log import read_log, read_log_metadata
@@ -61,7 +65,11 @@ __all__ = [
     "SimPlant",
     "SolveError",
     "Status",
+    "TrackReport",
+    "WeighReport",
     "__version__",
     "read_log",
     "read_log_metadata",
+    "track",
+    "weigh",
 ]

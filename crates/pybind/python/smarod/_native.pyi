@@ -1,7 +1,8 @@
 """Type stubs of the native module `smarod._native` (built from crates/pybind/src)."""
 
+import os
 from collections.abc import Sequence
-from typing import Literal, final
+from typing import Any, Literal, final
 
 import numpy as np
 import numpy.typing as npt
@@ -18,6 +19,10 @@ __all__ = [
     "InverseResult",
     "Robot",
     "Measurement",
+    "TrackReport",
+    "WeighReport",
+    "track",
+    "weigh",
     "SimPlant",
     "VERSION",
     "MAX_TENSION_N",
@@ -203,3 +208,85 @@ class SimPlant:
     def set_pump(self, on: bool) -> None: ...
     def tare(self) -> None: ...
     def state(self) -> dict[str, object]: ...
+
+@final
+class TrackReport:
+    @property
+    def status(self) -> str: ...
+    @property
+    def trajectory(self) -> str: ...
+    @property
+    def max_error_pct(self) -> float | None: ...
+    @property
+    def mean_error_pct(self) -> float | None: ...
+    @property
+    def max_error_est_pct(self) -> float: ...
+    @property
+    def mean_error_est_pct(self) -> float: ...
+    @property
+    def points(self) -> int: ...
+    @property
+    def cycles(self) -> int: ...
+    @property
+    def plant_time_s(self) -> float: ...
+    @property
+    def max_tension_error_n(self) -> float: ...
+    @property
+    def fk_failures(self) -> int: ...
+    @property
+    def true_load_g(self) -> float: ...
+    @property
+    def believed_load_g(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def log(self) -> str | None: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+@final
+class WeighReport:
+    @property
+    def status(self) -> str: ...
+    @property
+    def estimated_load_g(self) -> float | None: ...
+    @property
+    def uncertainty_g(self) -> float | None: ...
+    @property
+    def error_g(self) -> float | None: ...
+    def to_dict(self) -> dict[str, Any]: ...
+
+def track(
+    trajectory: str,
+    plant_config: dict[str, object] | str | os.PathLike[str] | None = None,
+    robot: Robot | None = None,
+    seed: int = 0,
+    *,
+    load_g: float = 0.0,
+    assume_load_g: float | None = None,
+    adapt: bool = False,
+    controller: str = "rbf",
+    max_speed_mm_s: float | None = None,
+    ease_in_mm: float | None = None,
+    corner_dwell_s: float | None = None,
+    pretension_n: float | None = None,
+    correction: str = "off",
+    correction_gain_per_s: float | None = None,
+    calibrate: bool = True,
+    mu: float | None = None,
+    log: str | os.PathLike[str] | None = None,
+) -> TrackReport: ...
+def weigh(
+    load_g: float | None = None,
+    plant_config: dict[str, object] | str | os.PathLike[str] | None = None,
+    robot: Robot | None = None,
+    seed: int = 0,
+    *,
+    settle_s: float | None = None,
+    record_s: float | None = None,
+    shakedown_g: float | None = None,
+    calibration_g: float | None = None,
+    duties: Sequence[float] | None = None,
+    spring_stiffness_n_per_m: float | None = None,
+    observation: str = "auto",
+    friction_rule: str = "sliding",
+) -> WeighReport: ...

@@ -1,0 +1,458 @@
+//! `smarod.track` and `smarod.weigh`: the CLI's jobs (crate smarod-jobs) as functions, on the
+//! simulated plant, with the GIL released. Same options (mm, g, mm/s) and same numbers as
+//! `smarod track --json` / `smarod weigh --json` for the same seed.
+
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use smarod_jobs::{
+    ControllerKind, CorrectionKind, FrictionRule, JobError, LogChoice, Observation, PlantSpec,
+    TrackOptions, TrackOutcome, WeighOptions, WeighOutcome,
+};
+
+use crate::errors::bad_input;
+use crate::robot::PyRobot;
+
+fn job_err(e: JobError) -> PyErr {
+    match e {
+        JobError::BadOption { .. } | JobError::BadInput(_) => bad_input(e.to_string()),
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
+}
+
+/// A TOML value from a Python scalar or list.
+fn toml_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    if let Ok(b) = v.extract::<bool>() {
+        return Ok(toml::Value::Boolean(b));
+    }
+    if let Ok(i) = v.extract::<i64>() {
+        return Ok(toml::Value::Integer(i));
+    }
+    if let Ok(f) = v.extract::<f64>() {
+        return Ok(toml::Value::Float(f));
+    }
+    if let Ok(s) = v.extract::<String>() {
+        return Ok(toml::Value::String(s));
+    }
+    if let Ok(list) = v.cast::<PyList>() {
+        let items = list
+            .iter()
+            .map(|x| toml_value(key, &x))
+            .collect::<PyResult<Vec<_>>>()?;
+        return Ok(toml::Value::Array(items));
+    }
+    Err(bad_input(format!(
+        "plant_config key '{key}': a number, bool, string or list, not {}",
+        v.get_type().name()?
+    )))
+}
+
+/// The plant: None (default), a dict of dotted overrides on the default TOML, or a TOML path.
+fn plant_of(plant_config: Option<&Bound<'_, PyAny>>) -> PyResult<PlantSpec> {
+    let Some(c) = plant_config else {
+        return Ok(PlantSpec::default());
+    };
+    if let Ok(d) = c.cast::<PyDict>() {
+        let mut overrides = Vec::with_capacity(d.len());
+        for (k, v) in d.iter() {
+            let key: String = k
+                .extract()
+                .map_err(|_| bad_input("plant_config: keys must be strings".into()))?;
+            let value = toml_value(&key, &v)?;
+            overrides.push((key, value));
+        }
+        return PlantSpec::with_overrides(&overrides).map_err(job_err);
+    }
+    if let Ok(path) = c.extract::<std::path::PathBuf>() {
+        return PlantSpec::load(Some(&path)).map_err(job_err);
+    }
+    Err(bad_input(
+        "plant_config must be None, a dict of dotted keys ({'thermal.ambient_c': 30}) or a TOML file path"
+            .into(),
+    ))
+}
+
+/// The result of `smarod.track`: the keys of `smarod track --json`.
+#[pyclass(frozen, name = "TrackReport", module = "smarod")]
+#[derive(Debug)]
+pub struct PyTrackReport {
+    outcome: TrackOutcome,
+    seed: u64,
+}
+
+#[pymethods]
+impl PyTrackReport {
+    /// `completed` or `stopped`.
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.outcome.report.status
+    }
+    /// Trajectory name.
+    #[getter]
+    fn trajectory(&self) -> String {
+        self.outcome.report.trajectory.clone()
+    }
+    /// Largest error of the true (tracked) tip, % of the rod length.
+    #[getter]
+    fn max_error_pct(&self) -> Option<f64> {
+        self.outcome.report.tracked.map(|s| s.max_pct)
+    }
+    /// Mean error of the true tip, %.
+    #[getter]
+    fn mean_error_pct(&self) -> Option<f64> {
+        self.outcome.report.tracked.map(|s| s.mean_pct)
+    }
+    /// Largest error of the estimated tip (shape sensing), %.
+    #[getter]
+    fn max_error_est_pct(&self) -> f64 {
+        self.outcome.report.estimated.max_pct
+    }
+    /// Mean error of the estimated tip, %.
+    #[getter]
+    fn mean_error_est_pct(&self) -> f64 {
+        self.outcome.report.estimated.mean_pct
+    }
+    /// Drawing points.
+    #[getter]
+    fn points(&self) -> usize {
+        self.outcome.report.points
+    }
+    /// Control cycles run.
+    #[getter]
+    fn cycles(&self) -> u64 {
+        self.outcome.report.cycles
+    }
+    /// Plant time of the run, s.
+    #[getter]
+    fn plant_time_s(&self) -> f64 {
+        self.outcome.report.plant_time_s
+    }
+    /// Largest tension tracking error, N.
+    #[getter]
+    fn max_tension_error_n(&self) -> f64 {
+        self.outcome.report.max_tension_error_n
+    }
+    /// Cycles whose FK failed.
+    #[getter]
+    fn fk_failures(&self) -> u64 {
+        self.outcome.report.fk_failures
+    }
+    /// The load on the plant, g.
+    #[getter]
+    fn true_load_g(&self) -> f64 {
+        self.outcome.true_load_g
+    }
+    /// The load the controller used, g.
+    #[getter]
+    fn believed_load_g(&self) -> f64 {
+        self.outcome.believed_load_g
+    }
+    /// The plant's noise seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+    /// The run log path, or None.
+    #[getter]
+    fn log(&self) -> Option<String> {
+        self.outcome
+            .report
+            .log
+            .as_ref()
+            .map(|p| p.display().to_string())
+    }
+
+    /// Everything as a dict with the keys of `smarod track --json` (plus `seed`).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = &self.outcome.report;
+        let d = PyDict::new(py);
+        d.set_item("status", r.status)?;
+        d.set_item("trajectory", &r.trajectory)?;
+        d.set_item("max_error_pct", self.max_error_pct())?;
+        d.set_item("mean_error_pct", self.mean_error_pct())?;
+        d.set_item("max_error_est_pct", r.estimated.max_pct)?;
+        d.set_item("mean_error_est_pct", r.estimated.mean_pct)?;
+        d.set_item("points", r.points)?;
+        d.set_item("cycles", r.cycles)?;
+        d.set_item("plant_time_s", r.plant_time_s)?;
+        d.set_item("max_tension_error_n", r.max_tension_error_n)?;
+        d.set_item("fk_failures", r.fk_failures)?;
+        let letters = PyList::empty(py);
+        for l in &r.labels {
+            let ld = PyDict::new(py);
+            ld.set_item("label", &l.label)?;
+            ld.set_item("max_error_pct", l.tracked.map(|s| s.max_pct))?;
+            ld.set_item("mean_error_pct", l.tracked.map(|s| s.mean_pct))?;
+            ld.set_item("max_error_est_pct", l.estimated.max_pct)?;
+            ld.set_item("mean_error_est_pct", l.estimated.mean_pct)?;
+            letters.append(ld)?;
+        }
+        d.set_item("letters", letters)?;
+        d.set_item("log", self.log())?;
+        match &self.outcome.calibration {
+            None => d.set_item("calibration", py.None())?,
+            Some(c) => {
+                let cd = PyDict::new(py);
+                cd.set_item("youngs_modulus_pa", c.youngs_modulus_pa)?;
+                cd.set_item("tip_mass_offset_g", c.tip_mass_offset_kg * 1e3)?;
+                cd.set_item("friction_mu", c.friction_mu)?;
+                cd.set_item("rms_before_mm", c.rms_before_m * 1e3)?;
+                cd.set_item("rms_after_mm", c.rms_after_m * 1e3)?;
+                cd.set_item("samples", c.samples.len())?;
+                cd.set_item("duration_s", c.duration_s)?;
+                d.set_item("calibration", cd)?;
+            }
+        }
+        d.set_item("true_load_g", self.outcome.true_load_g)?;
+        d.set_item("believed_load_g", self.outcome.believed_load_g)?;
+        match &self.outcome.weighing {
+            None => d.set_item("weighing", py.None())?,
+            Some(w) => {
+                let wd = PyDict::new(py);
+                wd.set_item("estimated_load_g", w.estimated_load_g)?;
+                wd.set_item("uncertainty_g", w.uncertainty_g)?;
+                wd.set_item("observation", w.observation)?;
+                d.set_item("weighing", wd)?;
+            }
+        }
+        d.set_item("seed", self.seed)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "TrackReport({} {}: max {} % true, {:.3} % estimated, {} cycles)",
+            self.outcome.report.trajectory,
+            self.outcome.report.status,
+            self.max_error_pct()
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
+            self.max_error_est_pct(),
+            self.outcome.report.cycles
+        )
+    }
+}
+
+fn controller_of(name: &str) -> PyResult<ControllerKind> {
+    match name {
+        "rbf" => Ok(ControllerKind::Rbf),
+        "pid" => Ok(ControllerKind::Pid),
+        _ => Err(bad_input(format!(
+            "controller '{name}': expected 'rbf' or 'pid'"
+        ))),
+    }
+}
+
+fn correction_of(name: &str) -> PyResult<CorrectionKind> {
+    match name {
+        "off" => Ok(CorrectionKind::Off),
+        "estimated" => Ok(CorrectionKind::Estimated),
+        "tracked" => Ok(CorrectionKind::Tracked),
+        _ => Err(bad_input(format!(
+            "correction '{name}': expected 'off', 'estimated' or 'tracked'"
+        ))),
+    }
+}
+
+/// Tracks a drawing on the simulated plant: `smarod track` as a function.
+///
+/// `plant_config`: None (the default plant), a dict of dotted overrides on the default plant
+/// TOML (`{"thermal.ambient_c": 30}`; an unknown key is a ValueError), or a TOML file path.
+/// `robot`: the controller's model (default `Robot.paper()`). The other options are the CLI's
+/// flags with underscores; `log=None` writes no run log. The GIL is released while it runs.
+#[pyfunction]
+#[pyo3(signature = (
+    trajectory, plant_config=None, robot=None, seed=0, *, load_g=0.0, assume_load_g=None,
+    adapt=false, controller="rbf", max_speed_mm_s=None, ease_in_mm=None, corner_dwell_s=None,
+    pretension_n=None, correction="off", correction_gain_per_s=None, calibrate=true, mu=None,
+    log=None
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn track(
+    py: Python<'_>,
+    trajectory: String,
+    plant_config: Option<&Bound<'_, PyAny>>,
+    robot: Option<PyRef<'_, PyRobot>>,
+    seed: u64,
+    load_g: f64,
+    assume_load_g: Option<f64>,
+    adapt: bool,
+    controller: &str,
+    max_speed_mm_s: Option<f64>,
+    ease_in_mm: Option<f64>,
+    corner_dwell_s: Option<f64>,
+    pretension_n: Option<f64>,
+    correction: &str,
+    correction_gain_per_s: Option<f64>,
+    calibrate: bool,
+    mu: Option<f64>,
+    log: Option<std::path::PathBuf>,
+) -> PyResult<PyTrackReport> {
+    let d = TrackOptions::default();
+    let options = TrackOptions {
+        trajectory,
+        robot: robot.map_or(d.robot, |r| r.inner),
+        mu,
+        load_g,
+        assume_load_g,
+        adapt,
+        controller: controller_of(controller)?,
+        max_speed_mm_s: max_speed_mm_s.unwrap_or(d.max_speed_mm_s),
+        ease_in_mm: ease_in_mm.unwrap_or(d.ease_in_mm),
+        corner_dwell_s: corner_dwell_s.unwrap_or(d.corner_dwell_s),
+        pretension_n: pretension_n.unwrap_or(d.pretension_n),
+        correction: correction_of(correction)?,
+        correction_gain_per_s: correction_gain_per_s.unwrap_or(d.correction_gain_per_s),
+        calibrate,
+        log: log.map_or(LogChoice::Off, LogChoice::File),
+        ..d
+    };
+    let plant = plant_of(plant_config)?;
+    let outcome = py
+        .detach(|| smarod_jobs::track_simulated(&options, &plant, seed, &mut Default::default()))
+        .map_err(job_err)?;
+    Ok(PyTrackReport { outcome, seed })
+}
+
+/// The result of `smarod.weigh`: the keys of `smarod weigh --json`.
+#[pyclass(frozen, name = "WeighReport", module = "smarod")]
+#[derive(Debug)]
+pub struct PyWeighReport {
+    outcome: WeighOutcome,
+    seed: u64,
+    load_g: f64,
+    duties: [f64; 3],
+}
+
+#[pymethods]
+impl PyWeighReport {
+    /// `ok`, `over_range`, `unexplained` or `not_observable`.
+    #[getter]
+    fn status(&self) -> &'static str {
+        self.outcome.status.name()
+    }
+    /// Estimated load, g (None unless `ok`).
+    #[getter]
+    fn estimated_load_g(&self) -> Option<f64> {
+        self.outcome.estimate.map(|e| e.estimated_load_kg * 1e3)
+    }
+    /// 1σ uncertainty, g.
+    #[getter]
+    fn uncertainty_g(&self) -> Option<f64> {
+        self.outcome.estimate.map(|e| e.uncertainty_kg * 1e3)
+    }
+    /// Estimate − truth, g.
+    #[getter]
+    fn error_g(&self) -> Option<f64> {
+        self.estimated_load_g().map(|e| e - self.load_g)
+    }
+    /// Everything as a dict with the keys of `smarod weigh --json`.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let o = &self.outcome;
+        let est = o.estimate.as_ref();
+        let d = PyDict::new(py);
+        d.set_item("backend", "simulation")?;
+        d.set_item("seed", self.seed)?;
+        d.set_item("true_load_g", self.load_g)?;
+        d.set_item("status", self.status())?;
+        d.set_item("message", o.message.clone())?;
+        d.set_item("estimated_load_g", self.estimated_load_g())?;
+        d.set_item("uncertainty_g", self.uncertainty_g())?;
+        d.set_item("error_g", self.error_g())?;
+        d.set_item("observation", est.map(|e| e.observation.name()))?;
+        d.set_item("misfit", est.map(|e| e.misfit))?;
+        d.set_item("spring_stiffness_n_per_m", o.stiffness_n_per_m.to_vec())?;
+        d.set_item("spring_stiffness_source", &o.stiffness_source)?;
+        d.set_item(
+            "spring_stiffness_uncertainty_n_per_m",
+            o.stiffness_uncertainty_n_per_m.map(|k| k.to_vec()),
+        )?;
+        d.set_item(
+            "tensions_before_n",
+            o.record.before.snapshot.tensions_n.to_vec(),
+        )?;
+        d.set_item(
+            "tensions_after_n",
+            o.record.after.snapshot.tensions_n.to_vec(),
+        )?;
+        d.set_item("tension_noise_of_mean_n", o.config.tension_noise_n)?;
+        d.set_item("duties", self.duties.to_vec())?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "WeighReport({}: {} g, true {} g)",
+            self.status(),
+            self.estimated_load_g()
+                .map_or("-".to_string(), |v| format!("{v:.3}")),
+            self.load_g
+        )
+    }
+}
+
+/// Weighs `load_g` on the simulated plant: `smarod weigh` as a function (GIL released).
+#[pyfunction]
+#[pyo3(signature = (
+    load_g=None, plant_config=None, robot=None, seed=0, *, settle_s=None, record_s=None,
+    shakedown_g=None, calibration_g=None, duties=None, spring_stiffness_n_per_m=None,
+    observation="auto", friction_rule="sliding"
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn weigh(
+    py: Python<'_>,
+    load_g: Option<f64>,
+    plant_config: Option<&Bound<'_, PyAny>>,
+    robot: Option<PyRef<'_, PyRobot>>,
+    seed: u64,
+    settle_s: Option<f64>,
+    record_s: Option<f64>,
+    shakedown_g: Option<f64>,
+    calibration_g: Option<f64>,
+    duties: Option<[f64; 3]>,
+    spring_stiffness_n_per_m: Option<f64>,
+    observation: &str,
+    friction_rule: &str,
+) -> PyResult<PyWeighReport> {
+    let d = WeighOptions::default();
+    let options = WeighOptions {
+        load_g: load_g.unwrap_or(d.load_g),
+        robot: robot.map_or(d.robot, |r| r.inner),
+        spring_stiffness: spring_stiffness_n_per_m.map(|k| (k, "spring_stiffness_n_per_m".into())),
+        calibration_g: calibration_g.unwrap_or(d.calibration_g),
+        duties: duties.unwrap_or(d.duties),
+        shakedown_g: shakedown_g.unwrap_or(d.shakedown_g),
+        settle_s: settle_s.unwrap_or(d.settle_s),
+        record_s: record_s.unwrap_or(d.record_s),
+        observation: match observation {
+            "auto" => Observation::Auto,
+            "tensions" => Observation::Tensions,
+            "tracker" => Observation::Tracker,
+            "both" => Observation::Both,
+            _ => {
+                return Err(bad_input(format!(
+                    "observation '{observation}': expected auto, tensions, tracker or both"
+                )));
+            }
+        },
+        friction_rule: match friction_rule {
+            "sliding" => FrictionRule::Sliding,
+            "tension" => FrictionRule::Tension,
+            _ => {
+                return Err(bad_input(format!(
+                    "friction_rule '{friction_rule}': expected sliding or tension"
+                )));
+            }
+        },
+        ..d
+    };
+    let plant = plant_of(plant_config)?;
+    let outcome = py
+        .detach(|| smarod_jobs::weigh_simulated(&options, &plant, seed, None))
+        .map_err(job_err)?;
+    Ok(PyWeighReport {
+        outcome,
+        seed,
+        load_g: options.load_g,
+        duties: options.duties,
+    })
+}
