@@ -365,12 +365,14 @@ pub fn weigh_simulated(
     )
 }
 
-/// Weighs on a hardware (the robot); `place(hw, kg)` asks for `kg` on the tip (0: remove it,
-/// NaN: the object to weigh). `options.load_g` is not used.
+/// Weighs on a hardware (the robot, the twin); `place(hw, kg)` puts `kg` on the tip (0:
+/// remove it). The object weighed is `object_kg`, or with `None` an unknown one (`place` gets
+/// NaN: ask the operator). `options.load_g` is not used.
 pub fn weigh_on_hardware<H: Hardware>(
     options: &WeighOptions,
     hardware: &mut H,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    object_kg: Option<f64>,
     mut place: impl FnMut(&mut H, f64) -> Result<(), String>,
 ) -> JobResult<WeighOutcome> {
     let plan = plan(options, false)?;
@@ -380,7 +382,7 @@ pub fn weigh_on_hardware<H: Hardware>(
         &options.robot,
         &plan,
         options.spring_stiffness.clone(),
-        f64::NAN,
+        object_kg.unwrap_or(f64::NAN),
         &mut place,
     )
 }

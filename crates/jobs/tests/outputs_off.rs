@@ -88,7 +88,7 @@ fn a_weighing_that_fails_leaves_the_outputs_off() {
         record_s: 1.0,
         ..WeighOptions::default()
     };
-    let e = weigh_on_hardware(&options, &mut hw, None, |_, _| Ok(())).unwrap_err();
+    let e = weigh_on_hardware(&options, &mut hw, None, None, |_, _| Ok(())).unwrap_err();
     assert!(e.to_string().contains("link lost"), "{e}");
     assert_eq!(hw.duties, [0.0; 3]);
     assert!(!hw.pump);

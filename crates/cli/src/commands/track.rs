@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use super::common::{ModelArgs, print_json};
-use super::plant_step::PlantArgs;
+use super::plant_step::{PlantArgs, plant_error};
 use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
@@ -92,6 +92,10 @@ pub struct Args {
     /// Run on the robot at this serial port instead of the simulator.
     #[arg(long, value_name = "PATH")]
     pub port: Option<String>,
+    /// Without --port: `sim` steps the simulated plant directly, `twin` runs the firmware in
+    /// the emulator on it and the whole run goes through the --port path on the twin's pty.
+    #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
+    pub backend: super::twin::Backend,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Print one JSON object instead of a table.
@@ -169,7 +173,21 @@ pub fn run(args: Args) -> CliResult {
             }
         }));
     }
-    let out = match &args.port {
+    let twin = match (args.backend, &args.port) {
+        (super::twin::Backend::Twin, None) => {
+            let mut plant = PlantSpec::load(args.plant.plant_config.as_deref())
+                .map_err(super::job_error)?
+                .plant(args.plant.seed)
+                .map_err(super::job_error)?;
+            plant
+                .set_load_kg(options.load_g * 1e-3)
+                .map_err(plant_error)?;
+            Some(super::twin::start(plant)?)
+        }
+        _ => None,
+    };
+    let port = twin.as_ref().map(|t| t.pty()).or_else(|| args.port.clone());
+    let out = match &port {
         Some(port) => {
             let mut robot_hw = smarod_hal_arduino::ArduinoRobot::open(
                 port,
@@ -186,6 +204,9 @@ pub fn run(args: Args) -> CliResult {
     };
     if let Some(bar) = bar {
         bar.finish_and_clear();
+    }
+    if let Some(t) = twin {
+        t.stop().map_err(super::twin::twin_error)?;
     }
     let outcome = out.map_err(super::job_error)?;
     if args.json {

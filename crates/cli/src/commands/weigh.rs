@@ -65,6 +65,10 @@ pub struct Args {
     /// Seed of the simulation's noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Without --port: `sim` steps the simulated plant directly, `twin` runs the routine through
+    /// the firmware in the emulator on it (the twin places the loads).
+    #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
+    pub backend: super::twin::Backend,
     /// Serial port of the real robot (runs the routine there; the operator places the load).
     #[arg(long)]
     pub port: Option<String>,
@@ -177,6 +181,26 @@ pub fn run(args: Args) -> CliResult {
     let options = args.options()?;
     let stop = super::stop_on_ctrl_c();
     let (outcome, backend) = match &args.port {
+        None if args.backend == super::twin::Backend::Twin => {
+            let plant = PlantSpec::load(args.plant_config.as_deref())
+                .map_err(super::job_error)?
+                .plant(args.seed)
+                .map_err(super::job_error)?;
+            let twin = super::twin::start(plant)?;
+            let mut hw = ArduinoRobot::open(&twin.pty(), ArduinoConfig::default())
+                .map_err(|e| CliError::Runtime(format!("twin: {e}")))?;
+            let o = smarod_jobs::weigh_on_hardware(
+                &options,
+                &mut hw,
+                Some(stop),
+                Some(options.load_g * 1e-3),
+                |_, kg| twin.set_load_kg(kg).map_err(|e| e.to_string()),
+            )
+            .map_err(super::job_error)?;
+            drop(hw);
+            twin.stop().map_err(super::twin::twin_error)?;
+            (o, "twin")
+        }
         None => {
             let plant = PlantSpec::load(args.plant_config.as_deref()).map_err(super::job_error)?;
             let o = smarod_jobs::weigh_simulated(&options, &plant, args.seed, Some(stop))
@@ -186,7 +210,7 @@ pub fn run(args: Args) -> CliResult {
         Some(port) => {
             let mut hw = ArduinoRobot::open(port, ArduinoConfig::default())
                 .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
-            let o = smarod_jobs::weigh_on_hardware(&options, &mut hw, Some(stop), |_, kg| {
+            let o = smarod_jobs::weigh_on_hardware(&options, &mut hw, Some(stop), None, |_, kg| {
                 ask_operator(kg)
             })
             .map_err(super::job_error)?;
