@@ -1,4 +1,5 @@
-//! CLI errors and their exit codes: 2 for bad input, 1 for a runtime failure.
+//! CLI errors and their exit codes: 2 for bad input, 1 for a runtime failure, 130 when
+//! Ctrl-C stopped the run.
 
 /// An error that ends a `smarod` command.
 #[derive(Debug, thiserror::Error)]
@@ -13,6 +14,9 @@ pub enum CliError {
     /// exit code 141 (128 + SIGPIPE), as a Unix tool killed by the signal would.
     #[error("stdout closed")]
     StdoutClosed,
+    /// Ctrl-C stopped the run; the outputs are off (exit code 130, as a shell reports SIGINT).
+    #[error("stopped")]
+    Stopped,
 }
 
 impl CliError {
@@ -22,6 +26,7 @@ impl CliError {
             CliError::BadInput(_) => 2,
             CliError::Runtime(_) => 1,
             CliError::StdoutClosed => 141,
+            CliError::Stopped => 130,
         }
     }
 }

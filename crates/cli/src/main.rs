@@ -26,6 +26,10 @@ fn main() {
     match commands::run(cli.command) {
         Ok(()) => {}
         Err(e @ error::CliError::StdoutClosed) => std::process::exit(e.exit_code()),
+        Err(e @ error::CliError::Stopped) => {
+            eprintln!("stopped");
+            std::process::exit(e.exit_code());
+        }
         Err(e) => {
             eprintln!("error: {e}");
             std::process::exit(e.exit_code());
