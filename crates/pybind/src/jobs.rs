@@ -85,7 +85,7 @@ impl PyTrackReport {
     /// `completed` or `stopped`.
     #[getter]
     fn status(&self) -> &'static str {
-        self.outcome.report.status
+        smarod_controller::track::status_str(self.outcome.report.status)
     }
     /// Trajectory name.
     #[getter]
@@ -166,7 +166,7 @@ impl PyTrackReport {
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let r = &self.outcome.report;
         let d = PyDict::new(py);
-        d.set_item("status", r.status)?;
+        d.set_item("status", smarod_controller::track::status_str(r.status))?;
         d.set_item("trajectory", &r.trajectory)?;
         d.set_item("max_error_pct", self.max_error_pct())?;
         d.set_item("mean_error_pct", self.mean_error_pct())?;
@@ -223,7 +223,7 @@ impl PyTrackReport {
         format!(
             "TrackReport({} {}: max {} % true, {:.3} % estimated, {} cycles)",
             self.outcome.report.trajectory,
-            self.outcome.report.status,
+            smarod_controller::track::status_str(self.outcome.report.status),
             self.max_error_pct()
                 .map_or("-".to_string(), |v| format!("{v:.3}")),
             self.max_error_est_pct(),

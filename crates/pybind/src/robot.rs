@@ -37,7 +37,7 @@ pub const KG_PER_G: f64 = 1e-3;
 // signature and the stubs); keep it equal to the model's.
 const _: () = assert!(MAX_TENSION_N == 7.0);
 
-fn mm(v: [f64; 3]) -> [f64; 3] {
+pub(crate) fn mm(v: [f64; 3]) -> [f64; 3] {
     v.map(|x| x * MM_PER_M)
 }
 

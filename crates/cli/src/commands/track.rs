@@ -9,7 +9,7 @@ use super::plant_step::{PlantArgs, plant_error};
 use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
-use smarod_controller::calibrate::Calibration;
+use smarod_estimation::calibrate::Calibration;
 use smarod_controller::track::{ErrorStats, TrackReport};
 use smarod_jobs::{
     ControllerKind, CorrectionKind, LogChoice, PlantSpec, TrackHooks, TrackOptions, TrackOutcome,
@@ -230,7 +230,7 @@ pub fn run(args: Args) -> CliResult {
     } else {
         print_table(&args, &outcome);
     }
-    if outcome.report.status == "stopped" {
+    if outcome.report.status == smarod_controller::log::RunStatus::Stopped {
         return Err(CliError::Stopped);
     }
     Ok(())
@@ -286,7 +286,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         }),
     };
     json!({
-        "status": r.status,
+        "status": smarod_controller::track::status_str(r.status),
         "trajectory": r.trajectory,
         "max_error_pct": r.tracked.map(|s| s.max_pct),
         "mean_error_pct": r.tracked.map(|s| s.mean_pct),
@@ -352,7 +352,7 @@ fn table(r: &TrackReport) -> String {
     }
     out.push_str(&format!(
         "{} points, {} cycles, {:.1} s of plant time, {}\n",
-        r.points, r.cycles, r.plant_time_s, r.status
+        r.points, r.cycles, r.plant_time_s, smarod_controller::track::status_str(r.status)
     ));
     out
 }

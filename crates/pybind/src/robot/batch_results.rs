@@ -1,7 +1,7 @@
 //! `smarod.ForwardBatch` and `smarod.InverseBatch`: one row per input row, failed rows marked
 //! by status and message.
 
-use super::MM_PER_M;
+use super::{MM_PER_M, mm};
 use crate::batch::{self, Status};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
