@@ -199,9 +199,9 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
                         }
                     }
                 }
-                Message::Binary(bytes) => {
+                Message::Binary(bytes)
                     // opcode 1: message data, then the subscription id (u32 LE).
-                    if subscribed && bytes.len() > 13 && bytes[0] == 1 {
+                    if subscribed && bytes.len() > 13 && bytes[0] == 1 => {
                         let sub = u32::from_le_bytes([bytes[1], bytes[2], bytes[3], bytes[4]]);
                         let body: serde_json::Value =
                             serde_json::from_slice(&bytes[13..]).map_err(|e| e.to_string())?;
@@ -209,7 +209,6 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
                             return Ok(());
                         }
                     }
-                }
                 _ => {}
             }
             if let (Some(id), false) = (backbone, subscribed) {

@@ -59,7 +59,7 @@ use crate::tension::{DriveError, drive_all};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
 use smarod_cosserat::{
-    BACKBONE_POINTS, FkInput, Gravity, Guess, IkInput, IkSolution, MAX_TENSION_N, Robot, Target,
+    BACKBONE_POINTS, Gravity, Guess, IkInput, IkSolution, MAX_TENSION_N, Robot, Target,
     TendonMotion,
 };
 use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement};
@@ -546,7 +546,14 @@ impl<'a> Tracker<'a> {
             let duties = drive_all(hw, controllers, desired_n, m.tensions_n, dt)
                 .map_err(|e| drive_error(e, t))?;
             let estimated_tip_m = sensing.update(t, m.tensions_n);
-            metrics.add(t, &r, estimated_tip_m, m.tracked_tip_m, desired_n, m.tensions_n);
+            metrics.add(
+                t,
+                &r,
+                estimated_tip_m,
+                m.tracked_tip_m,
+                desired_n,
+                m.tensions_n,
+            );
             correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             if r.scored {
                 if let Some(p) = m.tracked_tip_m {
@@ -554,18 +561,18 @@ impl<'a> Tracker<'a> {
                 }
             }
             let record = CycleRecord {
-                    time_s: t,
-                    desired_n,
-                    measured_n: m.tensions_n,
-                    status: m.status,
-                    duties,
-                    reference_tip_m: r.tip_m,
-                    reference_label: r.label.and_then(|l| traj.labels.get(l)).map(String::as_str),
-                    lead_in: !r.scored,
-                    estimated_tip_m,
-                    true_tip_m: m.tracked_tip_m,
-                    load_kg: cfg.load_kg,
-                    backbone_m: sensing.backbone_m(),
+                time_s: t,
+                desired_n,
+                measured_n: m.tensions_n,
+                status: m.status,
+                duties,
+                reference_tip_m: r.tip_m,
+                reference_label: r.label.and_then(|l| traj.labels.get(l)).map(String::as_str),
+                lead_in: !r.scored,
+                estimated_tip_m,
+                true_tip_m: m.tracked_tip_m,
+                load_kg: cfg.load_kg,
+                backbone_m: sensing.backbone_m(),
             };
             if let Some(log) = log.as_deref_mut() {
                 log.write_cycle(&record)?;
@@ -578,7 +585,13 @@ impl<'a> Tracker<'a> {
                 progress(&metrics.progress(cycles, t, duration_s));
             }
         }
-        Ok(metrics.report(status, traj, plant_time_s, sensing.failures(), sensing.stats()))
+        Ok(metrics.report(
+            status,
+            traj,
+            plant_time_s,
+            sensing.failures(),
+            sensing.stats(),
+        ))
     }
 }
 

@@ -26,7 +26,6 @@ pub const REACH_TOLERANCE_M: f64 = 1e-6;
 const FD_STEP: f64 = 1e-7;
 const MAX_STEP: f64 = 0.5;
 
-
 /// A target tip position in the base frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Target {

@@ -46,7 +46,11 @@ fn closed_form(robot: &Robot, mu: f64) -> (f64, f64) {
     let (mut x, mut z) = (0.0, 0.0);
     for k in 0..n {
         let s = (k as f64 + 0.5) * h;
-        let psi = if mu > 0.0 { (1.0 + mu * a * s).ln() / mu } else { a * s };
+        let psi = if mu > 0.0 {
+            (1.0 + mu * a * s).ln() / mu
+        } else {
+            a * s
+        };
         x += psi.sin() * h;
         z += psi.cos() * h;
     }
@@ -85,14 +89,20 @@ fn distributed_form_matches_the_closed_form_and_a_64_disk_rod() {
         let (reach, z, tip_tension) = planar_tip(&r, &input);
         let (cx, cz) = closed_form(&r, mu);
         let d_closed = (reach - cx).hypot(z - cz);
-        assert!(d_closed < 1e-6, "mu {mu}: {d_closed:e} m from the closed form");
+        assert!(
+            d_closed < 1e-6,
+            "mu {mu}: {d_closed:e} m from the closed form"
+        );
         // The disk rod converges to it at first order in the disk spacing.
         let (dx, dz) = many_disks(&r, mu, 64);
         let d_disks = (reach - dx).hypot(z - dz);
         assert!(d_disks < 0.25e-3, "mu {mu}: {d_disks:e} m from 64 disks");
         let (fx, fz) = many_disks(&r, mu, 256);
         let d_fine = (reach - fx).hypot(z - fz);
-        assert!(d_fine < 0.3 * d_disks, "mu {mu}: {d_fine:e} m from 256 disks");
+        assert!(
+            d_fine < 0.3 * d_disks,
+            "mu {mu}: {d_fine:e} m from 256 disks"
+        );
         // The tip tension: ψ(L) from the closed form.
         let psi_l = (1.0 + mu * a_per_m(&r) * r.rod.length_m).ln() / mu;
         assert!((tip_tension - F_N * (-mu * psi_l).exp()).abs() < 1e-6);
@@ -108,7 +118,10 @@ fn the_paper_form_keeps_less_tension_near_the_base_and_bends_less() {
     let (dx, dz) = many_disks(&robot(Friction::None), mu, 64);
     let gap_paper = (rp - dx).hypot(zp - dz);
     let gap_dist = (rd - dx).hypot(zd - dz);
-    assert!(rd > rp, "distributed reach {rd} must exceed the paper's {rp}");
+    assert!(
+        rd > rp,
+        "distributed reach {rd} must exceed the paper's {rp}"
+    );
     assert!(
         gap_paper > 10.0 * gap_dist && gap_paper > 1e-3,
         "paper form {gap_paper:e} m, distributed {gap_dist:e} m from 64 disks"
@@ -161,5 +174,8 @@ fn distributed_friction_with_the_tip_moment_model_is_refused() {
         tendon_model: smarod_cosserat::TendonModel::TipMoment,
         ..robot(Friction::Distributed { mu: 0.1 })
     };
-    assert!(r.forward(&FkInput::new([1.0, 0.0, 0.0]), &mut Guess::default()).is_err());
+    assert!(
+        r.forward(&FkInput::new([1.0, 0.0, 0.0]), &mut Guess::default())
+            .is_err()
+    );
 }

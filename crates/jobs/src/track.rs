@@ -7,10 +7,9 @@ use std::sync::atomic::AtomicBool;
 
 use serde_json::json;
 use smarod_controller::Hardware;
-use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
-use smarod_controller::sense::{SenseConfig, Sensor};
 use smarod_controller::log::CycleRecord;
 use smarod_controller::log::{LogOptions, RunLog};
+use smarod_controller::sense::{SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
     Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
@@ -19,6 +18,7 @@ use smarod_controller::trajectory::{
     BUILTIN_NAMES, Drawing, ProjectionOptions, Timing, Trajectory, project,
 };
 use smarod_cosserat::{Friction, Gravity, Robot};
+use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
 use smarod_sim_plant::PlantError;
 
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits};
@@ -199,7 +199,10 @@ pub type TrackProgress = Progress;
 /// The progress callback of a job.
 pub type ProgressFn<'a> = Box<dyn FnMut(&Progress) + 'a>;
 
-/// The hooks a caller gives a job: a stop flag (Ctrl-C) and a progress callback.
+/// The per-cycle observer of [`TrackHooks`].
+pub type ObserverFn<'a> = Box<dyn FnMut(&CycleRecord<'_>) + 'a>;
+
+/// The hooks a caller gives a job: a stop flag (Ctrl-C), a progress callback and an observer.
 #[derive(Default)]
 pub struct TrackHooks<'a> {
     /// Set it to end the run (calibration and weighing included) at the next cycle.
@@ -209,7 +212,7 @@ pub struct TrackHooks<'a> {
     /// Called once the tracker is built, with its number of cycles (to size a progress bar).
     pub started: Option<Box<dyn FnMut(u64) + 'a>>,
     /// Called with every cycle's record, what the log gets (e.g. a live view).
-    pub observer: Option<Box<dyn FnMut(&CycleRecord<'_>) + 'a>>,
+    pub observer: Option<ObserverFn<'a>>,
 }
 
 impl std::fmt::Debug for TrackHooks<'_> {

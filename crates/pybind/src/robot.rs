@@ -8,18 +8,15 @@ mod results;
 pub use batch_results::{ForwardBatch, InverseBatch};
 pub use results::{ForwardResult, InverseResult};
 
-use numpy::{
-    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayLikeDyn, PyArrayMethods,
-    PyUntypedArrayMethods,
-};
+use numpy::{AllowTypeChange, PyArrayLike1, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use smarod_cosserat::{
-    Error, FkInput, FkSolution, Friction, Gravity, Guess, IkInput, IkSolution, MAX_LOAD_KG,
-    MAX_TENSION_N, Robot, Target, TendonModel, TendonMotion,
+    FkInput, Friction, Gravity, Guess, IkInput, MAX_LOAD_KG, MAX_TENSION_N, Robot, Target,
+    TendonModel, TendonMotion,
 };
 
-use crate::batch::{self, Loads, Start, Status};
+use crate::batch::{self, Loads, Start};
 use crate::errors::{bad_input, to_py_err};
 
 // Unit conversions at the Python edge, written exactly as the CLI writes them (multiplying by

@@ -15,7 +15,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub plant_config: Option<std::path::PathBuf>,
     /// Seed (the comparison is deterministic; accepted like every simulated run).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::common::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Print one JSON object instead of a table.
     #[arg(long)]

@@ -14,7 +14,7 @@ pub struct PlantArgs {
     #[arg(long, value_name = "FILE")]
     pub plant_config: Option<PathBuf>,
     /// Seed of the plant's noise; the same seed gives the same output, byte for byte.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::common::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
 }
 

@@ -9,8 +9,8 @@ use super::plant_step::{PlantArgs, plant_error};
 use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
-use smarod_estimation::calibrate::Calibration;
 use smarod_controller::track::{ErrorStats, TrackReport};
+use smarod_estimation::calibrate::Calibration;
 use smarod_jobs::{
     ControllerKind, CorrectionKind, LogChoice, PlantSpec, TrackHooks, TrackOptions, TrackOutcome,
     TrackProgress,
@@ -352,7 +352,10 @@ fn table(r: &TrackReport) -> String {
     }
     out.push_str(&format!(
         "{} points, {} cycles, {:.1} s of plant time, {}\n",
-        r.points, r.cycles, r.plant_time_s, smarod_controller::track::status_str(r.status)
+        r.points,
+        r.cycles,
+        r.plant_time_s,
+        smarod_controller::track::status_str(r.status)
     ));
     out
 }

@@ -63,7 +63,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub plant_config: Option<PathBuf>,
     /// Seed of the simulation's noise.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = super::common::parse_seed, allow_hyphen_values = true)]
     pub seed: u64,
     /// Without --port: `sim` steps the simulated plant directly, `twin` runs the routine through
     /// the firmware in the emulator on it (the twin places the loads).

@@ -150,7 +150,7 @@ impl TensionFilter {
 
     fn correct(&mut self, z: f64, r: f64) {
         let s = self.p[0][0] + r;
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return;
         }
         let k0 = self.p[0][0] / s;

@@ -90,7 +90,11 @@ pub enum DriveError<E: std::error::Error + 'static> {
 
 /// Clamps a controller's duty into [0, 1]; a NaN becomes 0 (no heat).
 pub fn clamp_duty(duty: f64) -> f64 {
-    if duty.is_nan() { 0.0 } else { duty.clamp(0.0, 1.0) }
+    if duty.is_nan() {
+        0.0
+    } else {
+        duty.clamp(0.0, 1.0)
+    }
 }
 
 /// One drive cycle: for every spring with a controller, `update(desired, measured, dt)`,
@@ -127,7 +131,13 @@ pub fn drive_all<H: Hardware, C: TensionLoop>(
     measured_n: [f64; 3],
     dt_s: f64,
 ) -> Result<[f64; 3], DriveError<H::Error>> {
-    drive_cycle(hw, controllers.each_mut().map(Some), desired_n, measured_n, dt_s)
+    drive_cycle(
+        hw,
+        controllers.each_mut().map(Some),
+        desired_n,
+        measured_n,
+        dt_s,
+    )
 }
 
 #[cfg(test)]

@@ -168,4 +168,3 @@ mod tests {
         assert_eq!(DutyCommand::clamped(0.9, 0.8).requested, 0.9);
     }
 }
-
