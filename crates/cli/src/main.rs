@@ -19,8 +19,24 @@ fn main() {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {
-            // clap prints help/version with exit 0 and usage errors with exit 2.
-            e.exit();
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                // Help and version go to stdout with exit 0.
+                e.exit();
+            }
+            // A usage error is one line on stderr, exit 2: clap's first paragraph, joined.
+            let text = e.render().to_string();
+            let first = text.split("\n\n").next().unwrap_or(&text);
+            let line = first
+                .lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .collect::<Vec<_>>()
+                .join(" ");
+            eprintln!("{line}");
+            std::process::exit(2);
         }
     };
     match commands::run(cli.command) {

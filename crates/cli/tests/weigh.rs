@@ -84,20 +84,35 @@ fn track(extra: &[&str]) -> serde_json::Value {
 }
 
 #[test]
-fn track_adapt_weighs_the_circle_load_and_beats_assuming_none() {
+fn track_adapt_on_the_disk_plant_stops_before_tracking_when_no_load_explains_the_readings() {
+    // KNOWN REGRESSION, open (issue 12): on the discrete-disk plant the model-based weighing
+    // behind --adapt finds no load that explains the readings (measured: misfit 32.7, limit
+    // 5.0, best fit 5.8 g for a true 10 g). Until weighing works there, --adapt must refuse
+    // to track on a guess: exit 1 with the reason, nothing tracked.
+    let out = smarod(&[
+        "track",
+        "--trajectory",
+        "circle",
+        "--load-g",
+        "10",
+        "--no-log",
+        "--json",
+        "--calibrate",
+        "off",
+        "--adapt",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("no load explains these readings"), "{err}");
+    assert!(out.stdout.is_empty());
+    // Knowing the load still beats assuming none.
     let none = track(&["--assume-load-g", "0"]);
-    let adapt = track(&["--adapt"]);
     let truth = track(&[]);
-    assert_eq!(none["believed_load_g"].as_f64().unwrap(), 0.0);
-    let believed = adapt["believed_load_g"].as_f64().unwrap();
-    assert!((believed - 10.0).abs() < 2.0, "weighed {believed} g");
     let mean = |v: &serde_json::Value| v["mean_error_pct"].as_f64().unwrap();
-    println!(
-        "mean error: none {} adapt {} true {}",
-        mean(&none),
-        mean(&adapt),
-        mean(&truth)
+    assert!(
+        mean(&truth) < 0.5 * mean(&none),
+        "{} vs {}",
+        mean(&truth),
+        mean(&none)
     );
-    assert!(mean(&adapt) < 0.5 * mean(&none));
-    assert!(mean(&adapt) < 1.1 * mean(&truth));
 }

@@ -14,7 +14,7 @@ fn heart_has_the_papers_1742_points_and_takes_about_two_minutes() {
     let first = heart.points[0].xy_m;
     let last = heart.points[1741].xy_m;
     assert!(dist(first, last) < 1e-9, "the heart is closed");
-    let t = heart.timed(&Timing::default()).unwrap();
+    let t = heart.timed(&constant_1mm_s()).unwrap();
     // 127.7 mm at 1 mm/s plus a 1 s dwell at each of its two cusps.
     assert!(
         (110.0..=135.0).contains(&t.duration_s()),
@@ -103,7 +103,7 @@ fn square_takes_its_perimeter_over_the_speed_plus_a_dwell_per_corner() {
     let timing = Timing {
         max_speed_m_per_s: 2.0e-3,
         corner_dwell_s: 1.5,
-        ..Timing::default()
+        ..constant_1mm_s()
     };
     let t = d.timed(&timing).unwrap();
     let perimeter = d.length_m();
@@ -203,6 +203,7 @@ fn ease_in_starts_slow_and_reaches_full_speed_after_the_ramp() {
     let plain = d
         .timed(&Timing {
             max_speed_m_per_s: 1e-3,
+            ease_in_m: 0.0,
             ..Timing::default()
         })
         .unwrap();
@@ -227,4 +228,14 @@ fn ease_in_starts_slow_and_reaches_full_speed_after_the_ramp() {
         })
         .is_err()
     );
+}
+
+/// 1 mm/s with no ease-in (the library default eases in over 3 mm at 0.8 mm/s): timings these
+/// tests can compute by hand.
+fn constant_1mm_s() -> Timing {
+    Timing {
+        max_speed_m_per_s: 1e-3,
+        ease_in_m: 0.0,
+        ..Timing::default()
+    }
 }

@@ -85,7 +85,8 @@ fn hanging_only_data_leaves_the_tip_mass_poorly_determined_so_the_design_adds_a_
 #[test]
 fn one_bend_angle_cannot_separate_friction_from_stiffness() {
     // All samples with the same bend magnitude and no load variety: E and μ trade off, so the
-    // fit either reports μ as unidentifiable or gives it a wide interval.
+    // fit either holds a parameter it cannot determine (with a warning) or gives μ a wide
+    // interval.
     let truth = hidden_robot();
     let design = ExperimentDesign {
         directions: 6,
@@ -94,7 +95,15 @@ fn one_bend_angle_cannot_separate_friction_from_stiffness() {
     };
     let samples = identification_samples(&truth, &design, 0.2e-3, 5).unwrap();
     match identify(&Robot::paper(), &samples, IdentifyOptions::default()) {
-        Err(IdentifyError::NotIdentifiable { .. }) => {}
+        Ok(fit) if !fit.held.is_empty() => {
+            assert!(
+                fit.held
+                    .iter()
+                    .all(|h| h.reason == smarod_estimation::identify::HeldReason::NotIdentifiable),
+                "{:?}",
+                fit.held
+            );
+        }
         Ok(fit) => {
             let width = fit.friction_mu.upper - fit.friction_mu.lower;
             assert!(width > 0.05, "μ interval only {width} wide: {fit:?}");

@@ -561,7 +561,12 @@ fn in_range(
     } else {
         Err(PlantError::BadConfig {
             key: name,
-            reason: format!("{value}{unit} must lie in [{lo}, {hi}]{unit}"),
+            reason: format!(
+                "{}{unit} must lie in [{}, {}]{unit}",
+                num(value),
+                num(lo),
+                num(hi)
+            ),
         })
     }
 }
@@ -806,6 +811,16 @@ impl PlantConfig {
             });
         }
         Ok(())
+    }
+}
+
+/// A number as a person reads it in a message: `1e308`, not 309 digits.
+fn num(v: f64) -> String {
+    let a = v.abs();
+    if v.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
     }
 }
 

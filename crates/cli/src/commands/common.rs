@@ -48,7 +48,8 @@ impl ModelArgs {
         if let Some(mu) = self.mu {
             if !mu.is_finite() || mu < 0.0 {
                 return Err(CliError::BadInput(format!(
-                    "--mu {mu} is out of range: the friction coefficient must be finite and >= 0"
+                    "--mu {} is out of range: the friction coefficient must be finite and >= 0",
+                    num(mu)
                 )));
             }
             robot.friction = if mu > 0.0 {

@@ -60,7 +60,7 @@ pub struct Args {
     /// Tension controller per spring.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
-    /// Largest tip speed along the drawing, mm/s (the heart then takes about 2.8 minutes).
+    /// Largest tip speed along the drawing, mm/s (at the default the heart draws for 167.6 s).
     #[arg(long, default_value_t = defaults().max_speed_mm_s, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
     /// Path length at the start over which the speed ramps up from a fifth of the maximum, mm.

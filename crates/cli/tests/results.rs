@@ -1,0 +1,98 @@
+//! The README's results table, checked on the default simulated plant (seed 0, the CLI's
+//! defaults, nothing of the plant told to the controller). Each bound is the README's number
+//! plus 10 % (the runs are deterministic for a seed; the margin covers floating-point
+//! differences between machines), and never looser than the paper's figure where the paper
+//! gives one.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+// 3.14 below is a measured error in % of L, not π.
+#![allow(clippy::approx_constant)]
+
+use std::process::Command;
+
+fn track(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(["track", "--json", "--no-log", "--seed", "0"])
+        .args(args)
+        .output()
+        .expect("run smarod");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+/// README value + 10 %, capped by the paper's bar when there is one.
+fn bound(readme: f64, paper: Option<f64>) -> f64 {
+    let b = readme * 1.1;
+    paper.map_or(b, |p| b.min(p.max(readme)))
+}
+
+#[test]
+fn heart_within_the_readme_numbers_on_the_default_plant() {
+    let v = track(&["--trajectory", "heart"]);
+    assert_eq!(v["status"], "completed");
+    let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
+    let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
+    assert!(max <= bound(2.73, Some(3.1)), "heart max true {max}");
+    assert!(mean <= bound(0.725, None), "heart mean true {mean}");
+    assert!(
+        max_est <= bound(2.85, Some(3.6)),
+        "heart max estimated {max_est}"
+    );
+    assert!(
+        mean_est <= bound(0.79, None),
+        "heart mean estimated {mean_est}"
+    );
+    let coverage = f(&v, "coverage_2sigma");
+    assert!(coverage >= 0.9, "2σ coverage {coverage}");
+}
+
+#[test]
+fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
+    let v = track(&["--trajectory", "whut"]);
+    // (letter, README max true, paper max, README mean true, README max estimated)
+    let rows = [
+        ("W", 3.65, 13.8, 1.42, 5.55),
+        ("H", 3.21, 7.7, 0.98, 3.99),
+        ("U", 3.14, 6.7, 1.03, 3.19),
+        ("T", 4.30, 7.8, 2.06, 5.04),
+    ];
+    let letters = v["letters"].as_array().expect("letters");
+    for (name, max_r, paper, mean_r, est_r) in rows {
+        let l = letters
+            .iter()
+            .find(|l| l["label"] == name)
+            .unwrap_or_else(|| panic!("no letter {name}"));
+        let (max, mean, est) = (
+            f(l, "max_error_pct"),
+            f(l, "mean_error_pct"),
+            f(l, "max_error_est_pct"),
+        );
+        assert!(max <= bound(max_r, Some(paper)), "{name} max true {max}");
+        assert!(mean <= bound(mean_r, None), "{name} mean true {mean}");
+        assert!(est <= bound(est_r, None), "{name} max estimated {est}");
+    }
+}
+
+#[test]
+fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
+    for (traj, load, max_r, mean_r) in [("circle", "10", 2.76, 0.70), ("square", "20", 2.36, 0.59)]
+    {
+        let v = track(&["--trajectory", traj, "--load-g", load]);
+        let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
+        assert!(max <= bound(max_r, None), "{traj} {load} g max true {max}");
+        assert!(
+            mean <= bound(mean_r, None),
+            "{traj} {load} g mean true {mean}"
+        );
+    }
+}
