@@ -12,8 +12,9 @@
 //! use smarod_controller::trajectory::{Drawing, Timing};
 //! let heart = Drawing::builtin("heart").unwrap();
 //! assert_eq!(heart.points.len(), 1742);
+//! // The default timing (0.8 mm/s, 3 mm ease-in, 1 s at each cusp) draws it in 167.6 s.
 //! let trajectory = heart.timed(&Timing::default()).unwrap();
-//! assert!(trajectory.duration_s() > 100.0 && trajectory.duration_s() < 150.0);
+//! assert!((trajectory.duration_s() - 167.6).abs() < 0.1);
 //! ```
 
 mod csv;
