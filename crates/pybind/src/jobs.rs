@@ -177,6 +177,11 @@ impl PyTrackReport {
         d.set_item("plant_time_s", r.plant_time_s)?;
         d.set_item("max_tension_error_n", r.max_tension_error_n)?;
         d.set_item("fk_failures", r.fk_failures)?;
+        let sensing = r.sensing;
+        d.set_item("coverage_2sigma", sensing.map(|s| s.coverage_2sigma))?;
+        d.set_item("sense_max_error_mm", sensing.map(|s| s.max_error_m * 1e3))?;
+        d.set_item("sense_mean_error_mm", sensing.map(|s| s.mean_error_m * 1e3))?;
+        d.set_item("mean_sigma_mm", sensing.map(|s| s.mean_sigma_m * 1e3))?;
         let letters = PyList::empty(py);
         for l in &r.labels {
             let ld = PyDict::new(py);
