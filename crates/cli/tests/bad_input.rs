@@ -55,6 +55,50 @@ fn fk_into_a_closed_pipe_ends_quietly() {
 }
 
 #[test]
+fn every_printing_command_ends_quietly_on_a_closed_pipe() {
+    let table3 = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/data/table3-samples.csv"
+    );
+    let commands: [&[&str]; 5] = [
+        &["plant-config"],
+        &["ports"],
+        &[
+            "plant-step",
+            "--duty",
+            "0.3",
+            "--heat-s",
+            "2",
+            "--cool-s",
+            "2",
+        ],
+        &[
+            "identify",
+            "--data",
+            table3,
+            "--gravity",
+            "-1,0,0",
+            "--fix",
+            "youngs_modulus_pa=77.59e9",
+        ],
+        &["fk", "--tensions", "1,0,0"],
+    ];
+    for args in commands {
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+            .args(args)
+            .stdout(Stdio::from(writer))
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = stderr(&out);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
+    }
+}
+
+#[test]
 fn far_targets_are_bad_input_with_readable_numbers() {
     let err = refused(
         &["ik", "--target-mm", "1e308,0"],
@@ -65,8 +109,14 @@ fn far_targets_are_bad_input_with_readable_numbers() {
 }
 
 #[test]
-fn a_target_a_hair_off_the_axis_is_the_straight_rod() {
-    let out = smarod(&["ik", "--target-mm", "1e-300,0", "--json"]);
+fn a_target_a_hair_off_the_axis_is_refused_not_rounded() {
+    refused(
+        &["ik", "--target-mm", "1e-300,0"],
+        &["--target-mm 1e-300,0", "1e-300 mm", "resolution", "write 0"],
+    );
+    refused(&["ik", "--target-mm", "0,-1e-12,100"], &["-1e-12 mm"]);
+    // The axis itself, typed as 0, is the straight rod.
+    let out = smarod(&["ik", "--target-mm", "0,0", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["reachable"], true);

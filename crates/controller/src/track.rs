@@ -1046,7 +1046,7 @@ impl Metrics {
 }
 
 /// The one place a drive failure becomes a [`TrackError`] at plant time `time_s`.
-pub(crate) fn drive_error<E: HardwareError>(e: DriveError<E>, time_s: f64) -> TrackError {
+pub fn drive_error<E: HardwareError>(e: DriveError<E>, time_s: f64) -> TrackError {
     match e {
         DriveError::Controller { spring, source } => TrackError::Controller {
             spring,
@@ -1084,81 +1084,6 @@ fn lerp3(a: [f64; 3], b: [f64; 3], f: f64) -> [f64; 3] {
 
 fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
-}
-
-impl TrackReport {
-    /// The one JSON object `smarod track --json` prints: `max_error_pct` / `mean_error_pct`
-    /// (true tip; null without a tracker), `max_error_est_pct` / `mean_error_est_pct`
-    /// (estimated tip), `points`, `plant_time_s`, `log`, and the same per letter.
-    pub fn summary_json(&self) -> serde_json::Value {
-        let letters: Vec<serde_json::Value> = self
-            .labels
-            .iter()
-            .map(|l| {
-                serde_json::json!({
-                    "label": l.label,
-                    "max_error_pct": l.tracked.map(|s| s.max_pct),
-                    "mean_error_pct": l.tracked.map(|s| s.mean_pct),
-                    "max_error_est_pct": l.estimated.max_pct,
-                    "mean_error_est_pct": l.estimated.mean_pct,
-                })
-            })
-            .collect();
-        serde_json::json!({
-            "status": status_str(self.status),
-            "trajectory": self.trajectory,
-            "max_error_pct": self.tracked.map(|s| s.max_pct),
-            "mean_error_pct": self.tracked.map(|s| s.mean_pct),
-            "max_error_est_pct": self.estimated.max_pct,
-            "mean_error_est_pct": self.estimated.mean_pct,
-            "points": self.points,
-            "cycles": self.cycles,
-            "plant_time_s": self.plant_time_s,
-            "max_tension_error_n": self.max_tension_error_n,
-            "fk_failures": self.fk_failures,
-            "coverage_2sigma": self.sensing.map(|s| s.coverage_2sigma),
-            "sense_max_error_mm": self.sensing.map(|s| s.max_error_m * 1e3),
-            "sense_mean_error_mm": self.sensing.map(|s| s.mean_error_m * 1e3),
-            "mean_sigma_mm": self.sensing.map(|s| s.mean_sigma_m * 1e3),
-            "letters": letters,
-            "log": self.log.as_ref().map(|p| p.display().to_string()),
-        })
-    }
-
-    /// The readable table `smarod track` prints: one row for the trajectory, one per letter.
-    pub fn table(&self) -> String {
-        let pct = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.2}"));
-        let mut out = format!(
-            "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
-            "part", "max true", "mean true", "max estimated", "mean estimated"
-        );
-        out.push_str(&format!(
-            "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
-            "", "(% L)", "(% L)", "(% L)", "(% L)"
-        ));
-        let mut row = |name: &str, tracked: Option<ErrorStats>, est: ErrorStats| {
-            out.push_str(&format!(
-                "{:<10} {:>9} {:>10} {:>13} {:>14}\n",
-                name,
-                pct(tracked.map(|s| s.max_pct)),
-                pct(tracked.map(|s| s.mean_pct)),
-                pct(Some(est.max_pct)),
-                pct(Some(est.mean_pct)),
-            ));
-        };
-        row(&self.trajectory, self.tracked, self.estimated);
-        for l in &self.labels {
-            row(&format!("  {}", l.label), l.tracked, l.estimated);
-        }
-        out.push_str(&format!(
-            "{} points, {} cycles, {:.1} s of plant time, {}\n",
-            self.points,
-            self.cycles,
-            self.plant_time_s,
-            status_str(self.status)
-        ));
-        out
-    }
 }
 
 /// The word a status is written as in the report and the CLI's JSON.

@@ -417,33 +417,6 @@ fn bad_configuration_is_refused_with_the_value_and_the_limit() {
     );
 }
 
-#[test]
-fn summary_json_has_the_cli_keys_per_trajectory_and_per_letter() {
-    let robot = Robot::paper();
-    let traj = projected(&Drawing::builtin("t").unwrap(), 10e-3);
-    let mut plant = FirstOrderPlant::new();
-    let report = Tracker::new(&robot, &traj, config(2.0))
-        .unwrap()
-        .run(&mut plant, &mut controllers())
-        .unwrap();
-    let v = report.summary_json();
-    let tracked = report.tracked.unwrap();
-    assert_eq!(v["max_error_pct"].as_f64(), Some(tracked.max_pct));
-    assert_eq!(
-        v["mean_error_est_pct"].as_f64(),
-        Some(report.estimated.mean_pct)
-    );
-    assert_eq!(v["points"], 1135);
-    assert!(v["log"].is_null());
-    assert_eq!(v["letters"][0]["label"], "T");
-    let table = report.table();
-    assert!(table.lines().nth(2).unwrap().starts_with("t "), "{table}");
-    assert!(
-        table.contains(&format!("{:.2}", report.estimated.max_pct)),
-        "{table}"
-    );
-}
-
 #[derive(Debug, thiserror::Error)]
 #[error("refused a measured tension of {0} N")]
 struct Refusal(f64);

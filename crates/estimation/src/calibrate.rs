@@ -10,7 +10,8 @@
 
 use crate::identify::{IdentifyOptions, Sample, identify};
 use serde::Serialize;
-use smarod_controller::track::{TensionLoop, TrackError};
+use smarod_controller::tension::drive_all;
+use smarod_controller::track::{TensionLoop, TrackError, drive_error};
 use smarod_controller::{Hardware, HardwareError, Measurement};
 use smarod_cosserat::{Gravity, Robot, TendonMotion, Tendons, allocate};
 
@@ -112,19 +113,8 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
             hw.wait_until(*t)
                 .map_err(|e| hardware_error(e, *t - t_start))?;
             let m: Measurement = hw.read().map_err(|e| hardware_error(e, *t - t_start))?;
-            let mut duties = [0.0; 3];
-            for i in 0..3 {
-                let d = controllers[i]
-                    .update(desired[i], m.tensions_n[i], dt)
-                    .map_err(|source| TrackError::Controller {
-                        spring: i + 1,
-                        time_s: *t - t_start,
-                        source,
-                    })?;
-                duties[i] = if d.is_nan() { 0.0 } else { d.clamp(0.0, 1.0) };
-            }
-            hw.set_duties(duties)
-                .map_err(|e| hardware_error(e, *t - t_start))?;
+            drive_all(hw, controllers, desired, m.tensions_n, dt)
+                .map_err(|e| drive_error(e, *t - t_start))?;
             if k >= avg_from {
                 let Some(tip) = m.tracked_tip_m else {
                     return Err(TrackError::NoTracker);

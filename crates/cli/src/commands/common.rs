@@ -116,9 +116,14 @@ pub fn print_json(value: &serde_json::Value) -> CliResult {
 /// Writes `line` and a newline to stdout. A closed stdout (the reader of a pipe has gone) is
 /// [`CliError::StdoutClosed`], which ends the command quietly, as Unix tools do.
 pub fn emit(line: &str) -> CliResult {
+    emit_text(&format!("{line}\n"))
+}
+
+/// Writes `text` to stdout as it is (see [`emit`] for a closed stdout).
+pub fn emit_text(text: &str) -> CliResult {
     use std::io::Write;
     let mut out = std::io::stdout().lock();
-    writeln!(out, "{line}")
+    out.write_all(text.as_bytes())
         .and_then(|()| out.flush())
         .map_err(|e| match e.kind() {
             std::io::ErrorKind::BrokenPipe => CliError::StdoutClosed,

@@ -1,6 +1,7 @@
 //! `smarod hello --port PATH`: the firmware's identity.
 
 use super::common::print_json;
+use super::common::say;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
@@ -74,22 +75,22 @@ pub fn run(args: Args) -> CliResult {
             "firmware_rx_errors": stats.rx_errors(),
         }));
     }
-    println!("port                {}", args.port);
-    println!("firmware            {version}");
-    println!("protocol version    {}", h.protocol_version);
-    println!("channels            {}", h.channels);
-    println!("telemetry           {} Hz", h.telemetry_hz);
-    println!("command watchdog    {} ms", h.watchdog_ms);
-    println!("duty cap            {:.2} %", f64::from(h.duty_cap) / 100.0);
-    println!(
+    say!("port                {}", args.port);
+    say!("firmware            {version}");
+    say!("protocol version    {}", h.protocol_version);
+    say!("channels            {}", h.channels);
+    say!("telemetry           {} Hz", h.telemetry_hz);
+    say!("command watchdog    {} ms", h.watchdog_ms);
+    say!("duty cap            {:.2} %", f64::from(h.duty_cap) / 100.0);
+    say!(
         "reset cause         {}",
         reset_causes(h.reset_cause).join(", ")
     );
-    println!(
+    say!(
         "calibration stored  {}",
         stored.map(|s| if s { "yes" } else { "no" }).join(" ")
     );
-    println!(
+    say!(
         "rx frames / errors  {} / {}",
         stats.rx_frames,
         stats.rx_errors()

@@ -6,6 +6,9 @@ use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_cosserat::{Guess, IkInput, Target};
 
+/// The smallest non-zero target coordinate, mm (a picometre).
+const MIN_COORDINATE_MM: f64 = 1e-9;
+
 /// Inverse kinematics: tendon tensions for a target tip position.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -49,12 +52,17 @@ pub fn run(args: Args) -> CliResult {
             num(far_mm)
         )));
     }
-    // A coordinate below a femtometre is read as 0: it is far below any tip sensor, and its
-    // square would underflow in the solver (1e-300 mm gave NaN).
-    let m: Vec<f64> = t
-        .iter()
-        .map(|&v| if v.abs() < 1e-12 { 0.0 } else { v * 1e-3 })
-        .collect();
+    // A coordinate that is not 0 but below a picometre is refused rather than read as 0
+    // (silently rounding a target is not ours to do): it is far below any tip sensor, and its
+    // square underflows in the solver (1e-300 mm gave NaN).
+    if let Some(&tiny) = t.iter().find(|v| **v != 0.0 && v.abs() < MIN_COORDINATE_MM) {
+        return Err(CliError::BadInput(format!(
+            "--target-mm {target_text}: coordinate {} mm is below the {} mm resolution of a target (write 0 for the rod's axis)",
+            num(tiny),
+            num(MIN_COORDINATE_MM)
+        )));
+    }
+    let m: Vec<f64> = t.iter().map(|&v| v * 1e-3).collect();
     let target = match m.len() {
         2 => Target::Xy([m[0], m[1]]),
         _ => Target::Xyz([m[0], m[1], m[2]]),

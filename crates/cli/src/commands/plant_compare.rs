@@ -2,6 +2,7 @@
 //! simulated plant's own rod (discrete disks, chord tendons, friction at every hole), tip
 //! difference in millimetres, case by case. The gap the controller must live with.
 
+use super::common::say;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_cosserat::{FkInput, Gravity, Guess, Robot};
@@ -68,7 +69,7 @@ pub fn run(args: Args) -> CliResult {
                 })
             })
             .collect();
-        println!(
+        say!(
             "{}",
             json!({
                 "paper_model": "smarod_cosserat::Robot::paper() (Table 2, no friction)",
@@ -85,18 +86,23 @@ pub fn run(args: Args) -> CliResult {
         );
         return Ok(());
     }
-    println!(
+    say!(
         "paper model (Robot::paper) vs plant rod ({} disks, mu {}, gravity {:?})",
-        config.robot.disks, config.robot.capstan_mu, config.robot.gravity
+        config.robot.disks,
+        config.robot.capstan_mu,
+        config.robot.gravity
     );
-    println!(
+    say!(
         "{:<22} {:>26} {:>26} {:>9}",
-        "case", "paper tip mm", "plant tip mm", "diff mm"
+        "case",
+        "paper tip mm",
+        "plant tip mm",
+        "diff mm"
     );
     for (c, fk, plant, d) in &rows {
         let f = |v: &[f64; 3]| format!("{:7.2} {:7.2} {:7.2}", v[0] * 1e3, v[1] * 1e3, v[2] * 1e3);
-        println!("{:<22} {:>26} {:>26} {:>9.2}", c.name, f(fk), f(plant), d);
+        say!("{:<22} {:>26} {:>26} {:>9.2}", c.name, f(fk), f(plant), d);
     }
-    println!("max difference {max:.2} mm (after calibration: not computed)");
+    say!("max difference {max:.2} mm (after calibration: not computed)");
     Ok(())
 }

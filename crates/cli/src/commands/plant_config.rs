@@ -9,6 +9,6 @@ pub struct Args {}
 
 /// Runs `smarod plant-config`.
 pub fn run(_args: Args) -> CliResult {
-    print!("{}", smarod_sim_plant::DEFAULT_TOML);
+    super::common::emit_text(smarod_sim_plant::DEFAULT_TOML)?;
     Ok(())
 }

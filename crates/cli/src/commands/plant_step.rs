@@ -1,6 +1,7 @@
 //! `smarod plant-step`: heats one simulated spring at a constant duty, lets it cool, and
 //! reports rise time, cooling time constant and peak force.
 
+use super::common::say;
 use std::path::PathBuf;
 
 use crate::error::{CliError, CliResult};
@@ -100,18 +101,22 @@ pub fn run(args: Args) -> CliResult {
             "force_fall_time_s": r.force_fall_time_s,
             "peak_temperature_c": r.peak_temperature_c,
         });
-        println!("{out}");
+        say!("{out}");
         return Ok(());
     }
-    println!(
+    say!(
         "spring {} at duty {:.3}: heat {} s, cool {} s (seed {})",
-        r.spring, r.duty, args.heat_s, args.cool_s, args.plant.seed
+        r.spring,
+        r.duty,
+        args.heat_s,
+        args.cool_s,
+        args.plant.seed
     );
-    println!("initial force      {:>8.3}  N", r.initial_force_n);
-    println!("peak force         {:>8.3}  N", r.peak_force_n);
-    println!("rise time 10-90 %  {:>8.2}  s", r.rise_time_s);
-    println!("cooling tau (63 %) {:>8.2}  s", r.cooling_tau_s);
-    println!("force fall 90-10 % {:>8.2}  s", r.force_fall_time_s);
-    println!("peak temperature   {:>8.1}  C", r.peak_temperature_c);
+    say!("initial force      {:>8.3}  N", r.initial_force_n);
+    say!("peak force         {:>8.3}  N", r.peak_force_n);
+    say!("rise time 10-90 %  {:>8.2}  s", r.rise_time_s);
+    say!("cooling tau (63 %) {:>8.2}  s", r.cooling_tau_s);
+    say!("force fall 90-10 % {:>8.2}  s", r.force_fall_time_s);
+    say!("peak temperature   {:>8.1}  C", r.peak_temperature_c);
     Ok(())
 }

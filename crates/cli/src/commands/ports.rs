@@ -1,6 +1,7 @@
 //! `smarod ports`: the serial ports of this machine (where the Arduino may be).
 
 use super::common::print_json;
+use super::common::say;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 
@@ -19,10 +20,10 @@ pub fn run(args: Args) -> CliResult {
         return print_json(&json!({ "ports": ports, "count": ports.len() }));
     }
     if ports.is_empty() {
-        println!("no serial ports found");
+        say!("no serial ports found");
     }
     for p in &ports {
-        println!("{p}");
+        say!("{p}");
     }
     Ok(())
 }

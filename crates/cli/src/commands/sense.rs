@@ -3,6 +3,7 @@
 //! (`--replay run.mcap`, re-estimated with `--robot` into a new log); the estimator is
 //! `smarod_controller::sense`. Prints a live line (tip, bend, 1σ) and logs MCAP.
 
+use super::common::say;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -184,7 +185,7 @@ pub fn run(args: Args) -> CliResult {
     if args.json {
         return print_json(&summary);
     }
-    print_table(&summary);
+    print_table(&summary)?;
     Ok(())
 }
 
@@ -293,29 +294,30 @@ impl Session {
     }
 }
 
-fn print_table(s: &serde_json::Value) {
+fn print_table(s: &serde_json::Value) -> CliResult {
     let num = |k: &str| s[k].as_f64().map_or("-".to_string(), |v| format!("{v:.3}"));
-    println!(
+    say!(
         "source              {}",
         s["source"].as_str().unwrap_or("-")
     );
-    println!("cycles              {}", s["cycles"]);
+    say!("cycles              {}", s["cycles"]);
     if let Some(tip) = s["tip_mm"].as_array() {
         let v: Vec<String> = tip
             .iter()
             .map(|x| format!("{:.2}", x.as_f64().unwrap_or(f64::NAN)))
             .collect();
-        println!("tip (mm)            ({})", v.join(", "));
+        say!("tip (mm)            ({})", v.join(", "));
     }
-    println!("bend (deg)          {}", num("bend_deg"));
-    println!("1 sigma (mm)        {}", num("sigma_mm"));
-    println!("2 sigma coverage    {}", num("coverage_2sigma"));
-    println!("max error (mm)      {}", num("max_error_mm"));
-    println!("mean error (mm)     {}", num("mean_error_mm"));
-    println!("diff from log (mm)  {}", num("max_diff_from_log_mm"));
+    say!("bend (deg)          {}", num("bend_deg"));
+    say!("1 sigma (mm)        {}", num("sigma_mm"));
+    say!("2 sigma coverage    {}", num("coverage_2sigma"));
+    say!("max error (mm)      {}", num("max_error_mm"));
+    say!("mean error (mm)     {}", num("mean_error_mm"));
+    say!("diff from log (mm)  {}", num("max_diff_from_log_mm"));
     if let Some(p) = s["log"].as_str() {
-        println!("log: {p}");
+        say!("log: {p}");
     }
+    Ok(())
 }
 
 /// Drives the hardware with the duty script and estimates every cycle.

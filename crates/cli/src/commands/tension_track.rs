@@ -1,6 +1,7 @@
 //! `smarod tension-track`: the paper's Figure 7 on the simulated plant — one spring tracks
 //! 1.5 + sin(2πft) N with the RBF-SMC or the PID controller.
 
+use super::common::say;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::tension::{
@@ -102,10 +103,10 @@ pub fn run(args: Args) -> CliResult {
             "clamped_low_fraction": r.clamped_low_fraction,
             "clamped_high_fraction": r.clamped_high_fraction,
         });
-        println!("{out}");
+        say!("{out}");
         return Ok(());
     }
-    println!(
+    say!(
         "{} on spring {}: 1.5 + sin(2 pi {:.5} t) N for {} s (settle {} s, seed {})",
         r.controller,
         config.spring,
@@ -114,14 +115,14 @@ pub fn run(args: Args) -> CliResult {
         config.settle_s,
         args.plant.seed
     );
-    println!("max error    {:>8.4}  N", r.max_error_n);
-    println!("mean error   {:>8.4}  N", r.mean_error_n);
-    println!("rms error    {:>8.4}  N", r.rms_error_n);
-    println!(
+    say!("max error    {:>8.4}  N", r.max_error_n);
+    say!("mean error   {:>8.4}  N", r.mean_error_n);
+    say!("rms error    {:>8.4}  N", r.rms_error_n);
+    say!(
         "duty at 0    {:>8.1}  % of cycles",
         100.0 * r.clamped_low_fraction
     );
-    println!(
+    say!(
         "duty at max  {:>8.1}  % of cycles",
         100.0 * r.clamped_high_fraction
     );

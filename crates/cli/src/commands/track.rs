@@ -2,6 +2,7 @@
 //! sensing every cycle — on the simulated plant (default) or the robot (`--port`). The job is
 //! [`smarod_jobs::track_simulated`]; this file parses the flags and prints the outcome.
 
+use super::common::say;
 use std::path::PathBuf;
 
 use super::common::{ModelArgs, print_json};
@@ -228,7 +229,7 @@ pub fn run(args: Args) -> CliResult {
     if args.json {
         print_json(&outcome_json(&outcome))?;
     } else {
-        print_table(&args, &outcome);
+        print_table(&args, &outcome)?;
     }
     if outcome.report.status == smarod_controller::log::RunStatus::Stopped {
         return Err(CliError::Stopped);
@@ -236,15 +237,16 @@ pub fn run(args: Args) -> CliResult {
     Ok(())
 }
 
-fn print_table(args: &Args, outcome: &TrackOutcome) {
+fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
     if args.adapt || args.assume_load_g.is_some() {
-        println!(
+        say!(
             "load            true {:.1} g, controller believes {:.2} g",
-            outcome.true_load_g, outcome.believed_load_g
+            outcome.true_load_g,
+            outcome.believed_load_g
         );
     }
     if let Some(c) = &outcome.calibration {
-        println!(
+        say!(
             "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3}; tip residual {:.2} -> {:.2} mm rms",
             c.samples.len(),
             c.duration_s,
@@ -255,10 +257,11 @@ fn print_table(args: &Args, outcome: &TrackOutcome) {
             c.rms_after_m * 1e3
         );
     }
-    print!("{}", table(&outcome.report));
+    super::common::emit_text(&table(&outcome.report))?;
     if let Some(p) = &outcome.report.log {
-        println!("log: {}", p.display());
+        say!("log: {}", p.display());
     }
+    Ok(())
 }
 
 /// The `--json` object: the report's metrics, the calibration and the loads.

@@ -2,6 +2,7 @@
 //! `pty PATH` first; `smarod hello|weigh|track --port PATH` then run through it as on the
 //! robot. Runs until Ctrl-C or `quit` on stdin.
 
+use super::common::say;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -102,7 +103,7 @@ pub fn run(args: Args) -> CliResult {
         ..TwinConfig::default()
     };
     let twin = Twin::start(plant, &config).map_err(twin_error)?;
-    println!("pty {}", twin.pty());
+    say!("pty {}", twin.pty());
     let _ = std::io::stdout().flush();
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -134,13 +135,13 @@ pub fn run(args: Args) -> CliResult {
         match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(cmd) => match cmd.as_str() {
                 "hangup" => match twin.hangup() {
-                    Ok(p) => println!("pty {p}"),
-                    Err(e) => println!("error {e}"),
+                    Ok(p) => say!("pty {p}"),
+                    Err(e) => say!("error {e}"),
                 },
-                "status" => println!("{}", status_line(&twin.status())),
+                "status" => say!("{}", status_line(&twin.status())),
                 "quit" => break,
                 "" => {}
-                other => println!("error unknown command {other:?} (hangup, status, quit)"),
+                other => say!("error unknown command {other:?} (hangup, status, quit)"),
             },
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => {
@@ -165,9 +166,12 @@ pub fn run(args: Args) -> CliResult {
             "seed": args.plant.seed,
         }));
     }
-    println!(
+    say!(
         "twin stopped: {:.1} s emulator time in {:.1} s wall (x{:.2}), {} ticks",
-        s.emulator_time_s, s.wall_time_s, factor, s.ticks
+        s.emulator_time_s,
+        s.wall_time_s,
+        factor,
+        s.ticks
     );
     Ok(())
 }

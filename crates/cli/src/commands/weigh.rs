@@ -5,6 +5,7 @@
 //!
 //! The routine is [`smarod_jobs::weigh_simulated`]; this file parses the flags and prints.
 
+use super::common::say;
 use super::common::{load_robot_file, print_json};
 use crate::args::parse_list;
 use crate::error::{CliError, CliResult};
@@ -252,31 +253,39 @@ fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
             "duties": args.duties,
         }));
     }
-    println!("backend         {backend}");
+    say!("backend         {backend}");
     if sim {
-        println!(
+        say!(
             "true load       {:>9.3}  g (hidden from the estimator)",
             args.load_g
         );
     }
     match (estimated_g, uncertainty_g) {
         (Some(e), Some(u)) => {
-            println!("estimated load  {e:>9.3}  g  ± {u:.3} g (1σ)");
+            say!("estimated load  {e:>9.3}  g  ± {u:.3} g (1σ)");
             if let Some(err) = error_g {
-                println!("error           {err:>+9.3}  g");
+                say!("error           {err:>+9.3}  g");
             }
-            println!("observation     {}", observation.unwrap_or(""));
+            say!("observation     {}", observation.unwrap_or(""));
         }
-        _ => println!("estimated load  none: {}", message.unwrap_or_default()),
+        _ => say!("estimated load  none: {}", message.unwrap_or_default()),
     }
-    println!(
+    say!(
         "tensions        before {:.4} {:.4} {:.4}  after {:.4} {:.4} {:.4}  N",
-        before[0], before[1], before[2], after[0], after[1], after[2]
+        before[0],
+        before[1],
+        before[2],
+        after[0],
+        after[1],
+        after[2]
     );
     let k = o.stiffness_n_per_m;
-    println!(
+    say!(
         "spring rates    {:.1} {:.1} {:.1}  N/m ({})",
-        k[0], k[1], k[2], o.stiffness_source
+        k[0],
+        k[1],
+        k[2],
+        o.stiffness_source
     );
     Ok(())
 }
