@@ -1,9 +1,9 @@
-//! The console examples of README.md and docs/load-and-identify.md, run on the real binary
-//! from the repository root and compared line by line with what the docs print (stdout and
-//! stderr together, as a terminal shows them; trailing spaces ignored), so the docs cannot
-//! drift from the code. A `? N` line after the command is the expected exit code (default 0).
-//! Blocks marked `console,ignore` (simulated tracking and weighing, which change with the
-//! plant) are left out.
+//! The console examples of README.md, docs/load-and-identify.md and docs/plant-and-tension.md,
+//! run on the real binary from the repository root and compared line by line with what the
+//! docs print (stdout and stderr together, as a terminal shows them; trailing spaces ignored),
+//! so the docs cannot drift from the code. A `? N` line after the command is the expected exit
+//! code (default 0). Blocks marked `console,ignore` (simulated tracking and weighing, which
+//! change with the plant) are left out.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::process::Command;
@@ -79,5 +79,12 @@ fn readme_console_examples_print_what_the_readme_says() {
 fn load_and_identify_console_examples_print_what_the_doc_says() {
     let all = examples("docs/load-and-identify.md");
     assert!(!all.is_empty());
+    all.iter().for_each(run);
+}
+
+#[test]
+fn plant_and_tension_console_examples_print_what_the_doc_says() {
+    let all = examples("docs/plant-and-tension.md");
+    assert_eq!(all.len(), 2, "plant-step and tension-track");
     all.iter().for_each(run);
 }
