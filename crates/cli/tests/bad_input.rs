@@ -27,29 +27,27 @@ fn refused(args: &[&str], needles: &[&str]) -> String {
     err
 }
 
-#[test]
-fn fk_into_a_closed_pipe_ends_quietly() {
+/// Runs smarod with its stdout a pipe whose reader has already gone.
+fn into_a_closed_pipe(args: &[&str]) -> Output {
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
-    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-        .args(["fk", "--tensions", "0,2,0", "--json"])
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
         .stdout(Stdio::from(writer))
         .stderr(Stdio::piped())
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn fk_into_a_closed_pipe_ends_quietly() {
+    let out = into_a_closed_pipe(&["fk", "--tensions", "0,2,0", "--json"]);
     let err = stderr(&out);
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(err, "", "a closed pipe ends the command quietly");
     assert_eq!(out.status.code(), Some(141), "{err}");
     // The same for the table.
-    let (reader, writer) = std::io::pipe().unwrap();
-    drop(reader);
-    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-        .args(["ik", "--target-mm", "-37.5,4"])
-        .stdout(Stdio::from(writer))
-        .stderr(Stdio::piped())
-        .output()
-        .unwrap();
+    let out = into_a_closed_pipe(&["ik", "--target-mm", "-37.5,4"]);
     assert_eq!(stderr(&out), "");
     assert_eq!(out.status.code(), Some(141));
 }
@@ -84,14 +82,7 @@ fn every_printing_command_ends_quietly_on_a_closed_pipe() {
         &["fk", "--tensions", "1,0,0"],
     ];
     for args in commands {
-        let (reader, writer) = std::io::pipe().unwrap();
-        drop(reader);
-        let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-            .args(args)
-            .stdout(Stdio::from(writer))
-            .stderr(Stdio::piped())
-            .output()
-            .unwrap();
+        let out = into_a_closed_pipe(args);
         let err = stderr(&out);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
         assert_eq!(out.status.code(), Some(141), "{args:?}: {err}");
