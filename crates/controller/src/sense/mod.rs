@@ -13,20 +13,26 @@
 //!    ([`SenseConfig::noise_n`]).
 //! 2. **Friction state** per tendon, a Dahl-type state `s ∈ [−1, 1]` (+1 pulling in: the tip
 //!    sees `T·exp(−μφ)`; −1 paying out: `T·exp(+μφ)`) driven by the change of the tendon's path
-//!    length inside the robot from the FK: when the path shortens by `dx` the state moves
-//!    toward +1 as `s ← 1 + (s − 1)·exp(−dx/x₀)` (and toward −1 when it lengthens), with
-//!    `x₀` = [`SenseConfig::slip_length_m`]. It never flips at a threshold; noise that moves
-//!    the path by far less than `x₀` barely moves it.
+//!    length inside the robot: when the path shortens by `dx` the state moves toward +1 as
+//!    `s ← 1 + (s − 1)·exp(−dx/x₀)` (and toward −1 when it lengthens), with
+//!    `x₀` = [`SenseConfig::slip_length_m`]. It never flips at a threshold. Two things keep it
+//!    honest: the path length first passes a play (backlash) of 3σ of the path noise that the
+//!    filtered tensions' variance makes through the FK (noise alone does not slide a tendon
+//!    back and forth and drag its state to mid-band), and the state is solved together with
+//!    the shape it makes (a state change changes the effective tension, the bend and so the
+//!    path: solving `s = dahl(s_old, slide(s))` instead of taking the slide of the last
+//!    shape keeps it from overshooting and zig-zagging from reading to reading).
 //! 3. **Forward kinematics** of the effective tensions (the identified robot's E, tip mass,
-//!    with friction applied by the state above over the previous cycle's bend angle),
+//!    with friction applied by the state above over the previous reading's bend angle),
 //!    warm-started.
 //!
 //! The tip's uncertainty is propagated through the FK's Jacobian `J = ∂tip/∂T_eff`
 //! (finite differences, refreshed every [`SenseConfig::jacobian_every`] updates):
 //! `Σ_tip = J·Σ_eff·Jᵀ + σ_model²·I`, where `Σ_eff` is diagonal with the filtered tension's
 //! variance (scaled by the friction factor) and the friction band
-//! `(μ·φ·T_eff·σ_s)²`, `σ_s = (1 − |s|)/√3 + mu_rel_uncertainty` (a state mid-band could be
-//! anywhere in it; a sliding tendon carries the identification's uncertainty of μ), and
+//! `(μ·φ·T_eff)²·((1 − |s|)²/3 + (s·σ_μ/μ)²)` (a state mid-band could be anywhere in what is
+//! left of the band; a sliding tendon carries the identification's relative uncertainty of μ,
+//! [`SenseConfig::mu_rel_uncertainty`]), and
 //! `σ_model` is the identified model's tip residual ([`SenseConfig::model_sigma_m`], e.g. the
 //! calibration's rms residual per axis). The scalar [`ShapeEstimate::tip_sigma_m`] is
 //! `√trace Σ_tip` (the rms radial error); "inside the 2σ bound" means a tip error at most
@@ -186,10 +192,11 @@ pub struct Sensor {
     gravity: Gravity,
     filters: [TensionFilter; 3],
     friction_state: [f64; 3],
-    last_lengths_m: Option<[f64; 3]>,
+    last_solve: Option<LastSolve>,
+    play_m: Option<[f64; 3]>,
     bend_angle_rad: f64,
     guess: Guess,
-    jacobian: Option<[[f64; 3]; 3]>,
+    jacobian: Option<Jacobians>,
     updates: u64,
     last: Option<ShapeEstimate>,
     scored: u64,
@@ -201,6 +208,42 @@ pub struct Sensor {
 
 /// Finite-difference step of the Jacobian, N.
 const JACOBIAN_STEP_N: f64 = 0.02;
+
+/// Half-width of the path-length play in standard deviations of the path's noise: a move the
+/// tension noise alone would make less than once in 300 readings (Gaussian, two-sided).
+const PLAY_SIGMAS: f64 = 3.0;
+
+/// Bisection steps of the friction state (2⁻⁴⁰ of the band).
+const STATE_BISECTIONS: u32 = 40;
+
+/// Gauss–Seidel sweeps over the three tendons' states.
+const STATE_SWEEPS: u32 = 3;
+
+/// ∂tip/∂T_eff and ∂(path lengths)/∂T_eff at the last refresh.
+#[derive(Debug, Clone, Copy)]
+struct Jacobians {
+    tip: [[f64; 3]; 3],
+    lengths: [[f64; 3]; 3],
+}
+
+/// The last solved shape's tendon path lengths and the effective tensions that made it.
+#[derive(Debug, Clone, Copy)]
+struct LastSolve {
+    lengths_m: [f64; 3],
+    effective_n: [f64; 3],
+}
+
+/// Dahl's law integrated exactly over a monotone slide `pull_in_m` (> 0: pulled in).
+fn dahl(state: f64, pull_in_m: f64, slip_length_m: f64) -> f64 {
+    let target = if pull_in_m >= 0.0 { 1.0 } else { -1.0 };
+    target + (state - target) * (-pull_in_m.abs() / slip_length_m).exp()
+}
+
+/// The play (backlash) operator: the output follows `input` only once it is more than
+/// `half_width` away.
+fn play(output: f64, input: f64, half_width: f64) -> f64 {
+    output.clamp(input - half_width, input + half_width)
+}
 
 impl Sensor {
     /// An estimator for the identified `robot` (its friction coefficient is applied by the
@@ -292,7 +335,8 @@ impl Sensor {
             gravity,
             filters: [filter.clone(), filter.clone(), filter],
             friction_state: [1.0; 3],
-            last_lengths_m: None,
+            last_solve: None,
+            play_m: None,
             bend_angle_rad: 0.0,
             guess: Guess::default(),
             jacobian: None,
@@ -352,6 +396,15 @@ impl Sensor {
         }
         let phi = self.bend_angle_rad;
         let mu_phi = self.mu * phi;
+        // Friction state: each tendon's slide since the last reading, solved together with
+        // the effective tension the state gives (the state changes the shape, which changes
+        // the slide).
+        if let (Some(j), Some(last)) = (self.jacobian, self.last_solve) {
+            // The jitter of a filtered tension: its variance, but never more than a raw
+            // reading's (a stale reading's variance grows without the estimate moving).
+            let jitter = [0, 1, 2].map(|i| variance[i].min(noise[i] * noise[i]));
+            self.friction_state = self.slide(&j, &last, filtered, jitter, mu_phi);
+        }
         let mut effective = [0.0; 3];
         for i in 0..3 {
             effective[i] =
@@ -362,20 +415,17 @@ impl Sensor {
             Err(source) => {
                 self.guess = Guess::default();
                 self.jacobian = None;
+                self.last_solve = None;
                 return Err(SenseError::Fk { time_s, source });
             }
         };
-        // Friction state follows each tendon's slide (path length change inside the robot).
-        if let Some(prev) = self.last_lengths_m {
-            for i in 0..3 {
-                let pull_in_m = prev[i] - fk.tendon_lengths_m[i];
-                let target = if pull_in_m >= 0.0 { 1.0 } else { -1.0 };
-                let s = self.friction_state[i];
-                self.friction_state[i] =
-                    target + (s - target) * (-pull_in_m.abs() / self.config.slip_length_m).exp();
-            }
+        if self.play_m.is_none() {
+            self.play_m = Some(fk.tendon_lengths_m);
         }
-        self.last_lengths_m = Some(fk.tendon_lengths_m);
+        self.last_solve = Some(LastSolve {
+            lengths_m: fk.tendon_lengths_m,
+            effective_n: effective,
+        });
         self.bend_angle_rad = fk.bend_angle_rad;
 
         let refresh = self.jacobian.is_none()
@@ -384,14 +434,17 @@ impl Sensor {
             self.jacobian = self.jacobian_at(effective, &fk);
         }
         let mut cov = [[0.0; 3]; 3];
-        if let Some(j) = self.jacobian {
+        if let Some(Jacobians { tip: j, .. }) = self.jacobian {
             let mu_phi_now = self.mu * fk.bend_angle_rad;
             let mut var_eff = [0.0; 3];
             for i in 0..3 {
-                let factor = (-mu_phi_now * self.friction_state[i]).exp();
-                let sigma_s = (1.0 - self.friction_state[i].abs()) / 3f64.sqrt()
-                    + self.config.mu_rel_uncertainty;
-                let band = mu_phi_now * effective[i] * sigma_s;
+                let state = self.friction_state[i];
+                let factor = (-mu_phi_now * state).exp();
+                // ∂T_eff/∂s = −μφ·T_eff and ∂T_eff/∂μ = −φ·s·T_eff: the state's spread
+                // (uniform over what is left of the band) and μ's, independent.
+                let sigma_state = (1.0 - state.abs()) / 3f64.sqrt();
+                let sigma_mu = state * self.config.mu_rel_uncertainty;
+                let band = mu_phi_now * effective[i] * sigma_state.hypot(sigma_mu);
                 var_eff[i] = factor * factor * variance[i] + band * band;
             }
             for a in 0..3 {
@@ -460,10 +513,82 @@ impl Sensor {
         self.fk_robot.forward(&input, &mut self.guess)
     }
 
-    /// ∂tip/∂T_eff by forward differences from the solved shape; `None` if a probe fails.
-    fn jacobian_at(&self, effective_n: [f64; 3], fk: &FkSolution) -> Option<[[f64; 3]; 3]> {
+    /// The friction states after the slide from the last solve to the filtered tensions
+    /// `filtered_n` (jitter variance `variance_n2`), with `mu_phi` = μ·φ of the last shape.
+    ///
+    /// Tendon i's path length is linear in the effective tensions around the last solve,
+    /// `L(s) = L_last + G·(T_eff(s) − T_eff_last)`, `T_eff,j = T_j·exp(−μφ·s_j)`; it passes a
+    /// play of half-width [`PLAY_SIGMAS`] × the path noise the filtered tensions' variance makes
+    /// through `G` (so the noise alone does not slide the tendon back and forth), and the state
+    /// is the root of `s = dahl(s_old, y_old − y(L(s)))`. That residual increases with `s`
+    /// (more state, less effective tension, a longer path, less pull-in), so each tendon's root
+    /// is unique and found by bisection on [−1, 1]; a few Gauss–Seidel sweeps couple the
+    /// tendons. Solving the state with the shape it makes is what keeps it from overshooting
+    /// and zig-zagging from reading to reading.
+    fn slide(
+        &mut self,
+        j: &Jacobians,
+        last: &LastSolve,
+        filtered_n: [f64; 3],
+        variance_n2: [f64; 3],
+        mu_phi: f64,
+    ) -> [f64; 3] {
+        let old = self.friction_state;
+        let g = j.lengths;
+        let play_old = self.play_m.unwrap_or(last.lengths_m);
+        let eff = |i: usize, s: f64| filtered_n[i] * (-mu_phi * s).exp();
+        let mut width = [0.0; 3];
+        for (i, w) in width.iter_mut().enumerate() {
+            let var: f64 = (0..3)
+                .map(|k| {
+                    let f = (-mu_phi * old[k]).exp();
+                    (g[i][k] * f).powi(2) * variance_n2[k]
+                })
+                .sum();
+            *w = PLAY_SIGMAS * var.sqrt();
+        }
+        let x0 = self.config.slip_length_m;
+        let mut s = old;
+        let length = |i: usize, s: &[f64; 3]| {
+            last.lengths_m[i]
+                + (0..3)
+                    .map(|k| g[i][k] * (eff(k, s[k]) - last.effective_n[k]))
+                    .sum::<f64>()
+        };
+        for _ in 0..STATE_SWEEPS {
+            for i in 0..3 {
+                let residual = |si: f64, s: &[f64; 3]| {
+                    let mut trial = *s;
+                    trial[i] = si;
+                    let y = play(play_old[i], length(i, &trial), width[i]);
+                    si - dahl(old[i], play_old[i] - y, x0)
+                };
+                let (mut lo, mut hi) = (-1.0f64, 1.0f64);
+                for _ in 0..STATE_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    if residual(mid, &s) > 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                s[i] = 0.5 * (lo + hi);
+            }
+        }
+        let mut play_new = play_old;
+        for i in 0..3 {
+            play_new[i] = play(play_old[i], length(i, &s), width[i]);
+        }
+        self.play_m = Some(play_new);
+        s
+    }
+
+    /// ∂tip/∂T_eff and ∂L/∂T_eff by forward differences from the solved shape; `None` if a
+    /// probe fails.
+    fn jacobian_at(&self, effective_n: [f64; 3], fk: &FkSolution) -> Option<Jacobians> {
         let max_n = self.fk_robot.max_tension_n;
         let mut j = [[0.0; 3]; 3];
+        let mut jl = [[0.0; 3]; 3];
         for i in 0..3 {
             let mut t = effective_n;
             // Step down near the top of the range so the probe stays inside it.
@@ -477,9 +602,13 @@ impl Sensor {
             let probe = self.fk_robot.forward(&self.input(t), &mut guess).ok()?;
             for a in 0..3 {
                 j[a][i] = (probe.tip_position_m[a] - fk.tip_position_m[a]) / h;
+                jl[a][i] = (probe.tendon_lengths_m[a] - fk.tendon_lengths_m[a]) / h;
             }
         }
-        Some(j)
+        Some(Jacobians {
+            tip: j,
+            lengths: jl,
+        })
     }
 }
 

@@ -109,8 +109,12 @@ fn the_friction_state_follows_the_tendon_through_a_band_not_a_flip() {
     // The turn takes several cycles through intermediate values, monotonically.
     let between = states[150..].iter().filter(|s| s.abs() < 0.9).count();
     assert!(between >= 2, "{between} cycles inside the band");
-    // Known defect (not asserted): during the turn the state zig-zags on alternate cycles by
-    // up to 0.4 (the FK path-length feedback overshoots); it still ends paying out.
+    // Monotone through the turn: the state is solved with the shape it makes, so it does not
+    // overshoot and zig-zag from reading to reading (it did by up to 0.4 when it took the
+    // slide of the last shape).
+    for w in states[150..].windows(2) {
+        assert!(w[1] <= w[0] + 1e-9, "state rose from {} to {}", w[0], w[1]);
+    }
 }
 
 #[test]
