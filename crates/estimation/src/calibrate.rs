@@ -70,6 +70,9 @@ pub struct Calibration {
     pub tip_mass_offset_kg: f64,
     /// Capstan friction coefficient.
     pub friction_mu: f64,
+    /// Standard error of the fitted μ (from the fit's residual and Jacobian; 0 when μ was held,
+    /// NaN when the samples could not be fitted).
+    pub friction_mu_std_error: f64,
     /// RMS of the tip error (Euclidean, over the samples) before the fit, m.
     pub rms_before_m: f64,
     /// RMS of the tip error (Euclidean, over the samples) after the fit, m.
@@ -183,13 +186,14 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
         }
     }
     let duration_s = t - t_start;
-    let (fitted, before, after) = fit(robot, &samples, load_kg, gravity);
+    let (fitted, before, after, mu_std_error) = fit(robot, &samples, load_kg, gravity);
     Ok((
         fitted,
         Calibration {
             youngs_modulus_pa: fitted.rod.youngs_modulus_pa,
             tip_mass_offset_kg: fitted.tip_mass_offset_kg,
             friction_mu: fitted.friction.mu(),
+            friction_mu_std_error: mu_std_error,
             rms_before_m: before,
             rms_after_m: after,
             duration_s,
@@ -207,14 +211,14 @@ fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
 }
 
 /// Fits E, tip mass and μ to the samples with [`identify`], starting from `robot` (its μ is
-/// the starting μ). Returns the fitted robot and the RMS Euclidean tip error before and after;
-/// keeps the given robot if the samples cannot be fitted.
+/// the starting μ). Returns the fitted robot, the RMS Euclidean tip error before and after and
+/// μ's standard error; keeps the given robot if the samples cannot be fitted.
 fn fit(
     robot: &Robot,
     samples: &[CalibrationSample],
     load_kg: f64,
     gravity: Gravity,
-) -> (Robot, f64, f64) {
+) -> (Robot, f64, f64, f64) {
     let samples: Vec<Sample> = samples
         .iter()
         .enumerate()
@@ -243,7 +247,8 @@ fn fit(
             fit.robot,
             fit.rms_start_m * per_sample,
             fit.rms_residual_m * per_sample,
+            fit.friction_mu.std_error,
         ),
-        Err(_) => (*robot, f64::NAN, f64::NAN),
+        Err(_) => (*robot, f64::NAN, f64::NAN, f64::NAN),
     }
 }

@@ -593,10 +593,15 @@ fn run<H: Hardware>(
     }
     let projected = project(&p.trajectory, &robot, &p.projection)
         .map_err(|e| trajectory_error(&options.trajectory, e))?;
-    // The estimator of the identified robot, its tip residual as the model's uncertainty.
+    // The estimator of the identified robot: its tip residual as the model's uncertainty, the
+    // fit's standard error of μ as the friction coefficient's.
     let mut sense = SenseConfig::for_track(&config);
     if let Some(c) = &calibration {
         sense.model_sigma_m = c.rms_after_m / 3f64.sqrt();
+        let mu_rel = c.friction_mu_std_error / c.friction_mu;
+        if mu_rel.is_finite() && mu_rel > 0.0 {
+            sense.mu_rel_uncertainty = mu_rel;
+        }
     }
     let sensor = Sensor::new(&robot, sense).map_err(|e| JobError::BadInput(e.to_string()))?;
     let mut tracker = Tracker::new(&robot, &projected, config)
