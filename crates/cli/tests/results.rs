@@ -45,15 +45,21 @@ fn heart_within_the_readme_numbers_on_the_default_plant() {
     assert!(max <= bound(2.73, Some(3.1)), "heart max true {max}");
     assert!(mean <= bound(0.725, None), "heart mean true {mean}");
     assert!(
-        max_est <= bound(2.85, Some(3.6)),
+        max_est <= bound(2.35, Some(3.6)),
         "heart max estimated {max_est}"
     );
     assert!(
-        mean_est <= bound(0.79, None),
+        mean_est <= bound(0.63, None),
         "heart mean estimated {mean_est}"
     );
+    // The bar: the estimate's mean error within 1.25 × the true tip's.
+    assert!(
+        mean_est <= 1.25 * mean,
+        "heart mean estimated {mean_est} vs true {mean}"
+    );
+    // An honest 2σ bound: neither too tight nor padded (README: 97.6 %).
     let coverage = f(&v, "coverage_2sigma");
-    assert!(coverage >= 0.9, "2σ coverage {coverage}");
+    assert!((0.90..=0.99).contains(&coverage), "2σ coverage {coverage}");
 }
 
 #[test]
@@ -61,10 +67,10 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
     let v = track(&["--trajectory", "whut"]);
     // (letter, README max true, paper max, README mean true, README max estimated)
     let rows = [
-        ("W", 3.65, 13.8, 1.42, 5.55),
-        ("H", 3.21, 7.7, 0.98, 3.99),
-        ("U", 3.14, 6.7, 1.03, 3.19),
-        ("T", 4.30, 7.8, 2.06, 5.04),
+        ("W", 3.65, 13.8, 1.42, 2.98),
+        ("H", 3.21, 7.7, 0.98, 2.84),
+        ("U", 3.14, 6.7, 1.03, 2.82),
+        ("T", 4.30, 7.8, 2.06, 4.28),
     ];
     let letters = v["letters"].as_array().expect("letters");
     for (name, max_r, paper, mean_r, est_r) in rows {
@@ -79,8 +85,19 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
         );
         assert!(max <= bound(max_r, Some(paper)), "{name} max true {max}");
         assert!(mean <= bound(mean_r, None), "{name} mean true {mean}");
-        assert!(est <= bound(est_r, None), "{name} max estimated {est}");
+        // The paper's model is within 3.6 % of L of the measured shape: that caps the bound of
+        // the letters that reach it (T does not yet: README).
+        let cap = (est_r <= 3.6).then_some(3.6);
+        assert!(est <= bound(est_r, cap), "{name} max estimated {est}");
+        let mean_est = f(l, "mean_error_est_pct");
+        assert!(
+            mean_est <= 1.25 * mean,
+            "{name} mean estimated {mean_est} vs true {mean}"
+        );
     }
+    // README: 95.8 % of the whut's cycles inside the 2σ bound.
+    let coverage = f(&v, "coverage_2sigma");
+    assert!((0.90..=0.99).contains(&coverage), "2σ coverage {coverage}");
 }
 
 #[test]

@@ -4,7 +4,7 @@
 //!
 //! `BREAKDOWN_CACHE=FILE` keeps the recorded run in FILE (and re-reads it next time, so the
 //! estimators can be re-run offline on the same readings); `BREAKDOWN_CSV=FILE` writes the
-//! per-cycle series; `SLIP_UM` sets the estimator's slip length.
+//! per-cycle series; `SLIP_UM` sets the estimator's slip length; `LOAD_G` the carried load.
 //!
 //! Runs the CLI's default tracking job (calibration included) on a recording wrapper of the
 //! simulated plant, then re-runs estimators offline on the recorded streams and prints, per
@@ -91,7 +91,9 @@ fn fk_with_state(
     let mut out = ([0.0; 3], [0.0; 3], phi0);
     for _ in 0..2 {
         let eff = [0, 1, 2].map(|i| (forces[i] * (-mu * phi * s[i]).exp()).clamp(0.0, 7.0));
-        let sol = robot.forward(&FkInput::new(eff), guess).expect("fk");
+        let mut input = FkInput::new(eff);
+        input.load_kg = load_g() * 1e-3;
+        let sol = robot.forward(&input, guess).expect("fk");
         phi = sol.bend_angle_rad;
         out = (sol.tip_position_m, sol.tendon_lengths_m, phi);
     }
@@ -100,6 +102,10 @@ fn fk_with_state(
 
 type Cal = [f64; 5];
 
+fn load_g() -> f64 {
+    std::env::var("LOAD_G").map_or(0.0, |v| v.parse().unwrap())
+}
+
 fn record(
     trajectory: &str,
     seed: u64,
@@ -107,6 +113,7 @@ fn record(
 ) -> (Cal, Vec<Row>, String) {
     let spec = PlantSpec::load(plant_file).expect("plant");
     let mut plant = SimPlant::new(spec.config.clone(), seed).expect("plant");
+    plant.set_load_kg(load_g() * 1e-3).expect("load");
     let last = Rc::new(RefCell::new(None));
     let rows = Rc::new(RefCell::new(Vec::<Row>::new()));
     let mut rec = Recorder {
@@ -115,6 +122,7 @@ fn record(
     };
     let options = TrackOptions {
         trajectory: trajectory.into(),
+        load_g: load_g(),
         log: LogChoice::Off,
         ..TrackOptions::default()
     };
@@ -243,6 +251,7 @@ fn main() {
     let l = robot.rod.length_m;
     let config = SenseConfig {
         model_sigma_m: c[3] / 3f64.sqrt(),
+        load_kg: load_g() * 1e-3,
         slip_length_m: std::env::var("SLIP_UM").map_or(1e-3, |v| v.parse::<f64>().unwrap() * 1e-6),
         mu_rel_uncertainty: if (c[4] / c[2]).is_finite() {
             c[4] / c[2]
@@ -286,8 +295,10 @@ fn main() {
             fk_with_state(&frictionless, mu, r.forces, state_plant, phi_plant, &mut g1);
         phi_plant = phi;
         plant_s[k] = tip;
+        let mut input = FkInput::new(r.forces.map(|f| f.clamp(0.0, 7.0)));
+        input.load_kg = load_g() * 1e-3;
         mu0[k] = frictionless
-            .forward(&FkInput::new(r.forces.map(|f| f.clamp(0.0, 7.0))), &mut g2)
+            .forward(&input, &mut g2)
             .unwrap()
             .tip_position_m;
         if r.scored && k % 4 == 0 {
