@@ -118,6 +118,23 @@ fn the_friction_state_follows_the_tendon_through_a_band_not_a_flip() {
 }
 
 #[test]
+fn load_cell_noise_alone_does_not_drag_the_friction_state_to_mid_band() {
+    // HX711-like noise (5 mN rms) on all three cells: pull tendon 1 in, then hold 10 s.
+    let robot = friction_robot(0.15);
+    let mut sensor = Sensor::new(&robot, SenseConfig::default()).expect("config");
+    let mut noise = Noise(3);
+    let mut last = None;
+    for k in 0..650 {
+        let t1 = 0.5 + 1.5 * (k.min(150) as f64 / 150.0);
+        let z = [t1, 0.5, 0.5].map(|t| t + 0.005 * noise.normal());
+        last = Some(sensor.update(k as f64 / 50.0, z).expect("fk"));
+    }
+    let s = last.expect("an estimate").friction_state[0];
+    // Measured: 1.00; 0.82 when every noisy reading slid the tendon (before the play).
+    assert!(s > 0.9, "state after the hold {s}");
+}
+
+#[test]
 fn the_estimate_with_friction_lies_between_the_two_directions() {
     let robot = friction_robot(0.15);
     let tensions = [1.6, 0.5, 0.5];
