@@ -109,8 +109,29 @@ fn the_friction_state_follows_the_tendon_through_a_band_not_a_flip() {
     // The turn takes several cycles through intermediate values, monotonically.
     let between = states[150..].iter().filter(|s| s.abs() < 0.9).count();
     assert!(between >= 2, "{between} cycles inside the band");
-    // Known defect (not asserted): during the turn the state zig-zags on alternate cycles by
-    // up to 0.4 (the FK path-length feedback overshoots); it still ends paying out.
+    // Monotone through the turn: the state is solved with the shape it makes, so it does not
+    // overshoot and zig-zag from reading to reading (it did by up to 0.4 when it took the
+    // slide of the last shape).
+    for w in states[150..].windows(2) {
+        assert!(w[1] <= w[0] + 1e-9, "state rose from {} to {}", w[0], w[1]);
+    }
+}
+
+#[test]
+fn load_cell_noise_alone_does_not_drag_the_friction_state_to_mid_band() {
+    // HX711-like noise (5 mN rms) on all three cells: pull tendon 1 in, then hold 10 s.
+    let robot = friction_robot(0.15);
+    let mut sensor = Sensor::new(&robot, SenseConfig::default()).expect("config");
+    let mut noise = Noise(3);
+    let mut last = None;
+    for k in 0..650 {
+        let t1 = 0.5 + 1.5 * (k.min(150) as f64 / 150.0);
+        let z = [t1, 0.5, 0.5].map(|t| t + 0.005 * noise.normal());
+        last = Some(sensor.update(k as f64 / 50.0, z).expect("fk"));
+    }
+    let s = last.expect("an estimate").friction_state[0];
+    // Measured: 1.00; 0.82 when every noisy reading slid the tendon (before the play).
+    assert!(s > 0.9, "state after the hold {s}");
 }
 
 #[test]
