@@ -60,7 +60,6 @@ use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
 use smarod_cosserat::{
     BACKBONE_POINTS, Gravity, Guess, IkInput, IkSolution, MAX_TENSION_N, Robot, Target,
-    TendonMotion,
 };
 use smarod_hal::{ErrorKind, Hardware, HardwareError, Measurement};
 use std::path::PathBuf;
@@ -108,12 +107,6 @@ pub struct TrackConfig {
     pub pretension_n: f64,
     /// Outer position correction, off by default.
     pub correction: Option<Correction>,
-    /// Fall (rise) of a measured tension from its last extreme, N, after which the tendon
-    /// counts as paying out (pulling in) for the friction model of the FK.
-    pub motion_deadband_n: f64,
-    /// Change of effective tension, N, over which the friction the IK undoes turns from
-    /// pulling in to paying out.
-    pub friction_band_n: f64,
 }
 
 /// The defaults are what `smarod track` runs: 50 Hz, 10 s lead-in, 0.5 N pretension (every
@@ -129,8 +122,6 @@ impl Default for TrackConfig {
             gravity: Gravity::HANGING.unit(),
             pretension_n: 0.5,
             correction: None,
-            motion_deadband_n: 0.03,
-            friction_band_n: 0.15,
         }
     }
 }
@@ -518,11 +509,12 @@ impl<'a> Tracker<'a> {
 
         let reference = Reference::new(self.trajectory, cfg.lead_in_s);
         let mut ik = IkStage::new(&cfg, self.gravity);
-        let mut friction = FrictionFeedForward::new(cfg.friction_band_n);
         let sensor = match self.sensor.take() {
             Some(s) => s,
             None => Sensor::new(robot, SenseConfig::for_track(&cfg)).map_err(TrackError::Sense)?,
         };
+        // The feed-forward's friction state follows the reference by the estimator's law.
+        let mut friction = FrictionFeedForward::new(sensor.config().slip_length_m);
         let mut sensing = ShapeSensing::new(sensor, robot.rod.length_m);
         let mut correction = OuterCorrection::new(cfg.correction);
         let mut metrics = Metrics::new(traj.labels.len(), robot.rod.length_m);
@@ -714,24 +706,34 @@ impl IkStage {
 
 /// Stage 3, friction feed-forward: the load-cell tensions to ask for, from the IK's effective
 /// tensions and the direction each tendon moves. Pulling in, the load cell must read
-/// T·e^(μφ); paying out, T·e^(−μφ). The direction follows the change of the effective
-/// tension through a band (as a Dahl friction model would), so the desired tension never
-/// jumps when a tendon turns.
+/// T·e^(μφ); paying out, T·e^(−μφ) (T the effective tension, μ and φ the IK's friction
+/// coefficient and friction angle, i.e. the identified robot's).
+///
+/// The direction is the friction state the shape estimator keeps ([`crate::sense`]), applied
+/// to the reference instead of the measurement: a Dahl-type state `s ∈ [−1, 1]` driven by the
+/// change of each tendon's path length in the IK's solution, `s ← ±1 + (s ∓ 1)·e^(−|Δℓ|/x₀)`
+/// (+1 when the path shortens: the tendon is pulled in through the holes; −1 when it
+/// lengthens), with the estimator's slip length `x₀` ([`SenseConfig::slip_length_m`]). So
+/// friction turns with the direction the tendon slides, as at the robot's holes, not with the
+/// sign of a tension change (a tendon that pays out under a new load does not count as
+/// pulling in), the desired tension never jumps when a tendon turns, and the load cell is
+/// asked for the tension the estimator maps back to the IK's effective tension. No setting of
+/// its own: μ is the calibration's, the lengths are the model's.
 #[derive(Debug, Clone, Copy)]
 pub struct FrictionFeedForward {
     direction: [f64; 3],
-    last_effective_n: [Option<f64>; 3],
-    band_n: f64,
+    last_lengths_m: Option<[f64; 3]>,
+    slip_length_m: f64,
 }
 
 impl FrictionFeedForward {
-    /// Every tendon starts pulling in; `band_n` is the change of effective tension over
-    /// which a tendon's friction turns over.
-    pub fn new(band_n: f64) -> Self {
+    /// Every tendon starts pulling in; `slip_length_m` (> 0) is the tendon slide over which
+    /// the state moves 63 % of the way to a new direction.
+    pub fn new(slip_length_m: f64) -> Self {
         Self {
             direction: [1.0; 3],
-            last_effective_n: [None; 3],
-            band_n,
+            last_lengths_m: None,
+            slip_length_m,
         }
     }
 
@@ -742,70 +744,31 @@ impl FrictionFeedForward {
 
     /// The desired load-cell tensions for `ik`.
     pub fn desired_n(&mut self, ik: &IkSolution) -> [f64; 3] {
-        if ik.friction_mu * ik.friction_angle_rad <= 0.0 {
-            return ik.tensions_n;
-        }
-        let mu_phi = ik.friction_mu * ik.friction_angle_rad;
-        let mut desired = ik.tensions_n;
-        for i in 0..3 {
-            let effective = ik.tensions_n[i] * (-mu_phi).exp();
-            if let Some(prev) = self.last_effective_n[i] {
-                self.direction[i] =
-                    (self.direction[i] + (effective - prev) / self.band_n).clamp(-1.0, 1.0);
-            }
-            self.last_effective_n[i] = Some(effective);
-            desired[i] = effective * (mu_phi * self.direction[i]).exp();
-        }
-        desired
-    }
-}
-
-/// Whether each tendon pulls in or pays out, from its measured tension: a tendon turns once
-/// its tension has moved `deadband_n` away from its last extreme, so load-cell noise does not
-/// flip the friction of the estimate.
-#[derive(Debug, Clone, Copy)]
-pub struct MotionDetector {
-    motion: [TendonMotion; 3],
-    extreme_n: Option<[f64; 3]>,
-    deadband_n: f64,
-}
-
-impl MotionDetector {
-    /// All pulling in, no reading yet.
-    pub fn new(deadband_n: f64) -> Self {
-        Self {
-            motion: [TendonMotion::PullIn; 3],
-            extreme_n: None,
-            deadband_n,
-        }
-    }
-
-    /// Takes one reading and returns the motion of each tendon.
-    pub fn update(&mut self, measured_n: [f64; 3]) -> [TendonMotion; 3] {
-        match self.extreme_n.as_mut() {
-            None => self.extreme_n = Some(measured_n),
-            Some(extreme) => {
-                for i in 0..3 {
-                    let v = measured_n[i];
-                    let pulling = self.motion[i] == TendonMotion::PullIn;
-                    if (pulling && v > extreme[i]) || (!pulling && v < extreme[i]) {
-                        extreme[i] = v;
-                    } else if pulling && v < extreme[i] - self.deadband_n {
-                        self.motion[i] = TendonMotion::PayOut;
-                        extreme[i] = v;
-                    } else if !pulling && v > extreme[i] + self.deadband_n {
-                        self.motion[i] = TendonMotion::PullIn;
-                        extreme[i] = v;
-                    }
+        if let Some(prev) = self.last_lengths_m {
+            for i in 0..3 {
+                let pull_in_m = prev[i] - ik.tendon_lengths_m[i];
+                let target = if pull_in_m >= 0.0 { 1.0 } else { -1.0 };
+                let s = self.direction[i];
+                let next = target + (s - target) * (-pull_in_m.abs() / self.slip_length_m).exp();
+                if next.is_finite() {
+                    self.direction[i] = next.clamp(-1.0, 1.0);
                 }
             }
         }
-        self.motion
+        self.last_lengths_m = Some(ik.tendon_lengths_m);
+        let mu_phi = ik.friction_mu * ik.friction_angle_rad;
+        if mu_phi.is_nan() || mu_phi <= 0.0 {
+            return ik.tensions_n;
+        }
+        core::array::from_fn(|i| {
+            let effective = ik.tensions_n[i] * (-mu_phi).exp();
+            effective * (mu_phi * self.direction[i]).exp()
+        })
     }
 }
 
-/// Stage 5, shape sensing: forward kinematics of the measured tensions, warm-started, with
-/// the friction direction from a [`MotionDetector`]. A failed solve keeps the last estimate
+/// Stage 5, shape sensing: the [`Sensor`] (tension filters, a friction state per tendon
+/// driven by its path length, forward kinematics of the identified robot). A failed solve keeps the last estimate
 /// and counts a failure.
 #[derive(Debug, Clone)]
 pub struct ShapeSensing {

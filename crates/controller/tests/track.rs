@@ -503,3 +503,60 @@ fn circle_with_10_g_and_square_with_20_g_project_as_in_the_paper() {
         assert!(max(&p.tensions_n) > max(&unloaded.tensions_n), "{name}");
     }
 }
+
+/// The feed-forward's friction follows each tendon's path length in the IK, by the
+/// estimator's Dahl law: bending toward a tendon pulls it in (the load cell must read
+/// T·e^(μφ)), unbending pays it out (T·e^(−μφ)); after a slide of many slip lengths the state
+/// is at the band's edge, within one slip length it is inside the band, never beyond it.
+#[test]
+fn friction_feed_forward_turns_with_the_tendons_path_length_not_with_a_setting() {
+    use smarod_controller::track::FrictionFeedForward;
+    use smarod_cosserat::{Friction, IkInput};
+    let mut robot = Robot::paper();
+    robot.friction = Friction::Capstan { mu: 0.1 };
+    let slip_m = 1e-3;
+    let mut ff = FrictionFeedForward::new(slip_m);
+    let mut guess = Guess::default();
+    let mut solve = |x_mm: f64| {
+        let mut input = IkInput::xy(x_mm * 1e-3, 0.0);
+        input.pretension_n = 0.5;
+        robot.inverse(&input, &mut guess).unwrap()
+    };
+    // Bending toward +X pulls the tendon with the most tension there: its path shortens.
+    let out: Vec<_> = (0..=40).map(|k| solve(f64::from(k))).collect();
+    let t_end = out[40].tensions_n;
+    let i = (0..3).fold(0, |a, b| if t_end[b] > t_end[a] { b } else { a });
+    assert!(
+        out[40].tendon_lengths_m[i] < out[0].tendon_lengths_m[i] - 5.0 * slip_m,
+        "{:?} {:?} {:?}",
+        out[0].tendon_lengths_m,
+        out[40].tendon_lengths_m,
+        t_end
+    );
+    for ik in &out {
+        let d = ff.desired_n(ik);
+        assert!(ff.direction().iter().all(|s| (-1.0..=1.0).contains(s)));
+        assert!(d.iter().all(|t| t.is_finite()));
+    }
+    let last = out.last().unwrap();
+    let d = ff.desired_n(last);
+    assert!(ff.direction()[i] > 0.99, "{:?}", ff.direction());
+    assert!((d[i] - last.tensions_n[i]).abs() < 0.01 * last.tensions_n[i]);
+    // Back a little (less than a slip length of path): inside the band.
+    let back = solve(39.8);
+    let slid_m = back.tendon_lengths_m[i] - last.tendon_lengths_m[i];
+    assert!(slid_m > 0.0 && slid_m < slip_m, "slide {slid_m}");
+    ff.desired_n(&back);
+    let s = ff.direction()[i];
+    assert!(s < 0.99 && s > -0.99, "state {s} after a slide of {slid_m} m");
+    // All the way back: paying out.
+    for k in (0..=39).rev() {
+        ff.desired_n(&solve(f64::from(k)));
+    }
+    let home = solve(0.0);
+    let d = ff.desired_n(&home);
+    assert!(ff.direction()[i] < -0.99, "{:?}", ff.direction());
+    let mu_phi = home.friction_mu * home.friction_angle_rad;
+    let paying_out = home.effective_tensions_n[i] * (-mu_phi).exp();
+    assert!((d[i] - paying_out).abs() <= 1e-9 + 0.01 * paying_out);
+}

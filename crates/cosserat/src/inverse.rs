@@ -93,6 +93,9 @@ pub struct IkSolution {
     pub distance_m: f64,
     /// Angle between base and tip tangents.
     pub bend_angle_rad: f64,
+    /// Path length of each tendon inside the robot, base to tip, at the solution (as
+    /// [`crate::FkSolution::tendon_lengths_m`]).
+    pub tendon_lengths_m: [f64; 3],
     /// Final dimensionless equilibrium residual.
     pub residual: f64,
     /// Iterations spent.
@@ -394,6 +397,7 @@ impl Robot {
             moment_nm,
             tip_position_m: tip,
             tip_rotation: end.rotation,
+            tendon_lengths_m: end.tendon_lengths_m,
             backbone_m: backbone,
             reachable: distance_m <= REACH_TOLERANCE_M && !tension_limited,
             tension_limited,
