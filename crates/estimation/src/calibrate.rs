@@ -50,6 +50,37 @@ impl Default for CalibrationConfig {
     }
 }
 
+/// The pose moments (section frame, N·m) of `count` waypoints spread evenly along a drawing
+/// whose projected load-cell tensions are `tensions_n`, for [`calibrate_at`]: the
+/// calibration then visits the poses the run will work in.
+///
+/// Why: the controller's model is not the robot's (a continuous rod with whole-rod friction
+/// against, on the simulated plant, discrete disks with friction at every hole), so the fitted
+/// E, tip mass and μ are a compromise whose residual is smallest where the samples lie;
+/// fitting over a ring of poses outside the drawing spends the compromise there. `None` when
+/// no waypoint needs [`MIN_POSE_MOMENT_NM`] (a drawing on the axis, where friction cannot
+/// show): use the ring ([`calibrate`]) then.
+pub fn trajectory_moments_nm(
+    tendons: &Tendons,
+    tensions_n: &[[f64; 3]],
+    count: usize,
+) -> Option<Vec<[f64; 2]>> {
+    let n = tensions_n.len();
+    if n == 0 || count == 0 {
+        return None;
+    }
+    let moments: Vec<[f64; 2]> = (0..count)
+        .map(|j| tendons.moment_nm(tensions_n[(j * n) / count]))
+        .filter(|m| m[0].is_finite() && m[1].is_finite())
+        .collect();
+    let largest = moments.iter().map(|m| m[0].hypot(m[1])).fold(0.0, f64::max);
+    (largest >= MIN_POSE_MOMENT_NM).then_some(moments)
+}
+
+/// Smallest moment, N·m, one of the drawing's poses must need for
+/// [`trajectory_moments_nm`] (1 mN·m bends the paper's robot by about 4°).
+pub const MIN_POSE_MOMENT_NM: f64 = 0.001;
+
 /// One recorded pose.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CalibrationSample {
@@ -90,6 +121,36 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
     load_kg: f64,
     gravity: Gravity,
     config: &CalibrationConfig,
+) -> Result<(Robot, Calibration), TrackError> {
+    let moments = config.ring_moments_nm();
+    calibrate_at(hw, controllers, robot, load_kg, gravity, config, &moments)
+}
+
+impl CalibrationConfig {
+    /// The ring's pose moments: `directions` directions at each of `moments_nm`.
+    pub fn ring_moments_nm(&self) -> Vec<[f64; 2]> {
+        let mut out = Vec::new();
+        for &magnitude in &self.moments_nm {
+            for k in 0..self.directions {
+                let a = (k as f64 + 0.5) / self.directions as f64 * core::f64::consts::TAU;
+                out.push([magnitude * a.cos(), magnitude * a.sin()]);
+            }
+        }
+        out
+    }
+}
+
+/// [`calibrate`] at the given pose moments (section frame, N·m) instead of the ring; each pose
+/// is approached from below and from above as there.
+#[allow(clippy::too_many_arguments)]
+pub fn calibrate_at<H: Hardware, C: TensionLoop>(
+    hw: &mut H,
+    controllers: &mut [C; 3],
+    robot: &Robot,
+    load_kg: f64,
+    gravity: Gravity,
+    config: &CalibrationConfig,
+    moments_nm: &[[f64; 2]],
 ) -> Result<(Robot, Calibration), TrackError> {
     let dt = 1.0 / config.rate_hz;
     let t_start = hw.now_s();
@@ -147,10 +208,8 @@ pub fn calibrate<H: Hardware, C: TensionLoop>(
 
     let tendons: Tendons = robot.tendons;
     let base = [config.pretension_n; 3];
-    for &magnitude in &config.moments_nm {
-        for k in 0..config.directions {
-            let a = (k as f64 + 0.5) / config.directions as f64 * core::f64::consts::TAU;
-            let moment = [magnitude * a.cos(), magnitude * a.sin()];
+    for &moment in moments_nm {
+        {
             let target =
                 allocate(&tendons, moment, config.pretension_n).map_err(TrackError::Calibration)?;
             // From above: the pulled tendons overshoot, then pay out to the pose.
@@ -245,5 +304,49 @@ fn fit(
             fit.rms_residual_m * per_sample,
         ),
         Err(_) => (*robot, f64::NAN, f64::NAN),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ring_moments_are_the_configured_magnitudes_in_every_direction() {
+        let c = CalibrationConfig::default();
+        let m = c.ring_moments_nm();
+        assert_eq!(m.len(), c.directions * c.moments_nm.len());
+        for (k, v) in m.iter().enumerate() {
+            let want = c.moments_nm[k / c.directions];
+            assert!((v[0].hypot(v[1]) - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn trajectory_poses_are_the_drawings_own_moments_evenly_spread() {
+        let robot = Robot::paper();
+        let tendons = robot.tendons;
+        // 100 waypoints on a circle of moments of 3 mN·m, at a pretension of 0.5 N.
+        let wanted: Vec<[f64; 2]> = (0..100)
+            .map(|k| {
+                let a = f64::from(k) / 100.0 * core::f64::consts::TAU;
+                [0.003 * a.cos(), 0.003 * a.sin()]
+            })
+            .collect();
+        let tensions: Vec<[f64; 3]> = wanted
+            .iter()
+            .map(|&m| allocate(&tendons, m, 0.5))
+            .collect::<Result<_, _>>()
+            .unwrap_or_default();
+        assert_eq!(tensions.len(), 100);
+        let poses = trajectory_moments_nm(&tendons, &tensions, 12).unwrap_or_default();
+        assert_eq!(poses.len(), 12);
+        for (j, p) in poses.iter().enumerate() {
+            let w = wanted[j * 100 / 12];
+            assert!((p[0] - w[0]).abs() < 1e-9 && (p[1] - w[1]).abs() < 1e-9);
+        }
+        // A drawing that needs no bend (equal tensions) falls back to the ring.
+        assert!(trajectory_moments_nm(&tendons, &[[0.5; 3]; 10], 12).is_none());
+        assert!(trajectory_moments_nm(&tendons, &[], 12).is_none());
     }
 }

@@ -18,7 +18,9 @@ use smarod_controller::trajectory::{
     BUILTIN_NAMES, Drawing, ProjectionOptions, Timing, Trajectory, project,
 };
 use smarod_cosserat::{Friction, Gravity, Robot};
-use smarod_estimation::calibrate::{Calibration, CalibrationConfig, calibrate};
+use smarod_estimation::calibrate::{
+    Calibration, CalibrationConfig, calibrate_at, trajectory_moments_nm,
+};
 use smarod_sim_plant::PlantError;
 
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits};
@@ -573,16 +575,28 @@ fn run<H: Hardware>(
             .read()
             .map_err(|e| stopped_or(hw, format!("reading the hardware: {e}")))?;
         if first.tracked_tip_m.is_some() {
-            let fitted = calibrate(
+            // The poses are the drawing's own (on the uncalibrated model), approached from
+            // below and above; the ring when the drawing needs no bend.
+            let cal = CalibrationConfig {
+                pretension_n: options.pretension_n,
+                ..CalibrationConfig::default()
+            };
+            let before = project(&p.trajectory, &robot, &p.projection)
+                .map_err(|e| trajectory_error(&options.trajectory, e))?;
+            let moments = trajectory_moments_nm(
+                &robot.tendons,
+                &before.tensions_n,
+                cal.directions * cal.moments_nm.len(),
+            )
+            .unwrap_or_else(|| cal.ring_moments_nm());
+            let fitted = calibrate_at(
                 hw,
                 &mut ctl,
                 &robot,
                 p.projection.load_kg,
                 p.projection.gravity,
-                &CalibrationConfig {
-                    pretension_n: options.pretension_n,
-                    ..CalibrationConfig::default()
-                },
+                &cal,
+                &moments,
             );
             let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
             robot = fitted;
