@@ -548,7 +548,10 @@ fn friction_feed_forward_turns_with_the_tendons_path_length_not_with_a_setting()
     assert!(slid_m > 0.0 && slid_m < slip_m, "slide {slid_m}");
     ff.desired_n(&back);
     let s = ff.direction()[i];
-    assert!(s < 0.99 && s > -0.99, "state {s} after a slide of {slid_m} m");
+    assert!(
+        s < 0.99 && s > -0.99,
+        "state {s} after a slide of {slid_m} m"
+    );
     // All the way back: paying out.
     for k in (0..=39).rev() {
         ff.desired_n(&solve(f64::from(k)));
