@@ -90,6 +90,25 @@ pub struct CalibrationSample {
     pub tip_m: [f64; 3],
     /// How the tendons reached the pose.
     pub pulling_in: bool,
+    /// The tensions the pose asked for, N.
+    pub target_n: [f64; 3],
+}
+
+/// Per spring, the lowest tension it held, averaged over a pose, where the pose asked for the
+/// pretension alone (the spring on the slack side, its heater off or nearly), N; `None` for a
+/// spring never on the slack side. When a spring cannot cool down to the pretension (a warm
+/// room, a spring that rests high after its first heating) this is where it rests instead.
+pub fn slack_floor_n(samples: &[CalibrationSample], pretension_n: f64) -> [Option<f64>; 3] {
+    let mut floor = [None; 3];
+    for s in samples {
+        for (i, f) in floor.iter_mut().enumerate() {
+            if s.target_n[i] <= pretension_n + 1e-9 && s.tensions_n[i].is_finite() {
+                let t = s.tensions_n[i];
+                *f = Some(f.map_or(t, |v: f64| v.min(t)));
+            }
+        }
+    }
+    floor
 }
 
 /// The fitted model.
@@ -236,6 +255,7 @@ pub fn calibrate_at<H: Hardware, C: TensionLoop>(
                         tensions_n,
                         tip_m,
                         pulling_in,
+                        target_n: target,
                     });
                 }
             }
@@ -348,5 +368,24 @@ mod tests {
         // A drawing that needs no bend (equal tensions) falls back to the ring.
         assert!(trajectory_moments_nm(&tendons, &[[0.5; 3]; 10], 12).is_none());
         assert!(trajectory_moments_nm(&tendons, &[], 12).is_none());
+    }
+
+    #[test]
+    fn slack_floor_is_the_lowest_slack_side_tension_of_each_spring() {
+        let sample = |target_n: [f64; 3], tensions_n: [f64; 3]| CalibrationSample {
+            tensions_n,
+            tip_m: [0.0; 3],
+            pulling_in: true,
+            target_n,
+        };
+        let samples = [
+            sample([1.2, 0.5, 0.5], [1.2, 0.71, 0.52]),
+            sample([1.2, 0.5, 0.5], [1.19, 0.66, 0.55]),
+            sample([0.5, 1.0, 0.9], [0.8, 1.0, 0.9]),
+        ];
+        let floor = slack_floor_n(&samples, 0.5);
+        assert_eq!(floor, [Some(0.8), Some(0.66), Some(0.52)]);
+        // Spring 1 is never on the slack side here.
+        assert_eq!(slack_floor_n(&samples[..2], 0.5)[0], None);
     }
 }

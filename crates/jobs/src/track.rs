@@ -19,8 +19,17 @@ use smarod_controller::trajectory::{
 };
 use smarod_cosserat::{Friction, Gravity, Robot};
 use smarod_estimation::calibrate::{
-    Calibration, CalibrationConfig, calibrate_at, trajectory_moments_nm,
+    Calibration, CalibrationConfig, calibrate_at, slack_floor_n, trajectory_moments_nm,
 };
+
+/// How far above the pretension a spring's slack-side floor must be before the run raises the
+/// pretension, N (ten times the load cell's noise of a few mN, well inside what the tension
+/// loop holds).
+pub const FLOOR_TOLERANCE_N: f64 = 0.05;
+
+/// The margin the raised pretension keeps above the highest slack-side floor, N: the default
+/// pretension's own margin over a cold spring's rest (0.5 N over about 0.2 N).
+pub const PRETENSION_MARGIN_N: f64 = 0.3;
 use smarod_sim_plant::PlantError;
 
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits};
@@ -187,6 +196,9 @@ pub struct TrackOutcome {
     pub report: TrackReport,
     /// The calibration run before, if any.
     pub calibration: Option<Calibration>,
+    /// The pretension the run used, N: the option's, or higher when the calibration found a
+    /// spring resting above it ([`slack_floor_n`]: floor + [`PRETENSION_MARGIN_N`]).
+    pub pretension_n: f64,
     /// The load on the plant, g (`TrackOptions::load_g`).
     pub true_load_g: f64,
     /// The load the controller used, g.
@@ -563,6 +575,8 @@ fn run<H: Hardware>(
     let mut robot = p.robot;
     let mut config = p.config;
     let mut calibration = None;
+    let mut projection = p.projection;
+    let mut pretension_n = options.pretension_n;
     let stopped_or = |hw: &Guarded<'_, H>, e: String| {
         if hw.stopped() {
             JobError::Stopped
@@ -600,12 +614,25 @@ fn run<H: Hardware>(
             );
             let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
             robot = fitted;
+            // A spring that could not cool to the pretension on the slack side rests higher:
+            // hold every tendon that far above its floor instead, as the pretension holds a
+            // cold spring above its rest.
+            let floor = slack_floor_n(&c.samples, options.pretension_n)
+                .into_iter()
+                .flatten()
+                .fold(f64::NEG_INFINITY, f64::max);
+            if floor > options.pretension_n + FLOOR_TOLERANCE_N {
+                let raised = floor + PRETENSION_MARGIN_N;
+                pretension_n = raised.min(smarod_cosserat::MAX_TENSION_N * 0.5);
+                projection.pretension_n = pretension_n;
+                config.pretension_n = pretension_n;
+            }
             calibration = Some(c);
             // The last pose leaves springs hot: give them time to cool to the first point.
             config.lead_in_s = config.lead_in_s.max(30.0);
         }
     }
-    let projected = project(&p.trajectory, &robot, &p.projection)
+    let projected = project(&p.trajectory, &robot, &projection)
         .map_err(|e| trajectory_error(&options.trajectory, e))?;
     // The estimator of the identified robot, its tip residual as the model's uncertainty.
     let mut sense = SenseConfig::for_track(&config);
@@ -642,6 +669,7 @@ fn run<H: Hardware>(
     Ok(TrackOutcome {
         report,
         calibration,
+        pretension_n,
         true_load_g: options.load_g,
         believed_load_g: p.believed_kg * 1e3,
         weighing,

@@ -255,6 +255,12 @@ fn print_table(args: &Args, outcome: &TrackOutcome) {
             c.rms_after_m * 1e3
         );
     }
+    if (outcome.pretension_n - args.pretension_n).abs() > 1e-12 {
+        println!(
+            "pretension      {:.3} N (raised from {:.3} N: a spring rested above it on the slack side during the calibration)",
+            outcome.pretension_n, args.pretension_n
+        );
+    }
     print!("{}", table(&outcome.report));
     if let Some(p) = &outcome.report.log {
         println!("log: {}", p.display());
@@ -304,6 +310,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         "letters": letters,
         "log": r.log.as_ref().map(|p| p.display().to_string()),
         "calibration": calibration_json(outcome.calibration.as_ref()),
+        "pretension_n": outcome.pretension_n,
         "true_load_g": outcome.true_load_g,
         "believed_load_g": outcome.believed_load_g,
         "weighing": weighing,
