@@ -42,15 +42,25 @@ fn heart_within_the_readme_numbers_on_the_default_plant() {
     assert_eq!(v["status"], "completed");
     let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
     let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
-    assert!(max <= bound(2.73, Some(3.1)), "heart max true {max}");
-    assert!(mean <= bound(0.725, None), "heart mean true {mean}");
+    assert!(max <= bound(2.57, Some(3.1)), "heart max true {max}");
+    // The paper's bar, 0.72 %, is tighter than README + 10 % here.
+    assert!(mean <= bound(0.693, Some(0.72)), "heart mean true {mean}");
     assert!(
-        max_est <= bound(2.85, Some(3.6)),
+        mean <= 0.72,
+        "heart mean true {mean} above the paper's 0.72 %"
+    );
+    assert!(
+        max_est <= bound(2.52, Some(3.6)),
         "heart max estimated {max_est}"
     );
     assert!(
-        mean_est <= bound(0.79, None),
+        mean_est <= bound(0.65, None),
         "heart mean estimated {mean_est}"
+    );
+    let pretension = f(&v, "pretension_n");
+    assert!(
+        (pretension - 0.5).abs() < 1e-12,
+        "pretension {pretension}: no spring rests above 0.5 N"
     );
     let coverage = f(&v, "coverage_2sigma");
     assert!(coverage >= 0.9, "2σ coverage {coverage}");
@@ -61,10 +71,10 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
     let v = track(&["--trajectory", "whut"]);
     // (letter, README max true, paper max, README mean true, README max estimated)
     let rows = [
-        ("W", 3.65, 13.8, 1.42, 5.55),
-        ("H", 3.21, 7.7, 0.98, 3.99),
-        ("U", 3.14, 6.7, 1.03, 3.19),
-        ("T", 4.30, 7.8, 2.06, 5.04),
+        ("W", 3.16, 13.8, 0.99, 5.10),
+        ("H", 2.95, 7.7, 0.83, 3.52),
+        ("U", 2.99, 6.7, 0.91, 3.05),
+        ("T", 3.06, 7.8, 1.22, 4.44),
     ];
     let letters = v["letters"].as_array().expect("letters");
     for (name, max_r, paper, mean_r, est_r) in rows {
@@ -85,7 +95,7 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
 
 #[test]
 fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
-    for (traj, load, max_r, mean_r) in [("circle", "10", 2.76, 0.70), ("square", "20", 2.36, 0.59)]
+    for (traj, load, max_r, mean_r) in [("circle", "10", 2.39, 0.61), ("square", "20", 2.36, 0.57)]
     {
         let v = track(&["--trajectory", traj, "--load-g", load]);
         let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
@@ -95,4 +105,31 @@ fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
             "{traj} {load} g mean true {mean}"
         );
     }
+}
+
+/// A warm room (ambient 35 °C, the rest of the default plant): the heated springs rest at
+/// 0.6–0.7 N, above the 0.5 N pretension, and the run must find that in its calibration and
+/// hold the tendons above it (heart mean 4.29 % of L without). README: 2.79 / 0.84 %, 0.91 N.
+#[test]
+fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .arg("plant-config")
+        .output()
+        .expect("run smarod");
+    let toml = String::from_utf8(out.stdout).unwrap();
+    assert!(toml.contains("ambient_c = 22.0"));
+    let path = dir.path().join("warm.toml");
+    std::fs::write(&path, toml.replace("ambient_c = 22.0", "ambient_c = 35.0")).unwrap();
+    let v = track(&[
+        "--trajectory",
+        "heart",
+        "--plant-config",
+        path.to_str().unwrap(),
+    ]);
+    let pretension = f(&v, "pretension_n");
+    assert!(pretension > 0.8, "pretension {pretension}");
+    let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
+    assert!(max <= bound(2.79, Some(3.1)), "warm heart max true {max}");
+    assert!(mean <= bound(0.84, None), "warm heart mean true {mean}");
 }
