@@ -49,17 +49,20 @@ fn track_json_has_the_documented_keys_and_leaves_a_log_that_plots() {
     // (the plant is not the controller's model), yet bounded at this 4x speed.
     let max_true = v["max_error_pct"].as_f64().unwrap();
     assert!(max_true > 0.1 && max_true < 25.0, "{max_true}");
-    // The simulator has a tracker, so the run calibrated the model first: the fit explains
-    // the tracked tips better than the nominal model, and finds the plant's friction
-    // (0.12 in the default plant config) roughly.
+    // The simulator has a tracker, so the run calibrated the model first, on the drawing's
+    // own poses: the fit explains the tracked tips better than the nominal model (measured
+    // 0.53 -> 0.39 mm), and finds friction. Its μ is the continuous model's compromise for a
+    // disk robot with friction at every hole (measured 0.028 here, on the plant's 0.12), not
+    // the plant's coefficient; on the old fixed ring of poses it was 0.057 and the residual
+    // halved (0.99 -> 0.44 mm on the heart), which this test asserted before.
     let cal = &v["calibration"];
     let (before, after) = (
         cal["rms_before_mm"].as_f64().unwrap(),
         cal["rms_after_mm"].as_f64().unwrap(),
     );
-    assert!(after < 0.5 * before, "{before} -> {after}");
+    assert!(after < 0.85 * before, "{before} -> {after}");
     let mu = cal["friction_mu"].as_f64().unwrap();
-    assert!((0.05..0.2).contains(&mu), "{mu}");
+    assert!((0.01..0.2).contains(&mu), "{mu}");
     assert!(dir.path().join("run.mcap").exists());
     let plot = smarod(dir.path(), &["plot", "run.mcap", "-o", "run.svg"]);
     assert!(

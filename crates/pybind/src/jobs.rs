@@ -210,6 +210,7 @@ impl PyTrackReport {
         }
         d.set_item("true_load_g", self.outcome.true_load_g)?;
         d.set_item("believed_load_g", self.outcome.believed_load_g)?;
+        d.set_item("pretension_n", self.outcome.pretension_n)?;
         match &self.outcome.weighing {
             None => d.set_item("weighing", py.None())?,
             Some(w) => {
