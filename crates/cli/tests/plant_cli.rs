@@ -226,4 +226,23 @@ fn plant_compare_json_shows_millimetres_between_the_paper_model_and_the_plant() 
         "{v}"
     );
     assert!(v["max_difference_mm"].as_f64().unwrap() >= d("one tendon 4 N"));
+    // After the pre-run calibration (docs/plant-and-tension.md: 0.41 and 0.47 mm at 1 and
+    // 2 N, inside the ring it is fitted on, from 1.91 and 4.43): the gap shrinks where the
+    // calibration has samples, and it is still there (the models differ in structure).
+    let a = |name: &str| {
+        cases.iter().find(|c| c["case"] == name).unwrap()["after_calibration_mm"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no after_calibration_mm for {name}: {v}"))
+    };
+    for name in ["one tendon 1 N", "one tendon 2 N", "2 N with 10 g"] {
+        assert!(
+            a(name) < 0.5 * d(name),
+            "{name}: {} -> {}",
+            d(name),
+            a(name)
+        );
+    }
+    assert!(a("one tendon 4 N") > 1.0, "{v}");
+    let cal = &v["calibration"];
+    assert!(cal["rms_after_mm"].as_f64().unwrap() < cal["rms_before_mm"].as_f64().unwrap());
 }
