@@ -1,5 +1,6 @@
-//! Calibration with an external tracker before a run: the robot visits a ring of poses, and
-//! the model's Young's modulus, tip mass and capstan friction are fitted so that the forward
+//! Calibration with an external tracker before a run: the robot visits a ring of poses
+//! ([`calibrate`]) or given ones ([`calibrate_at`], e.g. the drawing's own from
+//! [`trajectory_moments_nm`]), and the model's Young's modulus, tip mass and capstan friction are fitted so that the forward
 //! kinematics of the measured tensions lands on the tracked tip (the paper's Figures 3C/D and
 //! 4A/B, done by the controller itself).
 //!

@@ -30,8 +30,8 @@ mod weigh;
 
 pub use plant::PlantSpec;
 pub use track::{
-    ControllerKind, CorrectionKind, LogChoice, TrackHooks, TrackOptions, TrackOutcome,
-    TrackProgress, Weighing, track_on_hardware, track_simulated,
+    ControllerKind, CorrectionKind, FLOOR_TOLERANCE_N, LogChoice, PRETENSION_MARGIN_N, TrackHooks,
+    TrackOptions, TrackOutcome, TrackProgress, Weighing, track_on_hardware, track_simulated,
 };
 pub use weigh::{
     FrictionRule, Observation, WeighOptions, WeighOutcome, WeighStatus, weigh_on_hardware,

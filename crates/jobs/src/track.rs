@@ -113,7 +113,9 @@ pub struct TrackOptions {
     pub correction_gain_per_s: f64,
     /// Largest shift of the target by the correction, mm.
     pub correction_max_mm: f64,
-    /// Calibrate the model on a ring of poses first when the hardware has a tip tracker.
+    /// Calibrate the model first when the hardware has a tip tracker, on poses of the drawing
+    /// itself (the ring when it needs no bend), and raise the pretension above a spring found
+    /// resting higher than it.
     pub calibrate: bool,
     /// The run log (MCAP).
     pub log: LogChoice,

@@ -76,7 +76,7 @@ pub struct Args {
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
     pub correction: CorrectionArg,
-    /// Calibrate the model (E, tip mass, friction) on a ring of poses before the run, when the
+    /// Calibrate the model (E, tip mass, friction) on poses of the drawing before the run, when the
     /// hardware has a tip tracker (the simulator does): `auto` does it then, `off` never.
     #[arg(long, value_enum, default_value_t = CalibrateArg::Auto)]
     pub calibrate: CalibrateArg,
