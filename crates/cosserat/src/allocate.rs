@@ -9,7 +9,9 @@ use crate::{Error, Tendons};
 
 /// Allocates non-negative tensions for the moment `moment_nm` (section frame), adding
 /// `pretension_n` to all three tendons. For the symmetric routing (arms summing to zero) a
-/// pretension adds no moment.
+/// pretension adds no moment; for an asymmetric one (holes off their nominal angles, as
+/// identified) the moment the pretension makes is taken off before the split, so the three
+/// tensions still make `moment_nm`.
 ///
 /// ```
 /// use smarod_cosserat::{allocate, Tendons};
@@ -37,6 +39,13 @@ pub fn allocate(
     }
     tendons.validate()?;
     let mut out = [pretension_n; 3];
+    // Round-off of a symmetric routing's arms (1e-19 N·m) is not a moment to allocate.
+    let pre = tendons.moment_nm(out);
+    let moment_nm = if libm::hypot(pre[0], pre[1]) > 1e-12 * pretension_n * tendons.offset_m {
+        [moment_nm[0] - pre[0], moment_nm[1] - pre[1]]
+    } else {
+        moment_nm
+    };
     let mag = libm::hypot(moment_nm[0], moment_nm[1]);
     if mag == 0.0 {
         return Ok(out);

@@ -36,3 +36,24 @@ fn pretension_is_added_to_all_three_without_moment() {
     assert!(m[0].abs() < 1e-15 && m[1].abs() < 1e-15);
     assert!(allocate(&t, [0.0, 0.0], -1.0).is_err());
 }
+
+/// Holes off their nominal angles (as a calibration identifies them): the pretension makes a
+/// moment of its own, which the allocation takes off, so the three tensions still make the
+/// asked-for moment and none is below the pretension.
+#[test]
+fn asymmetric_holes_still_make_the_asked_moment_with_a_pretension() {
+    let mut t = smarod_cosserat::Tendons::paper();
+    t.angles_rad[0] += 0.03;
+    t.angles_rad[1] -= 0.02;
+    for k in 0..12 {
+        let a = f64::from(k) / 12.0 * core::f64::consts::TAU;
+        let m = [0.004 * a.cos(), 0.004 * a.sin()];
+        let f = smarod_cosserat::allocate(&t, m, 0.5).unwrap();
+        let got = t.moment_nm(f);
+        assert!(
+            (got[0] - m[0]).abs() < 1e-12 && (got[1] - m[1]).abs() < 1e-12,
+            "{m:?} -> {got:?}"
+        );
+        assert!(f.iter().all(|&v| v >= 0.5 - 1e-9), "{f:?}");
+    }
+}

@@ -1,6 +1,7 @@
 //! Calibration with an external tracker before a run: the robot visits a ring of poses
 //! ([`calibrate`]) or given ones ([`calibrate_at`], e.g. the drawing's own from
-//! [`trajectory_moments_nm`]), and the model's Young's modulus, tip mass and capstan friction are fitted so that the forward
+//! [`trajectory_moments_nm`]), and the model's Young's modulus, tip mass, capstan friction and
+//! the angles of the tendons' holes are fitted so that the forward
 //! kinematics of the measured tensions lands on the tracked tip (the paper's Figures 3C/D and
 //! 4A/B, done by the controller itself).
 //!
@@ -121,6 +122,8 @@ pub struct Calibration {
     pub tip_mass_offset_kg: f64,
     /// Capstan friction coefficient.
     pub friction_mu: f64,
+    /// Each tendon's hole angle about the backbone minus the nominal one, rad.
+    pub hole_angle_errors_rad: [f64; 3],
     /// RMS of the tip error (Euclidean, over the samples) before the fit, m.
     pub rms_before_m: f64,
     /// RMS of the tip error (Euclidean, over the samples) after the fit, m.
@@ -270,6 +273,9 @@ pub fn calibrate_at<H: Hardware, C: TensionLoop>(
             youngs_modulus_pa: fitted.rod.youngs_modulus_pa,
             tip_mass_offset_kg: fitted.tip_mass_offset_kg,
             friction_mu: fitted.friction.mu(),
+            hole_angle_errors_rad: core::array::from_fn(|i| {
+                fitted.tendons.angles_rad[i] - robot.tendons.angles_rad[i]
+            }),
             rms_before_m: before,
             rms_after_m: after,
             duration_s,
@@ -287,8 +293,10 @@ fn hardware_error<E: HardwareError>(e: E, time_s: f64) -> TrackError {
 }
 
 /// Fits E, tip mass and μ to the samples with [`identify`], starting from `robot` (its μ is
-/// the starting μ). Returns the fitted robot and the RMS Euclidean tip error before and after;
-/// keeps the given robot if the samples cannot be fitted.
+/// the starting μ), then the tendons' hole angles with those held, then E, tip mass and μ
+/// again at the fitted angles (kept only when that lowers the residual). Returns the fitted
+/// robot and the RMS Euclidean tip error before and after; keeps the given robot if the
+/// samples cannot be fitted.
 fn fit(
     robot: &Robot,
     samples: &[CalibrationSample],
@@ -318,14 +326,75 @@ fn fit(
     };
     // identify reports the RMS over coordinates; the calibration's is over samples.
     let per_sample = 3f64.sqrt();
-    match identify(robot, &samples, options) {
-        Ok(fit) => (
-            fit.robot,
-            fit.rms_start_m * per_sample,
-            fit.rms_residual_m * per_sample,
-        ),
-        Err(_) => (*robot, f64::NAN, f64::NAN),
+    let Ok(first) = identify(robot, &samples, options) else {
+        return (*robot, f64::NAN, f64::NAN);
+    };
+    let before = first.rms_start_m * per_sample;
+    let after = first.rms_residual_m * per_sample;
+    // Then where the holes are, and E, tip mass and μ again with them.
+    let Some(angled) = fit_hole_angles(&first.robot, &samples, options.tip_noise_m) else {
+        return (first.robot, before, after);
+    };
+    let mut start = *robot;
+    start.tendons = angled.tendons;
+    match identify(&start, &samples, options) {
+        Ok(second) if second.rms_residual_m * per_sample < after => {
+            (second.robot, before, second.rms_residual_m * per_sample)
+        }
+        _ => (first.robot, before, after),
     }
+}
+
+/// Largest hole angle error, rad, the calibration accepts (a hole 11° off its place is another
+/// robot, not a tolerance); a fit beyond it keeps the nominal angles.
+pub const MAX_HOLE_ANGLE_ERROR_RAD: f64 = 0.2;
+
+/// Fits the angle of each tendon's holes about the backbone (E, tip mass and μ held at
+/// `robot`'s) to the samples: the tracked tips show a bend direction rotated off the nominal
+/// one when a tendon's holes are drilled off their place. `None` when the fit fails or moves
+/// a hole by more than [`MAX_HOLE_ANGLE_ERROR_RAD`].
+fn fit_hole_angles(robot: &Robot, samples: &[Sample], tip_noise_m: f64) -> Option<Robot> {
+    let nominal = robot.tendons.angles_rad;
+    let mut guesses = vec![smarod_cosserat::Guess::default(); samples.len()];
+    let mut residuals = |d: &[f64]| -> Result<Vec<f64>, smarod_cosserat::Error> {
+        let mut r = *robot;
+        for i in 0..3 {
+            r.tendons.angles_rad[i] = nominal[i] + d[i];
+        }
+        let mut out = Vec::with_capacity(3 * samples.len());
+        for (s, g) in samples.iter().zip(guesses.iter_mut()) {
+            let input = smarod_cosserat::FkInput {
+                load_kg: s.load_kg,
+                gravity: s.gravity,
+                motion: s.motion,
+                ..smarod_cosserat::FkInput::new(s.tensions_n)
+            };
+            let tip = r.forward(&input, g)?.tip_position_m;
+            for k in 0..3 {
+                out.push((tip[k] - s.tip_m[k]) / tip_noise_m);
+            }
+        }
+        Ok(out)
+    };
+    let fit = crate::lm::levenberg_marquardt(
+        &[0.0; 3],
+        &[1e-4; 3],
+        crate::lm::LmOptions::default(),
+        &mut residuals,
+    )
+    .ok()?;
+    if fit
+        .params
+        .iter()
+        .any(|d| !d.is_finite() || d.abs() > MAX_HOLE_ANGLE_ERROR_RAD)
+    {
+        return None;
+    }
+    let mut r = *robot;
+    for i in 0..3 {
+        r.tendons.angles_rad[i] = nominal[i] + fit.params[i];
+    }
+    Some(r)
 }
 
 #[cfg(test)]
@@ -388,5 +457,47 @@ mod tests {
         assert_eq!(floor, [Some(0.8), Some(0.66), Some(0.52)]);
         // Spring 1 is never on the slack side here.
         assert_eq!(slack_floor_n(&samples[..2], 0.5)[0], None);
+    }
+
+    #[test]
+    fn hole_angles_are_recovered_from_tips_of_a_robot_with_misplaced_holes() {
+        let nominal = Robot::paper();
+        let mut truth = nominal;
+        let errors = [0.03, -0.02, 0.01];
+        for i in 0..3 {
+            truth.tendons.angles_rad[i] += errors[i];
+        }
+        let mut samples = Vec::new();
+        for (line, m) in CalibrationConfig::default()
+            .ring_moments_nm()
+            .into_iter()
+            .enumerate()
+        {
+            let tensions_n = allocate(&truth.tendons, m, 0.5).unwrap_or([0.5; 3]);
+            let input = smarod_cosserat::FkInput::new(tensions_n);
+            let tip = truth
+                .forward(&input, &mut smarod_cosserat::Guess::default())
+                .map(|f| f.tip_position_m)
+                .unwrap_or([f64::NAN; 3]);
+            samples.push(Sample {
+                line: line + 1,
+                tensions_n,
+                load_kg: 0.0,
+                tip_m: tip,
+                gravity: Gravity::HANGING,
+                heat_id: None,
+                motion: [TendonMotion::PullIn; 3],
+            });
+        }
+        let fitted = fit_hole_angles(&nominal, &samples, 0.2e-3);
+        let angles = fitted.map(|r| r.tendons.angles_rad);
+        for i in 0..3 {
+            let got = angles.map_or(f64::NAN, |a| a[i] - nominal.tendons.angles_rad[i]);
+            assert!(
+                (got - errors[i]).abs() < 1e-4,
+                "tendon {i}: {got} for {}",
+                errors[i]
+            );
+        }
     }
 }

@@ -201,6 +201,7 @@ impl PyTrackReport {
                 cd.set_item("youngs_modulus_pa", c.youngs_modulus_pa)?;
                 cd.set_item("tip_mass_offset_g", c.tip_mass_offset_kg * 1e3)?;
                 cd.set_item("friction_mu", c.friction_mu)?;
+                cd.set_item("hole_angle_errors_rad", c.hole_angle_errors_rad.to_vec())?;
                 cd.set_item("rms_before_mm", c.rms_before_m * 1e3)?;
                 cd.set_item("rms_after_mm", c.rms_after_m * 1e3)?;
                 cd.set_item("samples", c.samples.len())?;

@@ -138,6 +138,7 @@ pub fn run(args: Args) -> CliResult {
                         "youngs_modulus_pa": c.youngs_modulus_pa,
                         "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
                         "friction_mu": c.friction_mu,
+                        "hole_angle_errors_rad": c.hole_angle_errors_rad,
                         "rms_before_mm": c.rms_before_m * 1e3,
                         "rms_after_mm": c.rms_after_m * 1e3,
                         "samples": c.samples.len(),

@@ -245,12 +245,15 @@ fn print_table(args: &Args, outcome: &TrackOutcome) {
     }
     if let Some(c) = &outcome.calibration {
         println!(
-            "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3}; tip residual {:.2} -> {:.2} mm rms",
+            "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3}, holes {:+.2} {:+.2} {:+.2} deg; tip residual {:.2} -> {:.2} mm rms",
             c.samples.len(),
             c.duration_s,
             c.youngs_modulus_pa * 1e-9,
             c.tip_mass_offset_kg * 1e3,
             c.friction_mu,
+            c.hole_angle_errors_rad[0].to_degrees(),
+            c.hole_angle_errors_rad[1].to_degrees(),
+            c.hole_angle_errors_rad[2].to_degrees(),
             c.rms_before_m * 1e3,
             c.rms_after_m * 1e3
         );
@@ -324,6 +327,7 @@ fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
             "youngs_modulus_pa": c.youngs_modulus_pa,
             "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
             "friction_mu": c.friction_mu,
+            "hole_angle_errors_rad": c.hole_angle_errors_rad,
             "rms_before_mm": c.rms_before_m * 1e3,
             "rms_after_mm": c.rms_after_m * 1e3,
             "samples": c.samples.len(),
