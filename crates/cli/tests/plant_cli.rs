@@ -226,7 +226,7 @@ fn plant_compare_json_shows_millimetres_between_the_paper_model_and_the_plant() 
         "{v}"
     );
     assert!(v["max_difference_mm"].as_f64().unwrap() >= d("one tendon 4 N"));
-    // After the pre-run calibration (docs/plant-and-tension.md: 0.41 and 0.47 mm at 1 and
+    // After the pre-run calibration (docs/plant-and-tension.md: 0.46 and 0.62 mm at 1 and
     // 2 N, inside the ring it is fitted on, from 1.91 and 4.43): the gap shrinks where the
     // calibration has samples, and it is still there (the models differ in structure).
     let a = |name: &str| {

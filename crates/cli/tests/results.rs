@@ -42,9 +42,9 @@ fn heart_within_the_readme_numbers_on_the_default_plant() {
     assert_eq!(v["status"], "completed");
     let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
     let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
-    assert!(max <= bound(2.57, Some(3.1)), "heart max true {max}");
+    assert!(max <= bound(2.56, Some(3.1)), "heart max true {max}");
     // The paper's bar, 0.72 %, is tighter than README + 10 % here.
-    assert!(mean <= bound(0.693, Some(0.72)), "heart mean true {mean}");
+    assert!(mean <= bound(0.671, Some(0.72)), "heart mean true {mean}");
     assert!(
         mean <= 0.72,
         "heart mean true {mean} above the paper's 0.72 %"
@@ -71,10 +71,10 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
     let v = track(&["--trajectory", "whut"]);
     // (letter, README max true, paper max, README mean true, README max estimated)
     let rows = [
-        ("W", 3.16, 13.8, 0.99, 5.10),
-        ("H", 2.95, 7.7, 0.83, 3.52),
-        ("U", 2.99, 6.7, 0.91, 3.05),
-        ("T", 3.06, 7.8, 1.22, 4.44),
+        ("W", 3.42, 13.8, 1.00, 5.04),
+        ("H", 3.08, 7.7, 0.83, 3.50),
+        ("U", 2.90, 6.7, 0.97, 3.05),
+        ("T", 2.66, 7.8, 1.03, 4.56),
     ];
     let letters = v["letters"].as_array().expect("letters");
     for (name, max_r, paper, mean_r, est_r) in rows {
@@ -95,7 +95,7 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
 
 #[test]
 fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
-    for (traj, load, max_r, mean_r) in [("circle", "10", 2.39, 0.61), ("square", "20", 2.36, 0.57)]
+    for (traj, load, max_r, mean_r) in [("circle", "10", 2.38, 0.61), ("square", "20", 2.36, 0.57)]
     {
         let v = track(&["--trajectory", traj, "--load-g", load]);
         let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
@@ -109,7 +109,7 @@ fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
 
 /// A warm room (ambient 35 °C, the rest of the default plant): the heated springs rest at
 /// 0.6–0.7 N, above the 0.5 N pretension, and the run must find that in its calibration and
-/// hold the tendons above it (heart mean 4.29 % of L without). README: 2.79 / 0.84 %, 0.91 N.
+/// hold the tendons above it (heart mean 4.29 % of L without). README: 2.62 / 0.73 %, 0.91 N.
 #[test]
 fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
     let dir = tempfile::tempdir().unwrap();
@@ -130,6 +130,49 @@ fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
     let pretension = f(&v, "pretension_n");
     assert!(pretension > 0.8, "pretension {pretension}");
     let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
-    assert!(max <= bound(2.79, Some(3.1)), "warm heart max true {max}");
-    assert!(mean <= bound(0.84, None), "warm heart mean true {mean}");
+    assert!(max <= bound(2.62, Some(3.1)), "warm heart max true {max}");
+    assert!(mean <= bound(0.73, None), "warm heart mean true {mean}");
+}
+
+/// Holes drilled off their place (0.03, −0.02, 0 rad, the rest of the default plant): the
+/// calibration finds the angles and the heart stays near the default's (1.20 % mean with the
+/// nominal angles). README: 2.63 / 0.69 %, found 0.034, −0.017, 0.007 rad.
+#[test]
+fn heart_with_misplaced_holes_finds_the_hole_angles() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .arg("plant-config")
+        .output()
+        .expect("run smarod");
+    let toml = String::from_utf8(out.stdout).unwrap();
+    let nominal = "hole_angle_errors_rad = [0.0, 0.0, 0.0]";
+    assert!(toml.contains(nominal));
+    let path = dir.path().join("holes.toml");
+    std::fs::write(
+        &path,
+        toml.replace(nominal, "hole_angle_errors_rad = [0.03, -0.02, 0.0]"),
+    )
+    .unwrap();
+    let v = track(&[
+        "--trajectory",
+        "heart",
+        "--plant-config",
+        path.to_str().unwrap(),
+    ]);
+    let found = v["calibration"]["hole_angle_errors_rad"]
+        .as_array()
+        .unwrap();
+    for (i, want) in [0.03, -0.02, 0.0].into_iter().enumerate() {
+        let got = found[i].as_f64().unwrap();
+        assert!(
+            (got - want).abs() < 0.01,
+            "hole {i}: found {got} rad for {want}"
+        );
+    }
+    let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
+    assert!(max <= bound(2.63, Some(3.1)), "holes heart max true {max}");
+    assert!(
+        mean <= bound(0.69, Some(0.72)),
+        "holes heart mean true {mean}"
+    );
 }
