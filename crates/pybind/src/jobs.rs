@@ -202,6 +202,7 @@ impl PyTrackReport {
                 cd.set_item("tip_mass_offset_g", c.tip_mass_offset_kg * 1e3)?;
                 cd.set_item("friction_mu", c.friction_mu)?;
                 cd.set_item("friction_mu_std_error", c.friction_mu_std_error)?;
+                cd.set_item("hole_angle_errors_rad", c.hole_angle_errors_rad.to_vec())?;
                 cd.set_item("rms_before_mm", c.rms_before_m * 1e3)?;
                 cd.set_item("rms_after_mm", c.rms_after_m * 1e3)?;
                 cd.set_item("samples", c.samples.len())?;
@@ -211,6 +212,7 @@ impl PyTrackReport {
         }
         d.set_item("true_load_g", self.outcome.true_load_g)?;
         d.set_item("believed_load_g", self.outcome.believed_load_g)?;
+        d.set_item("pretension_n", self.outcome.pretension_n)?;
         match &self.outcome.weighing {
             None => d.set_item("weighing", py.None())?,
             Some(w) => {

@@ -77,7 +77,7 @@ pub struct Args {
     /// Outer position correction.
     #[arg(long, value_enum, default_value_t = CorrectionArg::Off)]
     pub correction: CorrectionArg,
-    /// Calibrate the model (E, tip mass, friction) on a ring of poses before the run, when the
+    /// Calibrate the model (E, tip mass, friction) on poses of the drawing before the run, when the
     /// hardware has a tip tracker (the simulator does): `auto` does it then, `off` never.
     #[arg(long, value_enum, default_value_t = CalibrateArg::Auto)]
     pub calibrate: CalibrateArg,
@@ -247,15 +247,25 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
     }
     if let Some(c) = &outcome.calibration {
         say!(
-            "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3} ± {:.3}; tip residual {:.2} -> {:.2} mm rms",
+            "calibrated on {} poses in {:.0} s: E {:.2} GPa, tip mass {:.2} g, mu {:.3} ± {:.3}, holes {:+.2} {:+.2} {:+.2} deg; tip residual {:.2} -> {:.2} mm rms",
             c.samples.len(),
             c.duration_s,
             c.youngs_modulus_pa * 1e-9,
             c.tip_mass_offset_kg * 1e3,
             c.friction_mu,
             c.friction_mu_std_error,
+            c.hole_angle_errors_rad[0].to_degrees(),
+            c.hole_angle_errors_rad[1].to_degrees(),
+            c.hole_angle_errors_rad[2].to_degrees(),
             c.rms_before_m * 1e3,
             c.rms_after_m * 1e3
+        );
+    }
+    if (outcome.pretension_n - args.pretension_n).abs() > 1e-12 {
+        say!(
+            "pretension      {:.3} N (raised from {:.3} N: a spring rested above it on the slack side during the calibration)",
+            outcome.pretension_n,
+            args.pretension_n
         );
     }
     super::common::emit_text(&table(&outcome.report))?;
@@ -308,6 +318,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         "letters": letters,
         "log": r.log.as_ref().map(|p| p.display().to_string()),
         "calibration": calibration_json(outcome.calibration.as_ref()),
+        "pretension_n": outcome.pretension_n,
         "true_load_g": outcome.true_load_g,
         "believed_load_g": outcome.believed_load_g,
         "weighing": weighing,
@@ -322,6 +333,7 @@ fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
             "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
             "friction_mu": c.friction_mu,
             "friction_mu_std_error": c.friction_mu_std_error,
+            "hole_angle_errors_rad": c.hole_angle_errors_rad,
             "rms_before_mm": c.rms_before_m * 1e3,
             "rms_after_mm": c.rms_after_m * 1e3,
             "samples": c.samples.len(),
