@@ -46,11 +46,11 @@ fn heart_within_the_readme_numbers_on_the_default_plant() {
     // The paper's bar, 0.72 %, is tighter than README + 10 % here.
     assert!(mean <= bound(0.671, Some(0.72)), "heart mean true {mean}");
     assert!(
-        max_est <= bound(2.35, Some(3.6)),
+        max_est <= bound(2.20, Some(3.6)),
         "heart max estimated {max_est}"
     );
     assert!(
-        mean_est <= bound(0.63, None),
+        mean_est <= bound(0.55, None),
         "heart mean estimated {mean_est}"
     );
     // The bar: the estimate's mean error within 1.25 × the true tip's.
@@ -63,7 +63,7 @@ fn heart_within_the_readme_numbers_on_the_default_plant() {
         (pretension - 0.5).abs() < 1e-12,
         "pretension {pretension}: no spring rests above 0.5 N"
     );
-    // An honest 2σ bound: neither too tight nor padded (README: 97.6 %).
+    // An honest 2σ bound: neither too tight nor padded (README: 96.5 %).
     let coverage = f(&v, "coverage_2sigma");
     assert!((0.90..=0.99).contains(&coverage), "2σ coverage {coverage}");
 }
@@ -73,10 +73,10 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
     let v = track(&["--trajectory", "whut"]);
     // (letter, README max true, paper max, README mean true, README max estimated)
     let rows = [
-        ("W", 3.42, 13.8, 1.00, 5.04),
-        ("H", 3.08, 7.7, 0.83, 3.50),
-        ("U", 2.90, 6.7, 0.97, 3.05),
-        ("T", 2.66, 7.8, 1.03, 4.56),
+        ("W", 3.42, 13.8, 1.00, 2.80),
+        ("H", 3.08, 7.7, 0.83, 2.78),
+        ("U", 2.90, 6.7, 0.97, 2.78),
+        ("T", 2.66, 7.8, 1.03, 2.51),
     ];
     let letters = v["letters"].as_array().expect("letters");
     for (name, max_r, paper, mean_r, est_r) in rows {
@@ -91,31 +91,41 @@ fn whut_letters_within_the_readme_numbers_on_the_default_plant() {
         );
         assert!(max <= bound(max_r, Some(paper)), "{name} max true {max}");
         assert!(mean <= bound(mean_r, None), "{name} mean true {mean}");
-        // The paper's model is within 3.6 % of L of the measured shape: that caps the bound of
-        // the letters that reach it (T does not yet: README).
-        let cap = (est_r <= 3.6).then_some(3.6);
-        assert!(est <= bound(est_r, cap), "{name} max estimated {est}");
+        // The bar (the paper's model is within 3.6 % of L of the measured shape).
+        assert!(est <= bound(est_r, Some(3.6)), "{name} max estimated {est}");
         let mean_est = f(l, "mean_error_est_pct");
         assert!(
             mean_est <= 1.25 * mean,
             "{name} mean estimated {mean_est} vs true {mean}"
         );
     }
-    // README: 95.8 % of the whut's cycles inside the 2σ bound.
+    // README: 98.3 % of the whut's cycles inside the 2σ bound.
     let coverage = f(&v, "coverage_2sigma");
     assert!((0.90..=0.99).contains(&coverage), "2σ coverage {coverage}");
 }
 
 #[test]
 fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
-    for (traj, load, max_r, mean_r) in [("circle", "10", 2.38, 0.61), ("square", "20", 2.36, 0.57)]
-    {
+    // (drawing, load g, README max / mean true, README max / mean estimated)
+    for (traj, load, max_r, mean_r, max_est_r, mean_est_r) in [
+        ("circle", "10", 2.38, 0.61, 2.10, 0.49),
+        ("square", "20", 2.36, 0.57, 2.00, 0.39),
+    ] {
         let v = track(&["--trajectory", traj, "--load-g", load]);
         let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
         assert!(max <= bound(max_r, None), "{traj} {load} g max true {max}");
         assert!(
             mean <= bound(mean_r, None),
             "{traj} {load} g mean true {mean}"
+        );
+        let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
+        assert!(
+            max_est <= bound(max_est_r, Some(3.6)),
+            "{traj} {load} g max estimated {max_est}"
+        );
+        assert!(
+            mean_est <= bound(mean_est_r, None),
+            "{traj} {load} g mean estimated {mean_est}"
         );
     }
 }
@@ -188,4 +198,47 @@ fn heart_with_misplaced_holes_finds_the_hole_angles() {
         mean <= bound(0.69, Some(0.72)),
         "holes heart mean true {mean}"
     );
+}
+
+/// The default plant with one line of its configuration replaced.
+fn variant(dir: &std::path::Path, name: &str, from: &str, to: &str) -> std::path::PathBuf {
+    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .arg("plant-config")
+        .output()
+        .expect("run smarod");
+    let toml = String::from_utf8(out.stdout).unwrap();
+    assert!(toml.contains(from), "{from}");
+    let path = dir.join(name);
+    std::fs::write(&path, toml.replace(from, to)).unwrap();
+    path
+}
+
+/// More friction (μ 0.2) and twice the load-cell noise: the estimated tip on the heart no worse
+/// than 1.5 × the default's README figures (2.20 / 0.55 % of L). README: 2.16 / 0.56 and
+/// 2.35 / 0.63.
+#[test]
+fn heart_estimate_holds_with_more_friction_and_twice_the_noise() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, from, to) in [
+        ("mu.toml", "capstan_mu = 0.12", "capstan_mu = 0.2"),
+        (
+            "noise.toml",
+            "noise_counts_rms = 2000.0",
+            "noise_counts_rms = 4000.0",
+        ),
+    ] {
+        let path = variant(dir.path(), name, from, to);
+        let v = track(&[
+            "--trajectory",
+            "heart",
+            "--plant-config",
+            path.to_str().unwrap(),
+        ]);
+        let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
+        assert!(max_est <= 1.5 * 2.20, "{to}: heart max estimated {max_est}");
+        assert!(
+            mean_est <= 1.5 * 0.55,
+            "{to}: heart mean estimated {mean_est}"
+        );
+    }
 }

@@ -332,14 +332,12 @@ fn fit(
     let mut start = *robot;
     start.tendons = angled.tendons;
     match identify(&start, &samples, options) {
-        Ok(second) if second.rms_residual_m * per_sample < after => {
-            (
-                second.robot,
-                before,
-                second.rms_residual_m * per_sample,
-                second.friction_mu.std_error,
-            )
-        }
+        Ok(second) if second.rms_residual_m * per_sample < after => (
+            second.robot,
+            before,
+            second.rms_residual_m * per_sample,
+            second.friction_mu.std_error,
+        ),
         _ => (first.robot, before, after, first.friction_mu.std_error),
     }
 }

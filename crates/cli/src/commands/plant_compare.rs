@@ -170,7 +170,11 @@ pub fn run(args: Args) -> CliResult {
     }
     say!(
         "{:<22} {:>26} {:>26} {:>9} {:>11}",
-        "case", "paper tip mm", "plant tip mm", "diff mm", "after cal."
+        "case",
+        "paper tip mm",
+        "plant tip mm",
+        "diff mm",
+        "after cal."
     );
     for (c, fk, plant, d, after) in &rows {
         let f = |v: &[f64; 3]| format!("{:7.2} {:7.2} {:7.2}", v[0] * 1e3, v[1] * 1e3, v[2] * 1e3);
