@@ -27,7 +27,10 @@ fn refused(args: &[&str], needles: &[&str]) -> String {
     err
 }
 
-/// Runs smarod with its stdout a pipe whose reader has already gone.
+/// Runs smarod with its stdout a pipe whose reader has already gone. (`std::io::pipe` is
+/// Rust 1.87; the library's MSRV is 1.85, these tests run on the pinned newer toolchain, as
+/// they did inside the `#[test]` functions, which the lint does not check.)
+#[allow(clippy::incompatible_msrv)]
 fn into_a_closed_pipe(args: &[&str]) -> Output {
     let (reader, writer) = std::io::pipe().unwrap();
     drop(reader);
