@@ -36,6 +36,22 @@ pub fn parse_point(s: &str) -> Result<Point, String> {
     }
 }
 
+/// One or more numbers as typed on the command line (`20,95,0`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Numbers(pub Vec<f64>);
+
+/// Parses one or more comma-separated numbers.
+pub fn parse_numbers(s: &str) -> Result<Numbers, String> {
+    s.split(',')
+        .map(str::trim)
+        .map(|p| {
+            p.parse::<f64>()
+                .map_err(|_| format!("'{p}' is not a number (in '{s}')"))
+        })
+        .collect::<Result<Vec<f64>, String>>()
+        .map(Numbers)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,5 +71,7 @@ mod tests {
                 .contains("'x' is not a number")
         );
         assert!(parse_point("1").is_err());
+        assert_eq!(parse_numbers("20, -5").unwrap().0, vec![20.0, -5.0]);
+        assert!(parse_numbers("20,,5").is_err());
     }
 }

@@ -25,6 +25,7 @@ pub mod identify;
 pub mod lm;
 pub mod robot_file;
 pub mod routine;
+pub mod scale;
 pub mod synth;
 pub mod weigh;
 

@@ -34,8 +34,8 @@ pub use track::{
     TrackProgress, Weighing, track_on_hardware, track_simulated,
 };
 pub use weigh::{
-    FrictionRule, Observation, WeighOptions, WeighOutcome, WeighStatus, weigh_on_hardware,
-    weigh_simulated,
+    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, Verdict, WeighOptions, WeighOutcome,
+    WeighStatus, weigh_on_hardware, weigh_simulated,
 };
 
 /// The bounds every run is checked against before it starts.

@@ -504,12 +504,7 @@ pub fn track_simulated(
     let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
     let mut weighing = None;
     if options.adapt {
-        let (estimate_kg, w) = crate::weigh::weigh_for_adapt(
-            &mut hw,
-            &prepared.robot,
-            options.gravity,
-            prepared.load_kg,
-        )?;
+        let (estimate_kg, w) = crate::weigh::weigh_for_adapt(&mut hw, prepared.load_kg)?;
         prepared.believed_kg = estimate_kg;
         prepared.config.load_kg = estimate_kg;
         prepared.projection.load_kg = estimate_kg;

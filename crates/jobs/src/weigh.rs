@@ -1,99 +1,105 @@
-//! The weighing job (`smarod weigh`, `smarod.weigh`): the carried mass from the tensions
-//! before and after a grasp at constant heating, after an optional stiffness calibration with
-//! a known mass.
+//! The weighing job (`smarod weigh`, `smarod.weigh`): weighing by differences against a scale
+//! calibration with known masses (`smarod_estimation::scale`), on the simulated plant or any
+//! hardware.
+//!
+//! The routine: bend the robot at constant duties and let it warm up; put a heavier mass on and
+//! off once (shakedown); the scale calibration (each known mass in `scale_g` weighed once per
+//! pass, passes alternately ascending and descending); then each load to weigh, every grasp
+//! from an empty tip after the same settling and after the same mass was put on and off once
+//! (the conditioning: the springs' hysteresis remembers the previous load, by up to 10 g at
+//! 100 g in the tensions; after one closed loop with the mass itself the grasp that counts
+//! depends far less on what came before). Every grasp is recorded as its response (tension
+//! changes and, with a tracker, the tip's motion); the calibration's responses and their
+//! scatter are the scale, logged in the outcome.
 
 use smarod_controller::Hardware;
-use smarod_cosserat::{Gravity, Robot};
 use smarod_estimation::routine::{GraspRecord, WeighRoutine, record_grasp};
-use smarod_estimation::weigh::{
-    MotionRule, ObservationChoice, WeighConfig, WeighError, WeighEstimate, calibrate_stiffness,
-    estimate_load,
+use smarod_estimation::scale::{
+    Evidence, Response, ScaleCalibration, ScalePoint, ScaleWeighConfig,
 };
+use smarod_estimation::weigh::{WeighError, WeighEstimate};
 use smarod_sim_plant::SimPlant;
 
 use crate::track::Weighing;
-use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits, positive_up_to};
+use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, positive_up_to};
+
+/// Longest weighing, s of plant time: six hours (warm-up and a scale calibration of 7 masses ×
+/// 2 passes take about 3 h at the defaults; each further load 9 min).
+pub const MAX_WEIGH_PLANT_TIME_S: f64 = 6.0 * 3600.0;
 
 /// Evidence the estimator uses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Observation {
-    /// Tensions and the tracker when the measurements have a tracked tip.
+    /// The tracker when the measurements have a tracked tip, else the tensions.
     #[default]
     Auto,
-    /// Tension changes through the spring stiffness only.
+    /// The tension changes only (the tracker is not used even when there is one).
     Tensions,
-    /// The tracked tip only.
+    /// The tracked tip's motion.
     Tracker,
-    /// Both.
-    Both,
-}
-
-/// Friction direction rule of the model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum FrictionRule {
-    /// By the tendon's sliding direction (physical).
-    #[default]
-    Sliding,
-    /// By the sign of the tension change.
-    Tension,
 }
 
 /// Everything a weighing takes besides the plant and the seed, in the CLI's units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WeighOptions {
-    /// Simulation: grams put on the tip after the first recording (hidden from the estimator).
+    /// Simulation: grams put on the tip for the (first) weighing (hidden from the estimator).
     pub load_g: f64,
-    /// The estimator's model of the robot.
-    pub robot: Robot,
-    /// Spring stiffness at constant heating, N/m, and where it comes from (`robot file`, the
-    /// CLI flag); `None` calibrates it with `calibration_g`.
-    pub spring_stiffness: Option<(f64, String)>,
-    /// Known mass for the stiffness calibration, g.
-    pub calibration_g: f64,
+    /// Simulation: further loads weighed on the same plant after the first, in this order.
+    pub more_loads_g: Vec<f64>,
+    /// Known masses of the scale calibration, g.
+    pub scale_g: Vec<f64>,
+    /// Passes of the scale calibration (alternately ascending and descending), ≥ 2.
+    pub scale_passes: usize,
     /// Constant duties that bend the robot for weighing.
     pub duties: [f64; 3],
     /// Mass put on and taken off once first (SMA shakedown), g; 0 skips it.
     pub shakedown_g: f64,
-    /// Settling time after each load change, s (the heating settles for 4×).
+    /// Wait at the weighing duties before the calibration, s.
+    pub warm_up_s: f64,
+    /// Settling time after each load change, s.
     pub settle_s: f64,
     /// Averaging window of each recording, s.
     pub record_s: f64,
-    /// Friction direction rule of the model.
-    pub friction_rule: FrictionRule,
     /// Evidence to use.
     pub observation: Observation,
-    /// Gravity direction, base frame.
-    pub gravity: Gravity,
+    /// Largest misfit of an explained response.
+    pub max_misfit: f64,
 }
 
 impl Default for WeighOptions {
     fn default() -> Self {
         Self {
             load_g: 20.0,
-            robot: Robot::paper(),
-            spring_stiffness: None,
-            calibration_g: 50.0,
-            duties: [0.45, 0.15, 0.15],
+            more_loads_g: Vec::new(),
+            // Closer at the light end, where static friction makes the response S-shaped
+            // (a 0–10 g knot gap read 7 g about 0.7 g low).
+            scale_g: vec![5.0, 10.0, 20.0, 35.0, 50.0, 70.0, 100.0],
+            scale_passes: 2,
+            // Bent enough that 100 g still moves the tip 0.3 mm per gram (at 0.45 the robot
+            // hangs nearly straight at 100 g and the sensitivity falls to a third).
+            duties: [0.5, 0.1, 0.1],
             shakedown_g: 100.0,
-            // The simulated springs drift for minutes after a load comes off: 60 s left 7 g of
-            // drift, 200 s 0.03 g.
+            // After the heating comes on, the tension of the hot spring keeps rising for about
+            // an hour (seed 2: +0.1 N over the first 1.2 h at 0.5 duty), and a calibration made
+            // during that drift reads later loads up to 5 g heavy.
+            warm_up_s: 3600.0,
+            // The simulated springs drift for minutes after a load comes off.
             settle_s: 200.0,
             record_s: 10.0,
-            friction_rule: FrictionRule::Sliding,
             observation: Observation::Auto,
-            gravity: Gravity::HANGING,
+            max_misfit: ScaleWeighConfig::default().max_misfit,
         }
     }
 }
 
-/// How the weighing ended.
+/// How a weighing ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WeighStatus {
     /// An estimate.
     Ok,
-    /// The load is above what the estimator may report.
+    /// The load is above the calibrated range.
     OverRange,
-    /// The model does not explain the change.
+    /// The response is not one a load on the tip gives.
     Unexplained,
     /// The pose does not show the load.
     NotObservable,
@@ -111,25 +117,149 @@ impl WeighStatus {
     }
 }
 
-/// The result of a weighing.
+/// One estimate or why there is none.
 #[derive(Debug, Clone, PartialEq)]
-pub struct WeighOutcome {
+pub struct Verdict {
     /// How it ended.
     pub status: WeighStatus,
     /// Why there is no estimate, when there is none.
     pub message: Option<String>,
     /// The estimate, when there is one.
     pub estimate: Option<WeighEstimate>,
-    /// The two recordings (before and after the grasp).
+}
+
+impl Verdict {
+    fn of(result: Result<WeighEstimate, WeighError>) -> JobResult<Verdict> {
+        let (status, e) = match result {
+            Ok(e) => {
+                return Ok(Verdict {
+                    status: WeighStatus::Ok,
+                    message: None,
+                    estimate: Some(e),
+                });
+            }
+            Err(e @ WeighError::OverRange { .. }) => (WeighStatus::OverRange, e),
+            Err(e @ WeighError::Unexplained { .. }) => (WeighStatus::Unexplained, e),
+            Err(e @ WeighError::NotObservable { .. }) => (WeighStatus::NotObservable, e),
+            Err(e) => return Err(JobError::Runtime(e.to_string())),
+        };
+        Ok(Verdict {
+            status,
+            message: Some(e.to_string()),
+            estimate: None,
+        })
+    }
+
+    fn json(&self, true_g: Option<f64>) -> serde_json::Value {
+        let est = self.estimate.as_ref();
+        let g = est.map(|e| e.estimated_load_kg * 1e3);
+        serde_json::json!({
+            "status": self.status.name(),
+            "message": self.message,
+            "estimated_load_g": g,
+            "uncertainty_g": est.map(|e| e.uncertainty_kg * 1e3),
+            "error_g": g.zip(true_g).map(|(e, t)| e - t),
+            "observation": est.map(|e| e.observation.name()),
+            "misfit": est.map(|e| e.misfit),
+        })
+    }
+}
+
+/// One load weighed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadWeighing {
+    /// The load placed, g (simulation; NaN: an unknown object).
+    pub load_g: f64,
+    /// The recordings before and after the grasp.
     pub record: GraspRecord,
-    /// Spring stiffness used, N/m.
-    pub stiffness_n_per_m: [f64; 3],
-    /// Where it came from (`calibrated`, `robot file`, …).
-    pub stiffness_source: String,
-    /// Its 1σ uncertainty when calibrated, N/m.
-    pub stiffness_uncertainty_n_per_m: Option<[f64; 3]>,
-    /// The estimator's settings (noise from the recordings).
-    pub config: WeighConfig,
+    /// The estimate with the chosen evidence.
+    pub verdict: Verdict,
+    /// The tensions-only estimate beside it, when the chosen evidence is the tracker.
+    pub tensions_only: Option<Verdict>,
+    /// Tensions just before the grasp minus their mean over the calibration's grasps, N: how
+    /// far the robot is from the state it was calibrated in.
+    pub state_shift_n: [f64; 3],
+}
+
+impl LoadWeighing {
+    fn json(&self, sim: bool) -> serde_json::Value {
+        let true_g = Some(self.load_g).filter(|_| sim);
+        let mut v = self.verdict.json(true_g);
+        v["true_load_g"] = serde_json::json!(true_g);
+        v["tensions_only"] = self
+            .tensions_only
+            .as_ref()
+            .map_or(serde_json::Value::Null, |t| t.json(true_g));
+        v["state_shift_n"] = serde_json::json!(self.state_shift_n);
+        v["tensions_before_n"] = serde_json::json!(self.record.before.snapshot.tensions_n);
+        v["tensions_after_n"] = serde_json::json!(self.record.after.snapshot.tensions_n);
+        v
+    }
+}
+
+/// The result of a weighing job.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WeighOutcome {
+    /// Every load weighed, in order (at least one).
+    pub weighings: Vec<LoadWeighing>,
+    /// The scale calibration.
+    pub scale: ScaleCalibration,
+    /// The calibration masses, g, and passes.
+    pub scale_g: Vec<f64>,
+    /// Passes of the calibration.
+    pub scale_passes: usize,
+    /// The evidence of the primary estimates.
+    pub evidence: Evidence,
+    /// Standard error of a mean tension in the recordings, N.
+    pub tension_noise_of_mean_n: f64,
+    /// The duties of the weighing pose.
+    pub duties: [f64; 3],
+}
+
+impl WeighOutcome {
+    /// The first weighing.
+    pub fn first(&self) -> &LoadWeighing {
+        // `weigh_core` always weighs at least one load.
+        &self.weighings[0]
+    }
+
+    /// The outcome as the JSON object of `smarod weigh --json`: the first weighing's keys at
+    /// the top, every weighing in `weighings`, the scale in `scale`.
+    pub fn json(&self, backend: &str, seed: Option<u64>) -> serde_json::Value {
+        let sim = backend == "simulation";
+        let mut v = self.first().json(sim);
+        v["backend"] = serde_json::json!(backend);
+        v["seed"] = serde_json::json!(seed.filter(|_| sim));
+        v["evidence"] = serde_json::json!(self.evidence.observation().name());
+        v["weighings"] = self.weighings.iter().map(|w| w.json(sim)).collect();
+        v["tension_noise_of_mean_n"] = serde_json::json!(self.tension_noise_of_mean_n);
+        v["duties"] = serde_json::json!(self.duties);
+        let rep = self.scale.repeatability();
+        let tip = self.scale.has_tip();
+        v["scale"] = serde_json::json!({
+            "masses_g": self.scale_g,
+            "passes": self.scale_passes,
+            "repeatability_tension_n": [rep[0], rep[1], rep[2]],
+            "repeatability_tip_mm": if tip {
+                Some([rep[3] * 1e3, rep[4] * 1e3, rep[5] * 1e3])
+            } else {
+                None
+            },
+            "knots": self.scale.knots().iter().map(|k| serde_json::json!({
+                "mass_g": k.mass_kg * 1e3,
+                "repeats": k.count,
+                "tension_change_n": [k.mean[0], k.mean[1], k.mean[2]],
+                "tip_motion_mm": if tip {
+                    Some([k.mean[3] * 1e3, k.mean[4] * 1e3, k.mean[5] * 1e3])
+                } else {
+                    None
+                },
+                "spread_tensions_g": k.spread_g[0],
+                "spread_tracker_g": if tip { Some(k.spread_g[1]) } else { None },
+            })).collect::<Vec<_>>(),
+        });
+        v
+    }
 }
 
 fn hw_err<H: Hardware>(hw: &Guarded<'_, H>, e: impl std::fmt::Display) -> JobError {
@@ -143,26 +273,42 @@ fn hw_err<H: Hardware>(hw: &Guarded<'_, H>, e: impl std::fmt::Display) -> JobErr
 /// Checked routine settings.
 struct Plan {
     routine: WeighRoutine,
-    base: WeighConfig,
+    warm_up_s: f64,
     shakedown_kg: f64,
-    calibration_kg: f64,
-    choice: ObservationChoice,
+    scale_kg: Vec<f64>,
+    passes: usize,
+    observation: Observation,
+    config: ScaleWeighConfig,
 }
 
-fn plan(options: &WeighOptions, load_checked: bool) -> JobResult<Plan> {
-    // The estimator reports up to its range; heavier loads only make the plant's rod slow.
-    let max_g = WeighConfig::default().max_load_kg * 1e3 * 2.0;
+fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<Plan> {
+    let max_g = 200.0;
     if load_checked {
         in_range("load_g", options.load_g, 0.0, max_g, "g")?;
-    }
-    positive_up_to("calibration_g", options.calibration_g, max_g, "g")?;
-    if let Some((k, _)) = &options.spring_stiffness {
-        if !(k.is_finite() && *k > 0.0) {
-            return Err(JobError::bad(
-                "spring_stiffness_n_per_m",
-                format!("{k} is out of range: must be finite and > 0"),
-            ));
+        for &w in &options.more_loads_g {
+            in_range("load_g", w, 0.0, max_g, "g")?;
         }
+    }
+    if options.scale_g.len() < 2 {
+        return Err(JobError::bad(
+            "scale_g",
+            format!(
+                "{} mass(es): the scale calibration needs at least two",
+                options.scale_g.len()
+            ),
+        ));
+    }
+    for &m in &options.scale_g {
+        positive_up_to("scale_g", m, max_g, "g")?;
+    }
+    if !(2..=10).contains(&options.scale_passes) {
+        return Err(JobError::bad(
+            "scale_passes",
+            format!(
+                "{} is out of range: must be within 2..=10 (the repeats measure the scatter)",
+                options.scale_passes
+            ),
+        ));
     }
     for (i, d) in options.duties.iter().enumerate() {
         if !(d.is_finite() && (0.0..=1.0).contains(d)) {
@@ -175,194 +321,235 @@ fn plan(options: &WeighOptions, load_checked: bool) -> JobResult<Plan> {
             ));
         }
     }
+    positive_up_to("warm_up_s", options.warm_up_s, 4.0 * 3600.0, "s")?;
     positive_up_to("settle_s", options.settle_s, 3600.0, "s")?;
     positive_up_to("record_s", options.record_s, 3600.0, "s")?;
     in_range("shakedown_g", options.shakedown_g, 0.0, max_g, "g")?;
+    positive_up_to("max_misfit", options.max_misfit, 1e6, "")?;
     let routine = WeighRoutine {
         duties: options.duties,
-        settle_heating_s: options.settle_s.max(1.0) * 4.0,
+        settle_heating_s: options.settle_s,
         settle_load_s: options.settle_s,
         record_s: options.record_s,
         ..WeighRoutine::default()
     };
-    // Heating, shakedown, calibration grasp, weighing grasp.
-    let grasp_s = 2.0 * (routine.settle_load_s + routine.record_s);
-    let plant_time_s = routine.settle_heating_s + routine.settle_load_s + 2.0 * grasp_s;
-    if plant_time_s > limits::MAX_PLANT_TIME_S {
+    let grasps = options.scale_g.len() * options.scale_passes + loads;
+    let grasp_s = CONDITION_S + 2.0 * (options.settle_s + options.record_s);
+    let plant_time_s = options.warm_up_s + options.settle_s + grasps as f64 * grasp_s;
+    if plant_time_s > MAX_WEIGH_PLANT_TIME_S {
         return Err(JobError::bad(
             "settle_s",
             format!(
                 "{}: the weighing would take {plant_time_s:.0} s of plant time (limit {} s)",
-                options.settle_s,
-                limits::MAX_PLANT_TIME_S
+                options.settle_s, MAX_WEIGH_PLANT_TIME_S
             ),
         ));
     }
     Ok(Plan {
         routine,
-        base: WeighConfig {
-            gravity: options.gravity,
-            motion: match options.friction_rule {
-                FrictionRule::Sliding => MotionRule::Auto,
-                FrictionRule::Tension => MotionRule::TensionRise,
-            },
-            ..WeighConfig::default()
-        },
+        warm_up_s: options.warm_up_s,
         shakedown_kg: options.shakedown_g * 1e-3,
-        calibration_kg: options.calibration_g * 1e-3,
-        choice: match options.observation {
-            Observation::Auto => ObservationChoice::Auto,
-            Observation::Tensions => ObservationChoice::Tensions,
-            Observation::Tracker => ObservationChoice::Tracker,
-            Observation::Both => ObservationChoice::Both,
+        scale_kg: options.scale_g.iter().map(|g| g * 1e-3).collect(),
+        passes: options.scale_passes,
+        observation: options.observation,
+        config: ScaleWeighConfig {
+            max_misfit: options.max_misfit,
+            ..ScaleWeighConfig::default()
         },
     })
-}
-
-/// The estimator's noise from what the recordings measured (standard errors of the means).
-fn noise_config(base: WeighConfig, r: &GraspRecord) -> WeighConfig {
-    WeighConfig {
-        tension_noise_n: r
-            .before
-            .tension_noise_of_mean_n()
-            .max(r.after.tension_noise_of_mean_n())
-            .max(1e-6),
-        tracker_noise_m: r
-            .before
-            .tracker_noise_of_mean_m()
-            .max(r.after.tracker_noise_of_mean_m())
-            .max(1e-7),
-        ..base
-    }
 }
 
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 struct Place(String);
 
-/// The routine over any backend: bend and settle, shakedown, optional stiffness calibration
-/// with a known mass, then the weighing proper. `place(hw, kg)` puts `kg` on the tip (0
-/// removes it, NaN: the unknown object).
+/// The routine over any backend. `place(hw, kg)` puts `kg` on the tip (0 removes it, NaN: the
+/// unknown object). Weighs each of `loads_kg` (NaN: unknown); the last load stays on when
+/// `keep_last`.
 fn weigh_core<H: Hardware>(
     hw: &mut Guarded<'_, H>,
-    robot: &Robot,
     plan: &Plan,
-    stiffness: Option<(f64, String)>,
-    load_kg: f64,
-    place: &mut dyn FnMut(&mut H, f64) -> Result<(), String>,
+    loads_kg: &[f64],
+    keep_last: bool,
+    place: &mut PlaceFn<'_, H>,
 ) -> JobResult<WeighOutcome> {
     let routine = plan.routine;
-    let mut put = |hw: &mut Guarded<'_, H>, kg: f64| -> Result<(), String> {
-        if hw.stopped() {
-            return Err("stopped".into());
-        }
-        place(hw.inner(), kg)
-    };
     // Bend at constant heating and let the springs settle.
     hw.set_duties(routine.duties).map_err(|e| hw_err(hw, e))?;
-    let t = hw.now_s() + routine.settle_heating_s;
+    let t = hw.now_s() + plan.warm_up_s;
     hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
-    // Shakedown: the first loading of an SMA spring at constant heating also transforms
-    // (the stress shift makes it yield); after one heavier load the springs answer elastically
-    // to anything lighter.
+    // Shakedown: the first loading of an SMA spring at constant heating also transforms.
     if plan.shakedown_kg > 0.0 {
-        put(hw, plan.shakedown_kg).map_err(|e| hw_err(hw, e))?;
+        put(hw, place, plan.shakedown_kg)?;
         let t = hw.now_s() + routine.settle_load_s;
         hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
-        put(hw, 0.0).map_err(|e| hw_err(hw, e))?;
+        put(hw, place, 0.0)?;
     }
-    let settled = WeighRoutine {
-        settle_heating_s: routine.settle_load_s,
-        ..routine
+    let mut points = Vec::with_capacity(plan.scale_kg.len() * plan.passes);
+    let mut noise: f64 = 0.0;
+    let mut befores: Vec<[f64; 3]> = Vec::new();
+    for pass in 0..plan.passes {
+        let mut masses = plan.scale_kg.clone();
+        masses.sort_by(f64::total_cmp);
+        if pass % 2 == 1 {
+            masses.reverse();
+        }
+        for m in masses {
+            let r = grasp(hw, &routine, place, m)?;
+            noise = noise
+                .max(r.before.tension_noise_of_mean_n())
+                .max(r.after.tension_noise_of_mean_n());
+            befores.push(r.before.snapshot.tensions_n);
+            points.push(ScalePoint {
+                mass_kg: m,
+                response: Response::between(&r.before.snapshot, &r.after.snapshot),
+            });
+            put(hw, place, 0.0)?;
+        }
+    }
+    let scale = ScaleCalibration::fit(&points)
+        .map_err(|e| JobError::Runtime(format!("scale calibration: {e}")))?;
+    let evidence = match plan.observation {
+        Observation::Tensions => Evidence::Tensions,
+        Observation::Tracker if !scale.has_tip() => {
+            return Err(JobError::Runtime(
+                "the tracker was asked for but the measurements have no tracked tip".into(),
+            ));
+        }
+        Observation::Tracker => Evidence::Tracker,
+        Observation::Auto if scale.has_tip() => Evidence::Tracker,
+        Observation::Auto => Evidence::Tensions,
     };
-    let (k, source, k_sigma) = match stiffness {
-        Some((k, source)) => ([k; 3], source, None),
-        None => {
-            let cal = record_grasp(hw, &settled, |hw: &mut Guarded<'_, H>| {
-                put(hw, plan.calibration_kg).map_err(Place)
+    // The state the calibration saw: mean and scatter of the tensions before its grasps.
+    let count = befores.len().max(2) as f64;
+    let state_mean: [f64; 3] =
+        core::array::from_fn(|i| befores.iter().map(|b| b[i]).sum::<f64>() / count);
+    let state_sd: [f64; 3] = core::array::from_fn(|i| {
+        (befores
+            .iter()
+            .map(|b| (b[i] - state_mean[i]).powi(2))
+            .sum::<f64>()
+            / (count - 1.0))
+            .sqrt()
+    });
+    let mut weighings = Vec::with_capacity(loads_kg.len());
+    for (i, &kg) in loads_kg.iter().enumerate() {
+        let record = grasp(hw, &routine, place, kg)?;
+        noise = noise
+            .max(record.before.tension_noise_of_mean_n())
+            .max(record.after.tension_noise_of_mean_n());
+        let response = Response::between(&record.before.snapshot, &record.after.snapshot);
+        let state_shift_n: [f64; 3] =
+            core::array::from_fn(|i| record.before.snapshot.tensions_n[i] - state_mean[i]);
+        // Why a response may be off the curve: the robot did not come back to the state it
+        // was calibrated in (4σ of the calibration's own scatter, at least 0.02 N).
+        let moved = (0..3)
+            .filter(|&i| state_shift_n[i].abs() > (4.0 * state_sd[i]).max(0.02))
+            .map(|i| {
+                format!(
+                    "tension {} before the grasp {:.3} N against {:.3} ± {:.3} N in the calibration",
+                    i + 1,
+                    record.before.snapshot.tensions_n[i],
+                    state_mean[i],
+                    state_sd[i]
+                )
             })
-            .map_err(|e| hw_err(hw, e))?;
-            let config = noise_config(plan.base, &cal);
-            let c = calibrate_stiffness(
-                robot,
-                &config,
-                &cal.before.snapshot,
-                &cal.after.snapshot,
-                plan.calibration_kg,
-            )
-            .map_err(|e| {
-                JobError::Runtime(format!(
-                    "stiffness calibration with {} g: {e}",
-                    plan.calibration_kg * 1e3
-                ))
-            })?;
-            put(hw, 0.0).map_err(|e| hw_err(hw, e))?;
-            (
-                c.stiffness_n_per_m,
-                "calibrated".to_string(),
-                Some(c.uncertainty_n_per_m),
-            )
+            .collect::<Vec<_>>();
+        let explain = |mut v: Verdict| {
+            if v.status != WeighStatus::Ok && !moved.is_empty() {
+                v.message = Some(format!(
+                    "{}; the robot did not return to its calibrated state ({})",
+                    v.message.unwrap_or_default(),
+                    moved.join(", ")
+                ));
+            }
+            v
+        };
+        let verdict = explain(Verdict::of(scale.weigh(&response, evidence, &plan.config))?);
+        let tensions_only = if evidence == Evidence::Tracker {
+            Some(explain(Verdict::of(scale.weigh(
+                &response,
+                Evidence::Tensions,
+                &plan.config,
+            ))?))
+        } else {
+            None
+        };
+        weighings.push(LoadWeighing {
+            load_g: kg * 1e3,
+            record,
+            verdict,
+            tensions_only,
+            state_shift_n,
+        });
+        if !(keep_last && i + 1 == loads_kg.len()) {
+            put(hw, place, 0.0)?;
         }
-    };
-    let record = record_grasp(hw, &settled, |hw: &mut Guarded<'_, H>| {
-        put(hw, load_kg).map_err(Place)
-    })
-    .map_err(|e| hw_err(hw, e))?;
-    let config = WeighConfig {
-        spring_stiffness_n_per_m: k,
-        ..noise_config(plan.base, &record)
-    };
-    let result = estimate_load(
-        robot,
-        &config,
-        &record.before.snapshot,
-        &record.after.snapshot,
-        plan.choice,
-    );
-    let (status, message, estimate) = match result {
-        Ok(e) => (WeighStatus::Ok, None, Some(e)),
-        Err(e @ WeighError::OverRange { .. }) => {
-            (WeighStatus::OverRange, Some(e.to_string()), None)
-        }
-        Err(e @ WeighError::Unexplained { .. }) => {
-            (WeighStatus::Unexplained, Some(e.to_string()), None)
-        }
-        Err(e @ WeighError::NotObservable { .. }) => {
-            (WeighStatus::NotObservable, Some(e.to_string()), None)
-        }
-        Err(e) => return Err(JobError::Runtime(e.to_string())),
-    };
+    }
     Ok(WeighOutcome {
-        status,
-        message,
-        estimate,
-        record,
-        stiffness_n_per_m: k,
-        stiffness_source: source,
-        stiffness_uncertainty_n_per_m: k_sigma,
-        config,
+        weighings,
+        scale,
+        scale_g: plan.scale_kg.iter().map(|m| m * 1e3).collect(),
+        scale_passes: plan.passes,
+        evidence,
+        tension_noise_of_mean_n: noise,
+        duties: routine.duties,
     })
 }
 
-/// Weighs `options.load_g` on a fresh simulated plant with `seed`.
+type PlaceFn<'a, H> = dyn FnMut(&mut H, f64) -> Result<(), String> + 'a;
+
+/// Puts `kg` on the tip (0: off).
+fn put<H: Hardware>(hw: &mut Guarded<'_, H>, place: &mut PlaceFn<'_, H>, kg: f64) -> JobResult<()> {
+    if hw.stopped() {
+        return Err(JobError::Stopped);
+    }
+    place(hw.inner(), kg).map_err(|e| hw_err(hw, e))
+}
+
+/// Conditioning hold of each grasp, s: the mass is put on for this long and taken off before
+/// the grasp that counts.
+pub const CONDITION_S: f64 = 100.0;
+
+/// One grasp: put `kg` on for [`CONDITION_S`] and off again (so the grasp that counts retraces
+/// a loop the springs have just closed, whatever the robot carried before), settle empty,
+/// record, put `kg` on, settle, record.
+fn grasp<H: Hardware>(
+    hw: &mut Guarded<'_, H>,
+    routine: &WeighRoutine,
+    place: &mut PlaceFn<'_, H>,
+    kg: f64,
+) -> JobResult<GraspRecord> {
+    put(hw, place, kg)?;
+    let t = hw.now_s() + CONDITION_S;
+    hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
+    put(hw, place, 0.0)?;
+    record_grasp(hw, routine, |hw: &mut Guarded<'_, H>| {
+        if hw.stopped() {
+            return Err(Place("stopped".into()));
+        }
+        place(hw.inner(), kg).map_err(Place)
+    })
+    .map_err(|e| hw_err(hw, e))
+}
+
+/// Weighs `options.load_g` (then `options.more_loads_g`) on a fresh simulated plant with
+/// `seed`.
 pub fn weigh_simulated(
     options: &WeighOptions,
     plant: &PlantSpec,
     seed: u64,
     stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 ) -> JobResult<WeighOutcome> {
-    let plan = plan(options, true)?;
+    let loads: Vec<f64> = std::iter::once(options.load_g)
+        .chain(options.more_loads_g.iter().copied())
+        .map(|g| g * 1e-3)
+        .collect();
+    let plan = plan(options, loads.len(), true)?;
     let mut sim = plant.plant(seed)?;
     let mut hw = Guarded::new(&mut sim, stop);
     let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
-    weigh_core(
-        &mut hw,
-        &options.robot,
-        &plan,
-        options.spring_stiffness.clone(),
-        options.load_g * 1e-3,
-        &mut place,
-    )
+    weigh_core(&mut hw, &plan, &loads, false, &mut place)
 }
 
 /// Weighs on a hardware (the robot, the twin); `place(hw, kg)` puts `kg` on the tip (0:
@@ -375,38 +562,36 @@ pub fn weigh_on_hardware<H: Hardware>(
     object_kg: Option<f64>,
     mut place: impl FnMut(&mut H, f64) -> Result<(), String>,
 ) -> JobResult<WeighOutcome> {
-    let plan = plan(options, false)?;
+    let plan = plan(options, 1, false)?;
     let mut hw = Guarded::new(hardware, stop);
     weigh_core(
         &mut hw,
-        &options.robot,
         &plan,
-        options.spring_stiffness.clone(),
-        object_kg.unwrap_or(f64::NAN),
+        &[object_kg.unwrap_or(f64::NAN)],
+        false,
         &mut place,
     )
 }
 
-/// The weighing of `track --adapt`: the default routine (no known stiffness) on a simulated
-/// plant carrying nothing yet. Puts `load_kg` on and returns the estimate (kg, ≥ 0). The load
-/// and the heating stay on.
+/// The weighing of `track --adapt`: the default routine, tensions only (what the robot has
+/// during a task), on a simulated plant carrying nothing yet. Puts `load_kg` on and returns the
+/// estimate (kg, ≥ 0). The load and the heating stay on.
 pub(crate) fn weigh_for_adapt(
     hw: &mut Guarded<'_, SimPlant>,
-    robot: &Robot,
-    gravity: Gravity,
     load_kg: f64,
 ) -> JobResult<(f64, Weighing)> {
     let options = WeighOptions {
-        gravity,
+        observation: Observation::Tensions,
         ..WeighOptions::default()
     };
-    let plan = plan(&options, false)?;
+    let plan = plan(&options, 1, false)?;
     let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
-    let o = weigh_core(hw, robot, &plan, None, load_kg, &mut place)?;
-    let est = o.estimate.ok_or_else(|| {
+    let o = weigh_core(hw, &plan, &[load_kg], true, &mut place)?;
+    let v = &o.first().verdict;
+    let est = v.estimate.ok_or_else(|| {
         JobError::Runtime(format!(
             "adapt: weighing gave no load: {}",
-            o.message.unwrap_or_default()
+            v.message.clone().unwrap_or_default()
         ))
     })?;
     Ok((

@@ -1,17 +1,15 @@
-//! `smarod weigh`: weigh what the robot carries. In simulation it puts `--load-g` grams on the
-//! plant's tip (hidden from the estimator); with `--port` it runs the same routine on the
-//! robot and asks the operator to place the load.
-
+//! `smarod weigh`: weigh what the robot carries, by differences against a scale calibration
+//! with known masses. In simulation it puts `--load-g` grams on the plant's tip (hidden from
+//! the estimator); with `--port` it runs the same routine on the robot and asks the operator to
+//! place each mass.
 //!
 //! The routine is [`smarod_jobs::weigh_simulated`]; this file parses the flags and prints.
 
-use super::common::{load_robot_file, print_json};
-use crate::args::parse_list;
+use super::common::print_json;
+use crate::args::{Numbers, parse_list, parse_numbers};
 use crate::error::{CliError, CliResult};
-use serde_json::json;
-use smarod_cosserat::{Gravity, Robot};
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
-use smarod_jobs::{FrictionRule, Observation, PlantSpec, WeighOptions, WeighOutcome};
+use smarod_jobs::{Observation, PlantSpec, Verdict, WeighOptions, WeighOutcome};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -19,46 +17,39 @@ fn defaults() -> WeighOptions {
     WeighOptions::default()
 }
 
-/// A list default as clap's text (`0.45,0.15,0.15`), made once.
-fn list3(cell: &'static OnceLock<String>, v: fn(&WeighOptions) -> [f64; 3]) -> &'static str {
+/// A list default as clap's text (`0.5,0.1,0.1`), made once.
+fn list(cell: &'static OnceLock<String>, v: fn(&WeighOptions) -> Vec<f64>) -> &'static str {
     cell.get_or_init(|| {
-        let v = v(&defaults());
-        format!("{},{},{}", v[0], v[1], v[2])
+        v(&defaults())
+            .iter()
+            .map(f64::to_string)
+            .collect::<Vec<_>>()
+            .join(",")
     })
 }
 
 static DUTIES: OnceLock<String> = OnceLock::new();
-static GRAVITY: OnceLock<String> = OnceLock::new();
+static SCALE: OnceLock<String> = OnceLock::new();
 
 /// `--observation`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ObservationArg {
-    /// Tensions and the tracker when the measurements have a tracked tip (default).
+    /// The tracker when the measurements have a tracked tip, else the tensions (default).
     Auto,
-    /// Tension changes through the spring stiffness only.
+    /// The tension changes only.
     Tensions,
-    /// The tracked tip only.
+    /// The tracked tip's motion.
     Tracker,
-    /// Both.
-    Both,
 }
 
-/// `--friction-rule`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum FrictionRuleArg {
-    /// By the tendon's sliding direction (physical).
-    Sliding,
-    /// By the sign of the tension change.
-    Tension,
-}
-
-/// Weighing: the carried mass from the tensions before and after a grasp at constant heating.
+/// Weighing: the carried mass by differences (before and after the grasp, at one pose and
+/// constant heating) against a scale calibration with known masses.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Simulation: grams put on the plant's tip after the first recording (hidden from the
-    /// estimator), 0–200.
-    #[arg(long, default_value_t = defaults().load_g, allow_hyphen_values = true)]
-    pub load_g: f64,
+    /// Simulation: grams put on the plant's tip (hidden from the estimator), 0–200; a list
+    /// (`20,95,0`) weighs each in that order on one plant after one calibration.
+    #[arg(long, value_parser = parse_numbers, default_value = "20", allow_hyphen_values = true)]
+    pub load_g: Numbers,
     /// Simulated plant configuration (TOML); default: the built-in plant.
     #[arg(long, value_name = "FILE")]
     pub plant_config: Option<PathBuf>,
@@ -69,44 +60,43 @@ pub struct Args {
     /// the firmware in the emulator on it (the twin places the loads).
     #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
     pub backend: super::twin::Backend,
-    /// Serial port of the real robot (runs the routine there; the operator places the load).
+    /// Serial port of the real robot (runs the routine there; the operator places the masses).
     #[arg(long)]
     pub port: Option<String>,
-    /// Robot model parameters (TOML from `smarod identify --write`); default: the paper's.
-    #[arg(long, value_name = "FILE")]
-    pub robot: Option<PathBuf>,
-    /// Spring stiffness at constant heating, N/m. Default: the robot file's, else a
-    /// calibration with --calibration-g at the weighing pose.
-    #[arg(long, allow_hyphen_values = true)]
-    pub spring_stiffness_n_per_m: Option<f64>,
-    /// Known mass for the stiffness calibration, grams.
-    #[arg(long, default_value_t = defaults().calibration_g, allow_hyphen_values = true)]
-    pub calibration_g: f64,
+    /// Known masses of the scale calibration, grams.
+    #[arg(long, value_parser = parse_numbers, default_value = list(&SCALE, |o| o.scale_g.clone()), allow_hyphen_values = true)]
+    pub scale_g: Numbers,
+    /// Passes of the scale calibration (alternately ascending and descending; the repeats
+    /// measure the scatter the uncertainty reports).
+    #[arg(long, default_value_t = defaults().scale_passes)]
+    pub scale_passes: usize,
     /// Constant duties that bend the robot for weighing.
-    #[arg(long, value_parser = parse_list::<3>, default_value = list3(&DUTIES, |o| o.duties), allow_hyphen_values = true)]
+    #[arg(long, value_parser = parse_list::<3>, default_value = list(&DUTIES, |o| o.duties.to_vec()), allow_hyphen_values = true)]
     pub duties: [f64; 3],
-    /// Mass put on and taken off once before calibrating and weighing (SMA shakedown), grams;
-    /// 0 skips it.
+    /// Mass put on and taken off once before calibrating (SMA shakedown), grams; 0 skips it.
     #[arg(long, default_value_t = defaults().shakedown_g, allow_hyphen_values = true)]
     pub shakedown_g: f64,
-    /// Settling time after each load change, s (the heating settles for 4×). The simulated
-    /// springs drift for minutes after a load comes off: 60 s left 7 g of drift, 200 s 0.03 g.
+    /// Wait at the weighing duties before the calibration, s (the hot spring's tension drifts
+    /// for about an hour after the heating comes on).
+    #[arg(long, default_value_t = defaults().warm_up_s, allow_hyphen_values = true)]
+    pub warm_up_s: f64,
+    /// Settling time after each load change, s.
     #[arg(long, default_value_t = defaults().settle_s, allow_hyphen_values = true)]
     pub settle_s: f64,
     /// Averaging window of each recording, s.
     #[arg(long, default_value_t = defaults().record_s, allow_hyphen_values = true)]
     pub record_s: f64,
-    /// Friction direction rule of the model: `sliding` (a tendon the load pulls longer pays
-    /// out) or `tension` (a tendon whose tension rises pulls in: the simulated plant's and the
-    /// tracking loop's convention). Matters only with a frictional robot file.
-    #[arg(long, value_enum, default_value_t = FrictionRuleArg::Sliding)]
-    pub friction_rule: FrictionRuleArg,
     /// Evidence to use.
     #[arg(long, value_enum, default_value_t = ObservationArg::Auto)]
     pub observation: ObservationArg,
-    /// Gravity direction (unit vector, base frame).
-    #[arg(long, value_parser = parse_list::<3>, default_value = list3(&GRAVITY, |o| o.gravity.unit()), allow_hyphen_values = true)]
-    pub gravity: [f64; 3],
+    /// Weigh from the tensions alone (what the Arduino robot reports); same as
+    /// `--observation tensions`.
+    #[arg(long, conflicts_with = "observation")]
+    pub tensions_only: bool,
+    /// Largest misfit of a response the scale explains (Mahalanobis distance per degree of
+    /// freedom over the calibration's scatter).
+    #[arg(long, default_value_t = defaults().max_misfit, allow_hyphen_values = true)]
+    pub max_misfit: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -115,47 +105,30 @@ pub struct Args {
 impl Args {
     /// The job's options these flags describe.
     fn options(&self) -> CliResult<WeighOptions> {
-        let gravity = Gravity::new(self.gravity).map_err(|e| {
-            CliError::BadInput(format!(
-                "--gravity {},{},{}: {e}",
-                self.gravity[0], self.gravity[1], self.gravity[2]
-            ))
-        })?;
-        let (robot, file_k) = match &self.robot {
-            Some(p) => {
-                let f = load_robot_file(p)?;
-                let r = f
-                    .robot()
-                    .map_err(|e| CliError::BadInput(format!("--robot {}: {e}", p.display())))?;
-                (r, f.spring.stiffness_n_per_m)
-            }
-            None => (Robot::paper(), None),
-        };
-        let spring_stiffness = match (self.spring_stiffness_n_per_m, file_k) {
-            (Some(k), _) => Some((k, "--spring-stiffness-n-per-m".to_string())),
-            (None, Some(k)) => Some((k, "robot file".to_string())),
-            (None, None) => None,
+        let loads = &self.load_g.0;
+        let Some((&first, more)) = loads.split_first() else {
+            return Err(CliError::BadInput("--load-g: no value".into()));
         };
         Ok(WeighOptions {
-            load_g: self.load_g,
-            robot,
-            spring_stiffness,
-            calibration_g: self.calibration_g,
+            load_g: first,
+            more_loads_g: more.to_vec(),
+            scale_g: self.scale_g.0.clone(),
+            scale_passes: self.scale_passes,
             duties: self.duties,
             shakedown_g: self.shakedown_g,
+            warm_up_s: self.warm_up_s,
             settle_s: self.settle_s,
             record_s: self.record_s,
-            friction_rule: match self.friction_rule {
-                FrictionRuleArg::Sliding => FrictionRule::Sliding,
-                FrictionRuleArg::Tension => FrictionRule::Tension,
+            observation: if self.tensions_only {
+                Observation::Tensions
+            } else {
+                match self.observation {
+                    ObservationArg::Auto => Observation::Auto,
+                    ObservationArg::Tensions => Observation::Tensions,
+                    ObservationArg::Tracker => Observation::Tracker,
+                }
             },
-            observation: match self.observation {
-                ObservationArg::Auto => Observation::Auto,
-                ObservationArg::Tensions => Observation::Tensions,
-                ObservationArg::Tracker => Observation::Tracker,
-                ObservationArg::Both => Observation::Both,
-            },
-            gravity,
+            max_misfit: self.max_misfit,
         })
     }
 }
@@ -220,63 +193,66 @@ pub fn run(args: Args) -> CliResult {
     report(&args, &outcome, backend)
 }
 
-fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
-    let sim = backend == "simulation";
-    let status = o.status.name();
-    let message = o.message.clone();
-    let est = o.estimate.as_ref();
-    let observation = est.map(|e| e.observation.name());
-    let estimated_g = est.map(|e| e.estimated_load_kg * 1e3);
-    let uncertainty_g = est.map(|e| e.uncertainty_kg * 1e3);
-    let error_g = estimated_g.filter(|_| sim).map(|e| e - args.load_g);
-    let before = o.record.before.snapshot.tensions_n;
-    let after = o.record.after.snapshot.tensions_n;
-    if args.json {
-        return print_json(&json!({
-            "backend": backend,
-            "seed": if sim { Some(args.seed) } else { None },
-            "true_load_g": if sim { Some(args.load_g) } else { None },
-            "status": status,
-            "message": message,
-            "estimated_load_g": estimated_g,
-            "uncertainty_g": uncertainty_g,
-            "error_g": error_g,
-            "observation": observation,
-            "misfit": est.map(|e| e.misfit),
-            "spring_stiffness_n_per_m": o.stiffness_n_per_m,
-            "spring_stiffness_source": o.stiffness_source,
-            "spring_stiffness_uncertainty_n_per_m": o.stiffness_uncertainty_n_per_m,
-            "tensions_before_n": before,
-            "tensions_after_n": after,
-            "tension_noise_of_mean_n": o.config.tension_noise_n,
-            "duties": args.duties,
-        }));
+fn verdict_line(v: &Verdict, true_g: Option<f64>) -> String {
+    match &v.estimate {
+        Some(e) => {
+            let g = e.estimated_load_kg * 1e3;
+            let err = true_g.map_or(String::new(), |t| format!("  error {:+.2} g", g - t));
+            format!(
+                "{g:>8.2} g ± {:.2} g (1σ){err}  misfit {:.2}",
+                e.uncertainty_kg * 1e3,
+                e.misfit
+            )
+        }
+        None => format!("none: {}", v.message.clone().unwrap_or_default()),
     }
+}
+
+fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
+    if args.json {
+        return print_json(&o.json(backend, Some(args.seed)));
+    }
+    let sim = backend == "simulation";
+    let evidence = o.evidence.observation().name();
     println!("backend         {backend}");
-    if sim {
+    println!(
+        "scale           {} g × {} passes at duties {},{},{}",
+        o.scale_g
+            .iter()
+            .map(|g| format!("{g}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        o.scale_passes,
+        o.duties[0],
+        o.duties[1],
+        o.duties[2]
+    );
+    let rep = o.scale.repeatability();
+    if o.scale.has_tip() {
         println!(
-            "true load       {:>9.3}  g (hidden from the estimator)",
-            args.load_g
+            "repeatability   tensions {:.4} {:.4} {:.4} N, tip {:.3} {:.3} {:.3} mm (1σ of a grasp)",
+            rep[0],
+            rep[1],
+            rep[2],
+            rep[3] * 1e3,
+            rep[4] * 1e3,
+            rep[5] * 1e3
+        );
+    } else {
+        println!(
+            "repeatability   tensions {:.4} {:.4} {:.4} N (1σ of a grasp)",
+            rep[0], rep[1], rep[2]
         );
     }
-    match (estimated_g, uncertainty_g) {
-        (Some(e), Some(u)) => {
-            println!("estimated load  {e:>9.3}  g  ± {u:.3} g (1σ)");
-            if let Some(err) = error_g {
-                println!("error           {err:>+9.3}  g");
-            }
-            println!("observation     {}", observation.unwrap_or(""));
+    for w in &o.weighings {
+        let true_g = Some(w.load_g).filter(|_| sim);
+        if let Some(t) = true_g {
+            println!("true load       {t:>8.2} g (hidden from the estimator)");
         }
-        _ => println!("estimated load  none: {}", message.unwrap_or_default()),
+        println!("{evidence:<15} {}", verdict_line(&w.verdict, true_g));
+        if let Some(t) = &w.tensions_only {
+            println!("tensions only   {}", verdict_line(t, true_g));
+        }
     }
-    println!(
-        "tensions        before {:.4} {:.4} {:.4}  after {:.4} {:.4} {:.4}  N",
-        before[0], before[1], before[2], after[0], after[1], after[2]
-    );
-    let k = o.stiffness_n_per_m;
-    println!(
-        "spring rates    {:.1} {:.1} {:.1}  N/m ({})",
-        k[0], k[1], k[2], o.stiffness_source
-    );
     Ok(())
 }

@@ -1,0 +1,675 @@
+//! Weighing by differences against a scale calibration with known masses.
+//!
+//! The model-based estimator ([`crate::weigh::estimate_load`]) needs the rod model's absolute
+//! answer to a load; when the model's kinematics differ from the robot's by millimetres (a
+//! continuous rod against a robot of discrete disks, a spring law that is not linear) its
+//! predicted response is off by 10–20 % and no load explains the readings. This estimator
+//! uses no rod model. It weighs the way a kitchen scale does:
+//!
+//! - **Response of a grasp**: at one pose and constant heating, the change of the readings
+//!   from just before the grasp to after it, r = (ΔF₁, ΔF₂, ΔF₃, Δp_x, Δp_y, Δp_z) (tensions,
+//!   and the tracked tip when there is a tracker). Every grasp starts from an empty tip after
+//!   the same settling, so the robot's own offsets (the model error, the springs' rest state)
+//!   cancel to first order.
+//! - **Scale calibration** (once, on the robot): the response of known masses, each weighed
+//!   at least twice (ascending and descending, so each mass is reached once after a lighter
+//!   and once after a heavier one). The mean response per mass, with r(0) = 0, is
+//!   interpolated in the mass by a monotone piecewise-cubic Hermite curve (PCHIP, per row);
+//!   the scatter of the repeats about their mean is the repeatability covariance C of one
+//!   grasp (history, drafts, the springs' and the friction's state, sensor noise).
+//! - **Weighing**: the mass w whose calibrated response is nearest the measured one, in the
+//!   rows of the chosen evidence (tensions or tracker), weighted by 1/C_jj; its 1σ is the
+//!   sandwich (aᵀ C' a)^½ of that weighted fit with the full covariance C' = C·(1 + 1/n) (the
+//!   new grasp's scatter plus the scatter of an n-fold calibration mean), so correlated rows
+//!   count once, widened by Student's t over the normal quantile for the covariance's few
+//!   degrees of freedom (×1.21 for 7). The misfit is the Mahalanobis distance of the residual over C' per degree
+//!   of freedom: about 1 when the load acts like the calibration masses, large when it does not
+//!   (hung off the tip, the robot pushed, a tendon slack).
+
+use crate::weigh::{Observation, Snapshot, WeighError, WeighEstimate};
+
+/// Rows of a response: three tension changes (N), then three tip motions (m).
+pub const ROWS: usize = 6;
+
+/// Which rows weigh.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Evidence {
+    /// The tension changes only (all an Arduino robot reports).
+    Tensions,
+    /// The tracked tip's motion only (a camera).
+    Tracker,
+}
+
+impl Evidence {
+    fn rows(self) -> core::ops::Range<usize> {
+        match self {
+            Evidence::Tensions => 0..3,
+            Evidence::Tracker => 3..6,
+        }
+    }
+
+    /// What the estimate reports as its evidence.
+    pub fn observation(self) -> Observation {
+        match self {
+            Evidence::Tensions => Observation::Tensions,
+            Evidence::Tracker => Observation::Tracker,
+        }
+    }
+}
+
+/// The change of the readings over one grasp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Response {
+    /// ΔF (3, N) then Δp (3, m); the tip rows are NaN without a tracker.
+    pub rows: [f64; ROWS],
+}
+
+impl Response {
+    /// From the recordings before and after the grasp.
+    pub fn between(before: &Snapshot, after: &Snapshot) -> Response {
+        let mut rows = [f64::NAN; ROWS];
+        for i in 0..3 {
+            rows[i] = after.tensions_n[i] - before.tensions_n[i];
+        }
+        if let (Some(a), Some(b)) = (after.tracked_tip_m, before.tracked_tip_m) {
+            for i in 0..3 {
+                rows[3 + i] = a[i] - b[i];
+            }
+        }
+        Response { rows }
+    }
+
+    /// True when the tip rows are there.
+    pub fn has_tip(&self) -> bool {
+        self.rows[3..].iter().all(|v| v.is_finite())
+    }
+}
+
+/// One calibration grasp: a known mass and its response.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalePoint {
+    /// The known mass, kg.
+    pub mass_kg: f64,
+    /// Its response.
+    pub response: Response,
+}
+
+/// Why a scale calibration cannot be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScaleError {
+    /// A mass is not a finite positive number.
+    #[error("calibration mass {value_kg} kg is out of range: must be finite and > 0")]
+    BadMass {
+        /// The mass.
+        value_kg: f64,
+    },
+    /// A response row is not finite.
+    #[error("the response of the {mass_g} g calibration grasp is not finite")]
+    NonFinite {
+        /// Its mass, g.
+        mass_g: f64,
+    },
+    /// Some mass was weighed once only: its scatter is unknown.
+    #[error(
+        "calibration mass {mass_g} g was weighed {count} time(s): every mass needs two or more"
+    )]
+    TooFewRepeats {
+        /// The mass, g.
+        mass_g: f64,
+        /// How often.
+        count: usize,
+    },
+    /// Fewer than two distinct masses.
+    #[error("a scale calibration needs at least two distinct masses, got {0}")]
+    TooFewMasses(usize),
+}
+
+/// What the calibration learnt about one mass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleKnot {
+    /// The mass, kg.
+    pub mass_kg: f64,
+    /// Mean response of its repeats.
+    pub mean: [f64; ROWS],
+    /// Repeats.
+    pub count: usize,
+    /// Largest difference between repeats, expressed in grams through the curve's local
+    /// slope, for the tension rows and the tip rows (NaN without a tracker).
+    pub spread_g: [f64; 2],
+}
+
+/// A scale calibration: the interpolated response curve and the repeatability.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScaleCalibration {
+    /// Knots, the implicit zero first (mass 0, response 0, no repeats).
+    knots: Vec<ScaleKnot>,
+    /// PCHIP slopes per knot and row, per kg.
+    slopes: Vec<[f64; ROWS]>,
+    /// Repeatability covariance of one grasp's response.
+    covariance: [[f64; ROWS]; ROWS],
+    /// Smallest repeat count of a knot.
+    min_repeats: usize,
+    /// Degrees of freedom of the covariance (repeats beyond the first, summed over masses).
+    dof: usize,
+    /// True when every calibration grasp had a tracked tip.
+    has_tip: bool,
+}
+
+/// Settings of [`ScaleCalibration::weigh`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleWeighConfig {
+    /// Largest misfit (Mahalanobis distance per degree of freedom) of an explained response.
+    pub max_misfit: f64,
+    /// Largest uncertainty of a usable estimate, kg.
+    pub max_uncertainty_kg: f64,
+    /// Variance floor added to each row's repeatability: the sensor noise of one response
+    /// (tension N, tip m), so that a calibration with identical repeats is not infinitely sure.
+    pub noise_floor: [f64; 2],
+}
+
+impl Default for ScaleWeighConfig {
+    fn default() -> Self {
+        ScaleWeighConfig {
+            // The misfit's spread comes from a covariance estimated from few repeats: with 7
+            // degrees of freedom (7 masses × 2 passes) and 3 rows, Hotelling's T² puts the
+            // 99.9 % quantile of an explained response at a misfit of 8.3.
+            max_misfit: 10.0,
+            max_uncertainty_kg: 0.010,
+            noise_floor: [0.5e-3, 0.02e-3],
+        }
+    }
+}
+
+fn pchip_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    let h: Vec<f64> = (0..n - 1).map(|i| x[i + 1] - x[i]).collect();
+    let d: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    let mut m = vec![0.0; n];
+    if n == 2 {
+        m[0] = d[0];
+        m[1] = d[0];
+        return m;
+    }
+    for i in 1..n - 1 {
+        if d[i - 1] * d[i] > 0.0 {
+            let w1 = 2.0 * h[i] + h[i - 1];
+            let w2 = h[i] + 2.0 * h[i - 1];
+            m[i] = (w1 + w2) / (w1 / d[i - 1] + w2 / d[i]);
+        }
+    }
+    let end = |h0: f64, h1: f64, d0: f64, d1: f64| {
+        let s = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if s * d0 <= 0.0 {
+            0.0
+        } else if d0 * d1 <= 0.0 && s.abs() > (3.0 * d0).abs() {
+            3.0 * d0
+        } else {
+            s
+        }
+    };
+    m[0] = end(h[0], h[1], d[0], d[1]);
+    m[n - 1] = end(h[n - 2], h[n - 3], d[n - 2], d[n - 3]);
+    m
+}
+
+/// Student's t 97.5 % quantile over the normal's (1.96) for `dof` degrees of freedom.
+pub fn t_over_normal(dof: usize) -> f64 {
+    const T975: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => T975[0] / 1.96,
+        1..=30 => T975[dof - 1] / 1.96,
+        _ => 1.0 + 2.4 / dof as f64,
+    }
+}
+
+impl ScaleCalibration {
+    /// Builds the calibration from its grasps (each mass at least twice).
+    pub fn fit(points: &[ScalePoint]) -> Result<Self, ScaleError> {
+        for p in points {
+            if !(p.mass_kg.is_finite() && p.mass_kg > 0.0) {
+                return Err(ScaleError::BadMass {
+                    value_kg: p.mass_kg,
+                });
+            }
+            if p.response.rows[..3].iter().any(|v| !v.is_finite()) {
+                return Err(ScaleError::NonFinite {
+                    mass_g: p.mass_kg * 1e3,
+                });
+            }
+        }
+        let has_tip = !points.is_empty() && points.iter().all(|p| p.response.has_tip());
+        let mut masses: Vec<f64> = points.iter().map(|p| p.mass_kg).collect();
+        masses.sort_by(f64::total_cmp);
+        masses.dedup();
+        if masses.len() < 2 {
+            return Err(ScaleError::TooFewMasses(masses.len()));
+        }
+        let used = if has_tip { ROWS } else { 3 };
+        let mut knots = vec![ScaleKnot {
+            mass_kg: 0.0,
+            mean: [0.0; ROWS],
+            count: 0,
+            spread_g: [0.0; 2],
+        }];
+        let mut covariance = [[0.0; ROWS]; ROWS];
+        let mut dof = 0usize;
+        let mut min_repeats = usize::MAX;
+        for &m in &masses {
+            let group: Vec<&ScalePoint> = points.iter().filter(|p| p.mass_kg == m).collect();
+            if group.len() < 2 {
+                return Err(ScaleError::TooFewRepeats {
+                    mass_g: m * 1e3,
+                    count: group.len(),
+                });
+            }
+            min_repeats = min_repeats.min(group.len());
+            let mut mean = [0.0; ROWS];
+            for p in &group {
+                for (j, v) in mean.iter_mut().enumerate().take(used) {
+                    *v += p.response.rows[j] / group.len() as f64;
+                }
+            }
+            if !has_tip {
+                for v in &mut mean[3..] {
+                    *v = f64::NAN;
+                }
+            }
+            for p in &group {
+                for a in 0..used {
+                    for b in 0..used {
+                        covariance[a][b] +=
+                            (p.response.rows[a] - mean[a]) * (p.response.rows[b] - mean[b]);
+                    }
+                }
+            }
+            dof += group.len() - 1;
+            knots.push(ScaleKnot {
+                mass_kg: m,
+                mean,
+                count: group.len(),
+                spread_g: [f64::NAN; 2],
+            });
+        }
+        for row in covariance.iter_mut() {
+            for v in row.iter_mut() {
+                *v /= dof.max(1) as f64;
+            }
+        }
+        if !has_tip {
+            for (a, row) in covariance.iter_mut().enumerate() {
+                for (b, v) in row.iter_mut().enumerate() {
+                    if a >= 3 || b >= 3 {
+                        *v = f64::NAN;
+                    }
+                }
+            }
+        }
+        let x: Vec<f64> = knots.iter().map(|k| k.mass_kg).collect();
+        let mut slopes = vec![[f64::NAN; ROWS]; knots.len()];
+        for j in 0..used {
+            let y: Vec<f64> = knots.iter().map(|k| k.mean[j]).collect();
+            for (i, s) in pchip_slopes(&x, &y).into_iter().enumerate() {
+                slopes[i][j] = s;
+            }
+        }
+        let mut cal = ScaleCalibration {
+            knots,
+            slopes,
+            covariance,
+            min_repeats,
+            dof,
+            has_tip,
+        };
+        // The spread of each mass's repeats in grams, for the log.
+        for k in 1..cal.knots.len() {
+            let m = cal.knots[k].mass_kg;
+            let group: Vec<&ScalePoint> = points.iter().filter(|p| p.mass_kg == m).collect();
+            let slope = cal.slope(m);
+            let mut spread = [f64::NAN; 2];
+            for (e, evidence) in [Evidence::Tensions, Evidence::Tracker].iter().enumerate() {
+                if *evidence == Evidence::Tracker && !has_tip {
+                    continue;
+                }
+                let rows = evidence.rows();
+                let norm2: f64 = rows.clone().map(|j| slope[j] * slope[j]).sum();
+                let mut worst: f64 = 0.0;
+                for a in &group {
+                    for b in &group {
+                        // The difference projected on the curve's direction, in kg.
+                        let d: f64 = rows
+                            .clone()
+                            .map(|j| (a.response.rows[j] - b.response.rows[j]) * slope[j])
+                            .sum::<f64>()
+                            / norm2.max(f64::MIN_POSITIVE);
+                        worst = worst.max(d.abs());
+                    }
+                }
+                spread[e] = worst * 1e3;
+            }
+            cal.knots[k].spread_g = spread;
+        }
+        Ok(cal)
+    }
+
+    /// The calibrated masses with their mean responses and spreads (the zero knot left out).
+    pub fn knots(&self) -> &[ScaleKnot] {
+        &self.knots[1..]
+    }
+
+    /// Heaviest calibrated mass, kg.
+    pub fn max_mass_kg(&self) -> f64 {
+        self.knots.last().map_or(0.0, |k| k.mass_kg)
+    }
+
+    /// True when the calibration has tip rows.
+    pub fn has_tip(&self) -> bool {
+        self.has_tip
+    }
+
+    /// Repeatability (1σ of one grasp) of each row: N for tensions, m for the tip.
+    pub fn repeatability(&self) -> [f64; ROWS] {
+        core::array::from_fn(|j| self.covariance[j][j].sqrt())
+    }
+
+    /// The calibrated response at mass `w_kg` (linear beyond the knots).
+    pub fn response_at(&self, w_kg: f64) -> [f64; ROWS] {
+        let k = &self.knots;
+        let n = k.len();
+        let mut out = [0.0; ROWS];
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = if w_kg <= k[0].mass_kg {
+                k[0].mean[j] + self.slopes[0][j] * (w_kg - k[0].mass_kg)
+            } else if w_kg >= k[n - 1].mass_kg {
+                k[n - 1].mean[j] + self.slopes[n - 1][j] * (w_kg - k[n - 1].mass_kg)
+            } else {
+                let i = k
+                    .windows(2)
+                    .position(|p| w_kg >= p[0].mass_kg && w_kg <= p[1].mass_kg)
+                    .unwrap_or(0);
+                let h = k[i + 1].mass_kg - k[i].mass_kg;
+                let s = (w_kg - k[i].mass_kg) / h;
+                let h00 = 2.0 * s.powi(3) - 3.0 * s * s + 1.0;
+                let h10 = s.powi(3) - 2.0 * s * s + s;
+                let h01 = -2.0 * s.powi(3) + 3.0 * s * s;
+                let h11 = s.powi(3) - s * s;
+                h00 * k[i].mean[j]
+                    + h10 * h * self.slopes[i][j]
+                    + h01 * k[i + 1].mean[j]
+                    + h11 * h * self.slopes[i + 1][j]
+            };
+        }
+        out
+    }
+
+    /// d response / d mass at `w_kg`, per kg (central difference of the curve).
+    pub fn slope(&self, w_kg: f64) -> [f64; ROWS] {
+        let h = 1e-4;
+        let (a, b) = (self.response_at(w_kg + h), self.response_at(w_kg - h));
+        core::array::from_fn(|j| (a[j] - b[j]) / (2.0 * h))
+    }
+
+    /// Weighs one grasp's `response` with the rows of `evidence`.
+    pub fn weigh(
+        &self,
+        response: &Response,
+        evidence: Evidence,
+        config: &ScaleWeighConfig,
+    ) -> Result<WeighEstimate, WeighError> {
+        let rows = evidence.rows();
+        if evidence == Evidence::Tracker && !(self.has_tip && response.has_tip()) {
+            return Err(WeighError::NoTrackedTip {
+                which: if self.has_tip { "after" } else { "calibration" },
+            });
+        }
+        if rows.clone().any(|j| !response.rows[j].is_finite()) {
+            return Err(smarod_cosserat::Error::NonFinite { what: "response" }.into());
+        }
+        let floor = match evidence {
+            Evidence::Tensions => config.noise_floor[0],
+            Evidence::Tracker => config.noise_floor[1],
+        };
+        let inflate = 1.0 + 1.0 / self.min_repeats.max(1) as f64;
+        let m = rows.len();
+        let r0 = rows.start;
+        // C' over the rows used.
+        let mut c = vec![vec![0.0; m]; m];
+        for a in 0..m {
+            for b in 0..m {
+                c[a][b] = self.covariance[r0 + a][r0 + b] * inflate;
+            }
+            c[a][a] += floor * floor;
+        }
+        let weights: Vec<f64> = (0..m).map(|a| 1.0 / c[a][a]).collect();
+        let cost = |w: f64| {
+            let y = self.response_at(w);
+            (0..m)
+                .map(|a| (response.rows[r0 + a] - y[r0 + a]).powi(2) * weights[a])
+                .sum::<f64>()
+        };
+        // Grid over −20 %…+150 % of the calibrated range, then golden-section refinement.
+        let max = self.max_mass_kg();
+        let (lo, hi) = (-0.2 * max, 1.5 * max);
+        let steps = 2000;
+        let mut best = (f64::INFINITY, 0.0);
+        let mut iterations = 0u32;
+        for i in 0..=steps {
+            let w = lo + (hi - lo) * i as f64 / steps as f64;
+            let v = cost(w);
+            iterations += 1;
+            if v < best.0 {
+                best = (v, w);
+            }
+        }
+        let step = (hi - lo) / steps as f64;
+        let (mut a, mut b) = (best.1 - step, best.1 + step);
+        let g = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..60 {
+            let x1 = b - g * (b - a);
+            let x2 = a + g * (b - a);
+            if cost(x1) < cost(x2) {
+                b = x2;
+            } else {
+                a = x1;
+            }
+            iterations += 1;
+        }
+        let w = 0.5 * (a + b);
+        let slope = self.slope(w);
+        let j: Vec<f64> = (0..m).map(|a| slope[r0 + a]).collect();
+        let jwj: f64 = (0..m).map(|a| j[a] * j[a] * weights[a]).sum();
+        if !(jwj.is_finite() && jwj > 0.0) {
+            return Err(WeighError::NotObservable {
+                uncertainty_kg: f64::INFINITY,
+                limit_kg: config.max_uncertainty_kg,
+            });
+        }
+        // Sandwich: w is Σ g_a r_a near the optimum with g = W J / (JᵀWJ).
+        let gain: Vec<f64> = (0..m).map(|a| j[a] * weights[a] / jwj).collect();
+        let mut var = 0.0;
+        for a in 0..m {
+            for b in 0..m {
+                var += gain[a] * gain[b] * c[a][b];
+            }
+        }
+        // The covariance is estimated from few repeats: widen by Student's t over the normal
+        // quantile so that ±2σ keeps its 95 % meaning.
+        let uncertainty_kg = var.max(0.0).sqrt() * t_over_normal(self.dof);
+        // Misfit: Mahalanobis distance of the residual over C' per degree of freedom.
+        let y = self.response_at(w);
+        let resid: Vec<f64> = (0..m).map(|a| response.rows[r0 + a] - y[r0 + a]).collect();
+        let misfit = match crate::lm::cholesky(&c) {
+            Some(l) => {
+                let mut z = vec![0.0; m];
+                for i in 0..m {
+                    let mut s = resid[i];
+                    for k in 0..i {
+                        s -= l[i][k] * z[k];
+                    }
+                    z[i] = s / l[i][i];
+                }
+                (z.iter().map(|v| v * v).sum::<f64>() / (m - 1).max(1) as f64).sqrt()
+            }
+            None => f64::INFINITY,
+        };
+        if uncertainty_kg.is_nan() || uncertainty_kg > config.max_uncertainty_kg {
+            return Err(WeighError::NotObservable {
+                uncertainty_kg,
+                limit_kg: config.max_uncertainty_kg,
+            });
+        }
+        if misfit > config.max_misfit || w < -(3.0 * uncertainty_kg).max(0.002) {
+            return Err(WeighError::Unexplained {
+                misfit,
+                limit: config.max_misfit,
+                estimated_kg: w,
+            });
+        }
+        if w - 3.0 * uncertainty_kg > max {
+            return Err(WeighError::OverRange {
+                estimated_kg: w,
+                max_kg: max,
+            });
+        }
+        Ok(WeighEstimate {
+            estimated_load_kg: w,
+            uncertainty_kg,
+            observation: evidence.observation(),
+            misfit,
+            iterations,
+        })
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::expect_used)]
+mod tests {
+    use super::*;
+
+    /// A smooth, saturating response like the robot's (tension N, tip m), plus `noise`.
+    fn response(w: f64, noise: [f64; ROWS]) -> Response {
+        let s = 1.0 - (-w / 0.06).exp();
+        let rows = [
+            0.6 * s,
+            -0.15 * s,
+            -0.15 * s,
+            -0.055 * s,
+            0.0,
+            0.05 * s - 0.1 * w * w,
+        ];
+        Response {
+            rows: core::array::from_fn(|j| rows[j] + noise[j]),
+        }
+    }
+
+    /// Deterministic noise of about `sd` (N rows) and `sd_tip` (m rows).
+    fn noise(k: u64, sd: f64, sd_tip: f64) -> [f64; ROWS] {
+        core::array::from_fn(|j| {
+            let x = (k * 7919 + j as u64 * 104_729) % 1000;
+            let u = x as f64 / 1000.0 - 0.5;
+            u * 3.46 * if j < 3 { sd } else { sd_tip }
+        })
+    }
+
+    fn calibration() -> ScaleCalibration {
+        let masses = [0.005, 0.010, 0.020, 0.035, 0.050, 0.070, 0.100];
+        let mut points = Vec::new();
+        for pass in 0..2u64 {
+            for (i, &m) in masses.iter().enumerate() {
+                points.push(ScalePoint {
+                    mass_kg: m,
+                    response: response(m, noise(pass * 10 + i as u64, 0.005, 0.2e-3)),
+                });
+            }
+        }
+        ScaleCalibration::fit(&points).unwrap()
+    }
+
+    #[test]
+    fn a_mass_between_the_knots_is_weighed_within_its_uncertainty() {
+        let cal = calibration();
+        assert_eq!(cal.knots().len(), 7);
+        assert!(cal.has_tip());
+        let config = ScaleWeighConfig::default();
+        for (k, w) in [0.0, 0.007, 0.033, 0.061, 0.095].into_iter().enumerate() {
+            let r = response(w, noise(100 + k as u64, 0.005, 0.2e-3));
+            for evidence in [Evidence::Tensions, Evidence::Tracker] {
+                let e = cal.weigh(&r, evidence, &config).unwrap();
+                let err = e.estimated_load_kg - w;
+                assert!(e.uncertainty_kg > 0.0);
+                // 4σ: a deterministic test of a statistical claim, with room.
+                assert!(
+                    err.abs() < 4.0 * e.uncertainty_kg + 1e-4,
+                    "{w} {evidence:?}: {err} ± {}",
+                    e.uncertainty_kg
+                );
+                assert!(e.misfit < config.max_misfit, "{}", e.misfit);
+            }
+        }
+    }
+
+    #[test]
+    fn a_response_off_the_curve_is_unexplained_and_a_heavy_one_over_range() {
+        let cal = calibration();
+        let config = ScaleWeighConfig::default();
+        // The tip moves sideways: no mass on the tip does that.
+        let mut r = response(0.05, [0.0; ROWS]);
+        r.rows[4] = 5e-3;
+        let e = cal.weigh(&r, Evidence::Tracker, &config).unwrap_err();
+        assert!(matches!(e, WeighError::Unexplained { .. }), "{e}");
+        assert!(e.to_string().contains("no load explains"), "{e}");
+        // All three tensions rise: a tip load slackens tendons 2 and 3.
+        let mut r = response(0.05, [0.0; ROWS]);
+        r.rows[1] = 0.1;
+        r.rows[2] = 0.1;
+        let e = cal.weigh(&r, Evidence::Tensions, &config).unwrap_err();
+        assert!(matches!(e, WeighError::Unexplained { .. }), "{e}");
+        // Far beyond the heaviest calibration mass (the curve extrapolates linearly).
+        let far = cal.response_at(0.14);
+        let e = cal
+            .weigh(&Response { rows: far }, Evidence::Tracker, &config)
+            .unwrap_err();
+        assert!(matches!(e, WeighError::OverRange { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_calibration_needs_repeats_and_two_masses_and_the_tracker_needs_tips() {
+        let p = |m: f64| ScalePoint {
+            mass_kg: m,
+            response: response(m, [0.0; ROWS]),
+        };
+        assert!(matches!(
+            ScaleCalibration::fit(&[p(0.01), p(0.01), p(0.02)]),
+            Err(ScaleError::TooFewRepeats { count: 1, .. })
+        ));
+        assert!(matches!(
+            ScaleCalibration::fit(&[p(0.01), p(0.01)]),
+            Err(ScaleError::TooFewMasses(1))
+        ));
+        assert!(matches!(
+            ScaleCalibration::fit(&[p(-0.01), p(0.01)]),
+            Err(ScaleError::BadMass { .. })
+        ));
+        let no_tip = |m: f64| {
+            let mut q = p(m);
+            q.response.rows[3..].fill(f64::NAN);
+            q
+        };
+        let cal = ScaleCalibration::fit(&[no_tip(0.01), no_tip(0.01), no_tip(0.05), no_tip(0.05)])
+            .unwrap();
+        assert!(!cal.has_tip());
+        let r = no_tip(0.03).response;
+        let e = cal
+            .weigh(&r, Evidence::Tracker, &ScaleWeighConfig::default())
+            .unwrap_err();
+        assert!(matches!(e, WeighError::NoTrackedTip { .. }), "{e}");
+        // Identical repeats: the uncertainty is the noise floor's, not zero.
+        let e = cal
+            .weigh(&r, Evidence::Tensions, &ScaleWeighConfig::default())
+            .unwrap();
+        assert!(e.uncertainty_kg > 0.0 && (e.estimated_load_kg - 0.03).abs() < 0.002);
+    }
+}
