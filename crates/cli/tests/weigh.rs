@@ -10,8 +10,16 @@ fn smarod(args: &[&str]) -> Output {
         .expect("run smarod")
 }
 
-/// A shorter routine than the default, to keep the suite fast (the plant steps at 10 ms).
-const QUICK: [&str; 4] = ["--settle-s", "120", "--record-s", "4"];
+/// A shorter routine than the default, to keep the suite fast (the plant steps at 20 ms): a
+/// 4-mass scale calibration, 120 s settling, 4 s records.
+const QUICK: [&str; 6] = [
+    "--settle-s",
+    "120",
+    "--record-s",
+    "4",
+    "--scale-g",
+    "10,30,60,100",
+];
 
 #[test]
 fn weigh_json_reports_the_estimate_and_is_reproducible_for_a_seed() {
@@ -24,21 +32,63 @@ fn weigh_json_reports_the_estimate_and_is_reproducible_for_a_seed() {
     let v: serde_json::Value = serde_json::from_slice(&a.stdout).unwrap();
     assert_eq!(v["backend"], "simulation");
     assert_eq!(v["true_load_g"].as_f64().unwrap(), 10.0);
-    let status = v["status"].as_str().unwrap();
+    assert_eq!(v["status"], "ok", "{v}");
+    assert_eq!(v["evidence"], "tracker");
+    assert!(v["uncertainty_g"].as_f64().unwrap() > 0.0);
+    assert!(v["error_g"].as_f64().unwrap().abs() < 2.0, "{v}");
+    // The tensions-only estimate is reported beside the tracker's.
+    assert_eq!(v["tensions_only"]["observation"], "tensions", "{v}");
     assert!(
-        ["ok", "unexplained", "over_range", "not_observable"].contains(&status),
-        "{status}"
+        v["tensions_only"]["error_g"].as_f64().unwrap().abs() < 5.0,
+        "{v}"
     );
-    if status == "ok" {
-        assert!(v["estimated_load_g"].as_f64().unwrap().is_finite());
-        assert!(v["uncertainty_g"].as_f64().unwrap() > 0.0);
-        assert!(v["observation"].is_string());
-    } else {
-        assert!(v["estimated_load_g"].is_null());
-        assert!(v["message"].is_string());
+    // The scale calibration is logged: every mass twice, its mean response and spread.
+    let knots = v["scale"]["knots"].as_array().unwrap();
+    assert_eq!(knots.len(), 4);
+    assert!(knots.iter().all(|k| k["repeats"] == 2));
+    assert_eq!(v["weighings"].as_array().unwrap().len(), 1);
+    // Tensions only: no tracker used anywhere, no tensions_only twin.
+    let mut t = args.clone();
+    t.push("--tensions-only");
+    let out = smarod(&t);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["evidence"], "tensions");
+    assert_eq!(v["observation"], "tensions");
+    assert!(v["tensions_only"].is_null());
+}
+
+#[test]
+fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
+    // Heavy after light and light after heavy, on one plant after one calibration, with the
+    // default routine (7 masses × 2 passes). Measured on this seed: worst tracker error 0.50 g
+    // (margin 1.5 g to the bar), worst tensions-only error 1.12 g (margin 3.9 g to ±5 g). Over
+    // seeds 0–3 with nine loads in this kind of order the worst was +2.04 g (tracker, seed 2,
+    // 100 g right after 0 g; docs/load-and-identify.md), so the bar has little room there.
+    let out = smarod(&[
+        "weigh",
+        "--load-g",
+        "95,7,61,0,100",
+        "--seed",
+        "1",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ws = v["weighings"].as_array().unwrap();
+    assert_eq!(ws.len(), 5);
+    for w in ws {
+        assert_eq!(w["status"], "ok", "{w}");
+        let err = w["error_g"].as_f64().unwrap();
+        assert!(err.abs() <= 2.0, "tracker {w}");
+        let t = &w["tensions_only"];
+        assert_eq!(t["status"], "ok", "{w}");
+        assert!(t["error_g"].as_f64().unwrap().abs() <= 5.0, "tensions {w}");
     }
-    assert_eq!(v["spring_stiffness_n_per_m"].as_array().unwrap().len(), 3);
-    assert_eq!(v["spring_stiffness_source"], "calibrated");
 }
 
 #[test]
@@ -49,7 +99,9 @@ fn weigh_refuses_bad_input_with_exit_2() {
             "--load-g 600 is out of range",
         ),
         (vec!["weigh", "--duties", "1.5,0,0"], "duty 1.5 of spring 1"),
-        (vec!["weigh", "--calibration-g", "0"], "--calibration-g 0"),
+        (vec!["weigh", "--scale-g", "0,50"], "--scale-g 0"),
+        (vec!["weigh", "--scale-g", "50"], "--scale-g"),
+        (vec!["weigh", "--scale-passes", "1"], "--scale-passes 1"),
         (vec!["weigh", "--settle-s", "-1"], "--settle-s -1"),
     ] {
         let out = smarod(&args);
@@ -59,13 +111,13 @@ fn weigh_refuses_bad_input_with_exit_2() {
     }
 }
 
-fn track(extra: &[&str]) -> serde_json::Value {
+fn track(trajectory: &str, load_g: &str, extra: &[&str]) -> serde_json::Value {
     let mut args = vec![
         "track",
         "--trajectory",
-        "circle",
+        trajectory,
         "--load-g",
-        "10",
+        load_g,
         "--no-log",
         "--json",
         // The pre-run calibration fits the carried load into the tip mass, which would hide
@@ -84,35 +136,41 @@ fn track(extra: &[&str]) -> serde_json::Value {
 }
 
 #[test]
-fn track_adapt_on_the_disk_plant_stops_before_tracking_when_no_load_explains_the_readings() {
-    // KNOWN REGRESSION, open (issue 12): on the discrete-disk plant the model-based weighing
-    // behind --adapt finds no load that explains the readings (measured: misfit 32.7, limit
-    // 5.0, best fit 5.8 g for a true 10 g). Until weighing works there, --adapt must refuse
-    // to track on a guess: exit 1 with the reason, nothing tracked.
-    let out = smarod(&[
-        "track",
-        "--trajectory",
-        "circle",
-        "--load-g",
-        "10",
-        "--no-log",
-        "--json",
-        "--calibrate",
-        "off",
-        "--adapt",
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("no load explains these readings"), "{err}");
-    assert!(out.stdout.is_empty());
-    // Knowing the load still beats assuming none.
-    let none = track(&["--assume-load-g", "0"]);
-    let truth = track(&[]);
+fn track_adapt_weighs_from_the_tensions_and_tracks_as_well_as_knowing_the_load() {
+    // `--adapt`: the scale calibration and the weighing (tensions only, as during a task)
+    // on the same plant, heating off for 300 s with the load kept on, then the run with the
+    // weighed load. Measured (seed 0): circle 10 g weighed 9.95 g, mean / max 0.747 / 2.325 %
+    // of L against 0.746 / 2.413 % knowing the load and 4.60 / 5.87 % assuming none; square
+    // 20 g weighed 19.85 g, 0.664 / 2.290 % against 0.659 / 2.272 % and 7.46 / 10.10 %.
+    // The bars are the issue's: within 10 % of the known-load run, clearly below no load.
     let mean = |v: &serde_json::Value| v["mean_error_pct"].as_f64().unwrap();
-    assert!(
-        mean(&truth) < 0.5 * mean(&none),
-        "{} vs {}",
-        mean(&truth),
-        mean(&none)
-    );
+    let max = |v: &serde_json::Value| v["max_error_pct"].as_f64().unwrap();
+    for (trajectory, load) in [("circle", 10.0), ("square", 20.0)] {
+        let g = format!("{load}");
+        let adapt = track(trajectory, &g, &["--adapt"]);
+        let truth = track(trajectory, &g, &[]);
+        let none = track(trajectory, &g, &["--assume-load-g", "0"]);
+        let w = &adapt["weighing"];
+        assert_eq!(w["observation"], "tensions", "{w}");
+        let weighed = w["estimated_load_g"].as_f64().unwrap();
+        assert!(
+            (weighed - load).abs() < 2.0,
+            "{trajectory}: weighed {weighed} g"
+        );
+        assert_eq!(adapt["believed_load_g"].as_f64().unwrap(), weighed);
+        assert!(
+            mean(&adapt) <= 1.1 * mean(&truth) && max(&adapt) <= 1.1 * max(&truth),
+            "{trajectory}: adapt {} / {} vs known {} / {}",
+            mean(&adapt),
+            max(&adapt),
+            mean(&truth),
+            max(&truth)
+        );
+        assert!(
+            mean(&adapt) < 0.5 * mean(&none),
+            "{trajectory}: adapt {} vs none {}",
+            mean(&adapt),
+            mean(&none)
+        );
+    }
 }

@@ -573,9 +573,12 @@ pub fn weigh_on_hardware<H: Hardware>(
     )
 }
 
+/// Cooling after the weighing of `track --adapt`, s.
+pub const ADAPT_COOL_S: f64 = 300.0;
+
 /// The weighing of `track --adapt`: the default routine, tensions only (what the robot has
 /// during a task), on a simulated plant carrying nothing yet. Puts `load_kg` on and returns the
-/// estimate (kg, ≥ 0). The load and the heating stay on.
+/// estimate (kg, ≥ 0). The load stays on; the heating goes off for [`ADAPT_COOL_S`].
 pub(crate) fn weigh_for_adapt(
     hw: &mut Guarded<'_, SimPlant>,
     load_kg: f64,
@@ -587,6 +590,12 @@ pub(crate) fn weigh_for_adapt(
     let plan = plan(&options, 1, false)?;
     let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
     let o = weigh_core(hw, &plan, &[load_kg], true, &mut place)?;
+    // Heating off with the load kept on: the run starts from cool springs, as one without a
+    // weighing does (starting from the weighing pose's hot spring put the first seconds of
+    // the circle 13 % of L off).
+    hw.set_duties([0.0; 3]).map_err(|e| hw_err(hw, e))?;
+    let t = hw.now_s() + ADAPT_COOL_S;
+    hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
     let v = &o.first().verdict;
     let est = v.estimate.ok_or_else(|| {
         JobError::Runtime(format!(

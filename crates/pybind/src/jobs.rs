@@ -6,8 +6,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use smarod_jobs::{
-    ControllerKind, CorrectionKind, FrictionRule, JobError, LogChoice, Observation, PlantSpec,
-    TrackOptions, TrackOutcome, WeighOptions, WeighOutcome,
+    ControllerKind, CorrectionKind, JobError, LogChoice, Observation, PlantSpec, TrackOptions,
+    TrackOutcome, WeighOptions, WeighOutcome,
 };
 
 use crate::errors::bad_input;
@@ -324,64 +324,43 @@ pub fn track(
 pub struct PyWeighReport {
     outcome: WeighOutcome,
     seed: u64,
-    load_g: f64,
-    duties: [f64; 3],
 }
 
 #[pymethods]
 impl PyWeighReport {
-    /// `ok`, `over_range`, `unexplained` or `not_observable`.
+    /// `ok`, `over_range`, `unexplained` or `not_observable` (of the first load).
     #[getter]
     fn status(&self) -> &'static str {
-        self.outcome.status.name()
+        self.outcome.first().verdict.status.name()
     }
     /// Estimated load, g (None unless `ok`).
     #[getter]
     fn estimated_load_g(&self) -> Option<f64> {
-        self.outcome.estimate.map(|e| e.estimated_load_kg * 1e3)
+        self.outcome
+            .first()
+            .verdict
+            .estimate
+            .map(|e| e.estimated_load_kg * 1e3)
     }
     /// 1σ uncertainty, g.
     #[getter]
     fn uncertainty_g(&self) -> Option<f64> {
-        self.outcome.estimate.map(|e| e.uncertainty_kg * 1e3)
+        self.outcome
+            .first()
+            .verdict
+            .estimate
+            .map(|e| e.uncertainty_kg * 1e3)
     }
     /// Estimate − truth, g.
     #[getter]
     fn error_g(&self) -> Option<f64> {
-        self.estimated_load_g().map(|e| e - self.load_g)
+        self.estimated_load_g()
+            .map(|e| e - self.outcome.first().load_g)
     }
     /// Everything as a dict with the keys of `smarod weigh --json`.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = &self.outcome;
-        let est = o.estimate.as_ref();
-        let d = PyDict::new(py);
-        d.set_item("backend", "simulation")?;
-        d.set_item("seed", self.seed)?;
-        d.set_item("true_load_g", self.load_g)?;
-        d.set_item("status", self.status())?;
-        d.set_item("message", o.message.clone())?;
-        d.set_item("estimated_load_g", self.estimated_load_g())?;
-        d.set_item("uncertainty_g", self.uncertainty_g())?;
-        d.set_item("error_g", self.error_g())?;
-        d.set_item("observation", est.map(|e| e.observation.name()))?;
-        d.set_item("misfit", est.map(|e| e.misfit))?;
-        d.set_item("spring_stiffness_n_per_m", o.stiffness_n_per_m.to_vec())?;
-        d.set_item("spring_stiffness_source", &o.stiffness_source)?;
-        d.set_item(
-            "spring_stiffness_uncertainty_n_per_m",
-            o.stiffness_uncertainty_n_per_m.map(|k| k.to_vec()),
-        )?;
-        d.set_item(
-            "tensions_before_n",
-            o.record.before.snapshot.tensions_n.to_vec(),
-        )?;
-        d.set_item(
-            "tensions_after_n",
-            o.record.after.snapshot.tensions_n.to_vec(),
-        )?;
-        d.set_item("tension_noise_of_mean_n", o.config.tension_noise_n)?;
-        d.set_item("duties", self.duties.to_vec())?;
-        Ok(d)
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let text = self.outcome.json("simulation", Some(self.seed)).to_string();
+        py.import("json")?.call_method1("loads", (text,))
     }
 
     fn __repr__(&self) -> String {
@@ -390,61 +369,61 @@ impl PyWeighReport {
             self.status(),
             self.estimated_load_g()
                 .map_or("-".to_string(), |v| format!("{v:.3}")),
-            self.load_g
+            self.outcome.first().load_g
         )
     }
 }
 
-/// Weighs `load_g` on the simulated plant: `smarod weigh` as a function (GIL released).
+/// Weighs `load_g` (a number, or a list weighed in order on one plant) on the simulated plant:
+/// `smarod weigh` as a function (GIL released).
 #[pyfunction]
 #[pyo3(signature = (
-    load_g=None, plant_config=None, robot=None, seed=0, *, settle_s=None, record_s=None,
-    shakedown_g=None, calibration_g=None, duties=None, spring_stiffness_n_per_m=None,
-    observation="auto", friction_rule="sliding"
+    load_g=None, plant_config=None, seed=0, *, settle_s=None, record_s=None, warm_up_s=None,
+    shakedown_g=None, scale_g=None, scale_passes=None, duties=None, observation="auto"
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn weigh(
     py: Python<'_>,
-    load_g: Option<f64>,
+    load_g: Option<&Bound<'_, PyAny>>,
     plant_config: Option<&Bound<'_, PyAny>>,
-    robot: Option<PyRef<'_, PyRobot>>,
     seed: u64,
     settle_s: Option<f64>,
     record_s: Option<f64>,
+    warm_up_s: Option<f64>,
     shakedown_g: Option<f64>,
-    calibration_g: Option<f64>,
+    scale_g: Option<Vec<f64>>,
+    scale_passes: Option<usize>,
     duties: Option<[f64; 3]>,
-    spring_stiffness_n_per_m: Option<f64>,
     observation: &str,
-    friction_rule: &str,
 ) -> PyResult<PyWeighReport> {
     let d = WeighOptions::default();
+    let loads: Vec<f64> = match load_g {
+        None => vec![d.load_g],
+        Some(v) => match v.extract::<f64>() {
+            Ok(x) => vec![x],
+            Err(_) => v.extract::<Vec<f64>>()?,
+        },
+    };
+    let Some((&first, more)) = loads.split_first() else {
+        return Err(bad_input("load_g: an empty list"));
+    };
     let options = WeighOptions {
-        load_g: load_g.unwrap_or(d.load_g),
-        robot: robot.map_or(d.robot, |r| r.inner),
-        spring_stiffness: spring_stiffness_n_per_m.map(|k| (k, "spring_stiffness_n_per_m".into())),
-        calibration_g: calibration_g.unwrap_or(d.calibration_g),
+        load_g: first,
+        more_loads_g: more.to_vec(),
+        scale_g: scale_g.unwrap_or(d.scale_g.clone()),
+        scale_passes: scale_passes.unwrap_or(d.scale_passes),
         duties: duties.unwrap_or(d.duties),
         shakedown_g: shakedown_g.unwrap_or(d.shakedown_g),
+        warm_up_s: warm_up_s.unwrap_or(d.warm_up_s),
         settle_s: settle_s.unwrap_or(d.settle_s),
         record_s: record_s.unwrap_or(d.record_s),
         observation: match observation {
             "auto" => Observation::Auto,
             "tensions" => Observation::Tensions,
             "tracker" => Observation::Tracker,
-            "both" => Observation::Both,
             _ => {
                 return Err(bad_input(format!(
-                    "observation '{observation}': expected auto, tensions, tracker or both"
-                )));
-            }
-        },
-        friction_rule: match friction_rule {
-            "sliding" => FrictionRule::Sliding,
-            "tension" => FrictionRule::Tension,
-            _ => {
-                return Err(bad_input(format!(
-                    "friction_rule '{friction_rule}': expected sliding or tension"
+                    "observation '{observation}': expected auto, tensions or tracker"
                 )));
             }
         },
@@ -454,10 +433,5 @@ pub fn weigh(
     let outcome = py
         .detach(|| smarod_jobs::weigh_simulated(&options, &plant, seed, None))
         .map_err(job_err)?;
-    Ok(PyWeighReport {
-        outcome,
-        seed,
-        load_g: options.load_g,
-        duties: options.duties,
-    })
+    Ok(PyWeighReport { outcome, seed })
 }

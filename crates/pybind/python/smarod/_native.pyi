@@ -276,17 +276,16 @@ def track(
     log: str | os.PathLike[str] | None = None,
 ) -> TrackReport: ...
 def weigh(
-    load_g: float | None = None,
+    load_g: float | Sequence[float] | None = None,
     plant_config: dict[str, object] | str | os.PathLike[str] | None = None,
-    robot: Robot | None = None,
     seed: int = 0,
     *,
     settle_s: float | None = None,
     record_s: float | None = None,
+    warm_up_s: float | None = None,
     shakedown_g: float | None = None,
-    calibration_g: float | None = None,
+    scale_g: Sequence[float] | None = None,
+    scale_passes: int | None = None,
     duties: Sequence[float] | None = None,
-    spring_stiffness_n_per_m: float | None = None,
     observation: str = "auto",
-    friction_rule: str = "sliding",
 ) -> WeighReport: ...
