@@ -405,7 +405,7 @@ pub fn weigh(
         },
     };
     let Some((&first, more)) = loads.split_first() else {
-        return Err(bad_input("load_g: an empty list"));
+        return Err(bad_input("load_g: an empty list".into()));
     };
     let options = WeighOptions {
         load_g: first,
