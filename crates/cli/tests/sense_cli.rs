@@ -114,10 +114,32 @@ fn free_port() -> u16 {
         .port()
 }
 
+type Ws = tungstenite::WebSocket<TcpStream>;
+
+/// A WebSocket handshake offering `subprotocol`; the socket and the subprotocol answered.
+fn handshake(port: u16, stream: TcpStream, subprotocol: &str) -> Result<(Ws, String), String> {
+    use tungstenite::client::IntoClientRequest;
+    let mut request = format!("ws://127.0.0.1:{port}/")
+        .into_client_request()
+        .map_err(|e| e.to_string())?;
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        subprotocol.parse().map_err(|_| "header")?,
+    );
+    let (ws, response) =
+        tungstenite::client(request, stream).map_err(|e| format!("handshake: {e}"))?;
+    let proto = response
+        .headers()
+        .get("Sec-WebSocket-Protocol")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .to_string();
+    Ok((ws, proto))
+}
+
 #[test]
 fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
     use tungstenite::Message;
-    use tungstenite::client::IntoClientRequest;
 
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
@@ -152,25 +174,20 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
         stream
             .set_read_timeout(Some(Duration::from_millis(500)))
             .map_err(|e| e.to_string())?;
-        let mut request = format!("ws://127.0.0.1:{port}/")
-            .into_client_request()
-            .map_err(|e| e.to_string())?;
-        request.headers_mut().insert(
-            "Sec-WebSocket-Protocol",
-            "foxglove.websocket.v1, foxglove.sdk.v1"
-                .parse()
-                .map_err(|_| "header")?,
-        );
-        let (mut ws, response) =
-            tungstenite::client(request, stream).map_err(|e| format!("handshake: {e}"))?;
-        let proto = response
-            .headers()
-            .get("Sec-WebSocket-Protocol")
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("");
-        // The Foxglove SDK 0.25 speaks the protocol's current name.
+        // The protocol's first name only, as older Foxglove releases and Lichtblick ask.
+        let (mut ws, proto) = handshake(port, stream, "foxglove.websocket.v1")?;
+        if proto != "foxglove.websocket.v1" {
+            return Err(format!(
+                "subprotocol {proto:?} for a foxglove.websocket.v1 client"
+            ));
+        }
+        // And the SDK's current name, on a second connection.
+        let second = TcpStream::connect(("127.0.0.1", port)).map_err(|e| e.to_string())?;
+        let (_, proto) = handshake(port, second, "foxglove.sdk.v1")?;
         if proto != "foxglove.sdk.v1" {
-            return Err(format!("subprotocol {proto:?}"));
+            return Err(format!(
+                "subprotocol {proto:?} for a foxglove.sdk.v1 client"
+            ));
         }
         let mut backbone: Option<u64> = None;
         let mut subscribed = false;

@@ -1,7 +1,9 @@
 //! Live view: a run served to Foxglove over its WebSocket protocol by the Foxglove SDK's
-//! server, on localhost. The SDK (0.25) negotiates the subprotocol `foxglove.sdk.v1` (the
-//! successor of `foxglove.websocket.v1`; a client offering only the old name is refused). Open Foxglove on
-//! `ws://localhost:8765` and the backbone bends while the robot runs.
+//! server, on localhost. The SDK (0.25) speaks the subprotocol `foxglove.sdk.v1`; a client that
+//! asks for the protocol's first name, `foxglove.websocket.v1` (older Foxglove releases,
+//! Lichtblick, the ws-protocol specification), is answered under that name by a small front door
+//! ([`subprotocol`]) on the public port. Open Foxglove on `ws://localhost:8765` and the backbone
+//! bends while the robot runs.
 //!
 //! Channels (JSON, `jsonschema`):
 //!
@@ -18,6 +20,8 @@
 use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use serde_json::{Value, json};
 use std::sync::Arc;
+
+pub mod subprotocol;
 
 /// Topics the live view serves.
 pub mod topics {
@@ -77,6 +81,8 @@ pub struct Frame<'a> {
 
 /// The running server and its channels.
 pub struct LiveServer {
+    /// Declared first so that it stops before the SDK's server.
+    door: Option<subprotocol::FrontDoor>,
     handle: Option<foxglove::WebSocketServerHandle>,
     port: u16,
     channels: Vec<(&'static str, Arc<RawChannel>)>,
@@ -114,14 +120,26 @@ impl LiveServer {
                 .map_err(err)?;
             channels.push((topic, channel));
         }
+        // The SDK's server on an internal port; the public one is the front door's.
         let handle = WebSocketServer::new()
             .name("smarod")
-            .bind("127.0.0.1", port)
+            .bind("127.0.0.1", 0)
             .context(&ctx)
             .start_blocking()
             .map_err(err)?;
-        let port = handle.port();
+        let door = match subprotocol::FrontDoor::start(port, handle.port()) {
+            Ok(d) => d,
+            Err(e) => {
+                let _ = handle.stop();
+                return Err(LiveError::Server {
+                    port,
+                    message: e.to_string(),
+                });
+            }
+        };
+        let port = door.port();
         Ok(Self {
+            door: Some(door),
             handle: Some(handle),
             port,
             channels,
@@ -207,6 +225,7 @@ impl LiveServer {
 
 impl Drop for LiveServer {
     fn drop(&mut self) {
+        drop(self.door.take());
         if let Some(h) = self.handle.take() {
             let _ = h.stop();
         }

@@ -241,7 +241,9 @@ fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
     } else {
         say!(
             "repeatability   tensions {:.4} {:.4} {:.4} N (1σ of a grasp)",
-            rep[0], rep[1], rep[2]
+            rep[0],
+            rep[1],
+            rep[2]
         );
     }
     for w in &o.weighings {
