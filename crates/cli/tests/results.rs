@@ -136,14 +136,12 @@ fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
 #[test]
 fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-        .arg("plant-config")
-        .output()
-        .expect("run smarod");
-    let toml = String::from_utf8(out.stdout).unwrap();
-    assert!(toml.contains("ambient_c = 22.0"));
-    let path = dir.path().join("warm.toml");
-    std::fs::write(&path, toml.replace("ambient_c = 22.0", "ambient_c = 35.0")).unwrap();
+    let path = variant(
+        dir.path(),
+        "warm.toml",
+        "ambient_c = 22.0",
+        "ambient_c = 35.0",
+    );
     let v = track(&[
         "--trajectory",
         "heart",
@@ -163,19 +161,12 @@ fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
 #[test]
 fn heart_with_misplaced_holes_finds_the_hole_angles() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_smarod"))
-        .arg("plant-config")
-        .output()
-        .expect("run smarod");
-    let toml = String::from_utf8(out.stdout).unwrap();
-    let nominal = "hole_angle_errors_rad = [0.0, 0.0, 0.0]";
-    assert!(toml.contains(nominal));
-    let path = dir.path().join("holes.toml");
-    std::fs::write(
-        &path,
-        toml.replace(nominal, "hole_angle_errors_rad = [0.03, -0.02, 0.0]"),
-    )
-    .unwrap();
+    let path = variant(
+        dir.path(),
+        "holes.toml",
+        "hole_angle_errors_rad = [0.0, 0.0, 0.0]",
+        "hole_angle_errors_rad = [0.03, -0.02, 0.0]",
+    );
     let v = track(&[
         "--trajectory",
         "heart",

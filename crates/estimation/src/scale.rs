@@ -515,25 +515,14 @@ impl ScaleCalibration {
             }
             None => f64::INFINITY,
         };
-        if uncertainty_kg.is_nan() || uncertainty_kg > config.max_uncertainty_kg {
-            return Err(WeighError::NotObservable {
-                uncertainty_kg,
-                limit_kg: config.max_uncertainty_kg,
-            });
-        }
-        if misfit > config.max_misfit || w < -(3.0 * uncertainty_kg).max(0.002) {
-            return Err(WeighError::Unexplained {
-                misfit,
-                limit: config.max_misfit,
-                estimated_kg: w,
-            });
-        }
-        if w - 3.0 * uncertainty_kg > max {
-            return Err(WeighError::OverRange {
-                estimated_kg: w,
-                max_kg: max,
-            });
-        }
+        crate::weigh::check_estimate(
+            w,
+            uncertainty_kg,
+            misfit,
+            config.max_uncertainty_kg,
+            config.max_misfit,
+            max,
+        )?;
         Ok(WeighEstimate {
             estimated_load_kg: w,
             uncertainty_kg,

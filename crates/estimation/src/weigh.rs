@@ -590,26 +590,14 @@ pub fn estimate_load(
     }
     let dof = (r.len().saturating_sub(1)).max(1) as f64;
     let misfit = (r.iter().map(|v| v * v).sum::<f64>() / dof).sqrt();
-    if uncertainty_kg.is_nan() || uncertainty_kg > config.max_uncertainty_kg {
-        return Err(WeighError::NotObservable {
-            uncertainty_kg,
-            limit_kg: config.max_uncertainty_kg,
-        });
-    }
-    if misfit > config.max_misfit || w < -(3.0 * uncertainty_kg).max(0.002) {
-        return Err(WeighError::Unexplained {
-            misfit,
-            limit: config.max_misfit,
-            estimated_kg: w,
-        });
-    }
-    // Over the limit by more than the noise explains.
-    if w - 3.0 * uncertainty_kg > config.max_load_kg {
-        return Err(WeighError::OverRange {
-            estimated_kg: w,
-            max_kg: config.max_load_kg,
-        });
-    }
+    check_estimate(
+        w,
+        uncertainty_kg,
+        misfit,
+        config.max_uncertainty_kg,
+        config.max_misfit,
+        config.max_load_kg,
+    )?;
     Ok(WeighEstimate {
         estimated_load_kg: w,
         uncertainty_kg,
@@ -617,6 +605,40 @@ pub fn estimate_load(
         misfit,
         iterations,
     })
+}
+
+/// The verdicts every weighing shares: an estimate `w` ± `uncertainty_kg` is refused when it is
+/// not observable (σ above `max_uncertainty_kg`), unexplained (misfit above `max_misfit`, or
+/// below zero by more than the noise explains) or over range (above `max_load_kg` by more than
+/// 3σ).
+pub(crate) fn check_estimate(
+    w: f64,
+    uncertainty_kg: f64,
+    misfit: f64,
+    max_uncertainty_kg: f64,
+    max_misfit: f64,
+    max_load_kg: f64,
+) -> Result<(), WeighError> {
+    if uncertainty_kg.is_nan() || uncertainty_kg > max_uncertainty_kg {
+        return Err(WeighError::NotObservable {
+            uncertainty_kg,
+            limit_kg: max_uncertainty_kg,
+        });
+    }
+    if misfit > max_misfit || w < -(3.0 * uncertainty_kg).max(0.002) {
+        return Err(WeighError::Unexplained {
+            misfit,
+            limit: max_misfit,
+            estimated_kg: w,
+        });
+    }
+    if w - 3.0 * uncertainty_kg > max_load_kg {
+        return Err(WeighError::OverRange {
+            estimated_kg: w,
+            max_kg: max_load_kg,
+        });
+    }
+    Ok(())
 }
 
 /// Spring stiffnesses calibrated with a known mass.
