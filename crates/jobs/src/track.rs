@@ -569,65 +569,114 @@ fn run<H: Hardware>(
     hooks: &mut TrackHooks<'_>,
 ) -> JobResult<TrackOutcome> {
     let mut ctl = controllers(options.controller)?;
+    let identified = if options.calibrate {
+        pre_run_calibration(options, &p, hw, &mut ctl)?
+    } else {
+        None
+    };
+    run_identified(
+        options, p, identified, hw, &mut ctl, run_config, weighing, hooks,
+    )
+}
+
+/// What the pre-run calibration found: the fitted robot, the calibration, the pretension to
+/// run with.
+struct Identified {
+    robot: Robot,
+    calibration: Calibration,
+    pretension_n: f64,
+}
+
+fn stopped_or<H: Hardware>(hw: &Guarded<'_, H>, e: String) -> JobError {
+    if hw.stopped() {
+        JobError::Stopped
+    } else {
+        JobError::Runtime(e)
+    }
+}
+
+/// The calibration before a run, on the drawing's own poses (on the uncalibrated model),
+/// approached from below and above; the ring when the drawing needs no bend. `None` when the
+/// hardware has no tip tracker.
+fn pre_run_calibration<H: Hardware>(
+    options: &TrackOptions,
+    p: &Prepared,
+    hw: &mut Guarded<'_, H>,
+    ctl: &mut [Box<dyn TensionController>; 3],
+) -> JobResult<Option<Identified>> {
+    let first = hw
+        .read()
+        .map_err(|e| stopped_or(hw, format!("reading the hardware: {e}")))?;
+    if first.tracked_tip_m.is_none() {
+        return Ok(None);
+    }
+    let robot = p.robot;
+    let cal = CalibrationConfig {
+        pretension_n: options.pretension_n,
+        ..CalibrationConfig::default()
+    };
+    let before = project(&p.trajectory, &robot, &p.projection)
+        .map_err(|e| trajectory_error(&options.trajectory, e))?;
+    let moments = trajectory_moments_nm(
+        &robot.tendons,
+        &before.tensions_n,
+        cal.directions * cal.moments_nm.len(),
+    )
+    .unwrap_or_else(|| cal.ring_moments_nm());
+    let fitted = calibrate_at(
+        hw,
+        ctl,
+        &robot,
+        p.projection.load_kg,
+        p.projection.gravity,
+        &cal,
+        &moments,
+    );
+    let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
+    // A spring that could not cool to the pretension on the slack side rests higher: hold
+    // every tendon that far above its floor instead, as the pretension holds a cold spring
+    // above its rest.
+    let floor = slack_floor_n(&c.samples, options.pretension_n)
+        .into_iter()
+        .flatten()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let pretension_n = if floor > options.pretension_n + FLOOR_TOLERANCE_N {
+        (floor + PRETENSION_MARGIN_N).min(smarod_cosserat::MAX_TENSION_N * 0.5)
+    } else {
+        options.pretension_n
+    };
+    Ok(Some(Identified {
+        robot: fitted,
+        calibration: c,
+        pretension_n,
+    }))
+}
+
+/// The tracking run itself, with the robot of `identified` when there is one.
+#[allow(clippy::too_many_arguments)]
+fn run_identified<H: Hardware>(
+    options: &TrackOptions,
+    p: Prepared,
+    identified: Option<Identified>,
+    hw: &mut Guarded<'_, H>,
+    ctl: &mut [Box<dyn TensionController>; 3],
+    run_config: &serde_json::Value,
+    weighing: Option<Weighing>,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<TrackOutcome> {
     let mut robot = p.robot;
     let mut config = p.config;
     let mut calibration = None;
     let mut projection = p.projection;
     let mut pretension_n = options.pretension_n;
-    let stopped_or = |hw: &Guarded<'_, H>, e: String| {
-        if hw.stopped() {
-            JobError::Stopped
-        } else {
-            JobError::Runtime(e)
-        }
-    };
-    if options.calibrate {
-        let first = hw
-            .read()
-            .map_err(|e| stopped_or(hw, format!("reading the hardware: {e}")))?;
-        if first.tracked_tip_m.is_some() {
-            // The poses are the drawing's own (on the uncalibrated model), approached from
-            // below and above; the ring when the drawing needs no bend.
-            let cal = CalibrationConfig {
-                pretension_n: options.pretension_n,
-                ..CalibrationConfig::default()
-            };
-            let before = project(&p.trajectory, &robot, &p.projection)
-                .map_err(|e| trajectory_error(&options.trajectory, e))?;
-            let moments = trajectory_moments_nm(
-                &robot.tendons,
-                &before.tensions_n,
-                cal.directions * cal.moments_nm.len(),
-            )
-            .unwrap_or_else(|| cal.ring_moments_nm());
-            let fitted = calibrate_at(
-                hw,
-                &mut ctl,
-                &robot,
-                p.projection.load_kg,
-                p.projection.gravity,
-                &cal,
-                &moments,
-            );
-            let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
-            robot = fitted;
-            // A spring that could not cool to the pretension on the slack side rests higher:
-            // hold every tendon that far above its floor instead, as the pretension holds a
-            // cold spring above its rest.
-            let floor = slack_floor_n(&c.samples, options.pretension_n)
-                .into_iter()
-                .flatten()
-                .fold(f64::NEG_INFINITY, f64::max);
-            if floor > options.pretension_n + FLOOR_TOLERANCE_N {
-                let raised = floor + PRETENSION_MARGIN_N;
-                pretension_n = raised.min(smarod_cosserat::MAX_TENSION_N * 0.5);
-                projection.pretension_n = pretension_n;
-                config.pretension_n = pretension_n;
-            }
-            calibration = Some(c);
-            // The last pose leaves springs hot: give them time to cool to the first point.
-            config.lead_in_s = config.lead_in_s.max(30.0);
-        }
+    if let Some(id) = identified {
+        robot = id.robot;
+        pretension_n = id.pretension_n;
+        projection.pretension_n = pretension_n;
+        config.pretension_n = pretension_n;
+        calibration = Some(id.calibration);
+        // The last pose leaves springs hot: give them time to cool to the first point.
+        config.lead_in_s = config.lead_in_s.max(30.0);
     }
     let projected = project(&p.trajectory, &robot, &projection)
         .map_err(|e| trajectory_error(&options.trajectory, e))?;
@@ -664,7 +713,7 @@ fn run<H: Hardware>(
     }
     // The tracker has its own stop flag and ends with a report.
     hw.armed = false;
-    let report = tracker.run(hw, &mut ctl).map_err(|e| match e {
+    let report = tracker.run(hw, ctl).map_err(|e| match e {
         TrackError::BadConfig { .. } => JobError::BadInput(e.to_string()),
         other => JobError::Runtime(other.to_string()),
     })?;
@@ -676,4 +725,144 @@ fn run<H: Hardware>(
         believed_load_g: p.believed_kg * 1e3,
         weighing,
     })
+}
+
+/// What [`pick_and_track_simulated`] did and found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskOutcome {
+    /// The tracking run, carrying the object (its `weighing` is the pick's).
+    pub track: TrackOutcome,
+    /// The identification run unloaded on the simulator first (`None`: the robot was given).
+    pub identification: Option<Calibration>,
+    /// The object the pump gripped, g (on the plant only; the controller never sees it).
+    pub object_g: f64,
+    /// What the tensions-only weighing found, g, and its 1σ.
+    pub weighed_g: f64,
+    /// 1σ of `weighed_g`, g.
+    pub weighed_sigma_g: f64,
+}
+
+/// The paper's workflow as one task (its Figures 10 and 11A), on a fresh simulated plant with
+/// `seed`: the robot identified once, unloaded (the pre-run calibration with the simulator's
+/// tip tracker, on the drawing's poses) unless `identified` gives it (a robot file from
+/// `smarod identify --write`); then, from the tensions alone, the scale calibration with known
+/// masses, a pick: the suction pump grips `object_g` (the plant's `pump_object_kg`, hidden from
+/// the controller), the weighing, the model told the weighed load, the drawing tracked carrying
+/// the object, and the object released at the end. `options` gives the drawing and the loop's
+/// settings; its load, `assume_load_g`, `adapt` and `calibrate` are the task's to set and must
+/// be left at their defaults.
+pub fn pick_and_track_simulated(
+    options: &TrackOptions,
+    identified: Option<Robot>,
+    object_g: f64,
+    plant: &PlantSpec,
+    seed: u64,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<TaskOutcome> {
+    let object_g = in_range("object_g", object_g, 0.0, 200.0, "g")?;
+    if options.load_g != 0.0 || options.assume_load_g.is_some() || options.adapt {
+        return Err(JobError::bad(
+            "load_g",
+            "the task weighs the object it picks: leave load_g, assume_load_g and adapt unset",
+        ));
+    }
+    // The tracking run's options: no calibration of its own (the identification is the
+    // task's), the model told the weighed load below.
+    let run_options = TrackOptions {
+        calibrate: false,
+        robot: identified.unwrap_or(options.robot),
+        ..options.clone()
+    };
+    let mut prepared = prepare(&run_options)?;
+    let mut sim = plant.plant(seed)?;
+    sim.set_pump_object_kg(object_g * 1e-3)
+        .map_err(plant_error)?;
+    let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
+    let mut ctl = controllers(options.controller)?;
+    // 1. Identify the robot unloaded (only when no robot was given).
+    let identification = if identified.is_none() {
+        let id = pre_run_calibration(options, &prepared, &mut hw, &mut ctl)?.ok_or_else(|| {
+            JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
+        })?;
+        Some(id)
+    } else {
+        None
+    };
+    // 2. Pick and weigh, from the tensions alone.
+    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;
+    prepared.believed_kg = estimate_kg;
+    prepared.config.load_kg = estimate_kg;
+    prepared.projection.load_kg = estimate_kg;
+    let config = run_config(
+        &run_options,
+        &prepared,
+        Some(&weighing),
+        Some(seed),
+        plant.source.as_deref(),
+        None,
+    );
+    let calibration = identification.as_ref().map(|i| i.calibration.clone());
+    let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
+    // 3. Track carrying it.
+    let mut track = run_identified(
+        &run_options,
+        prepared,
+        identification,
+        &mut hw,
+        &mut ctl,
+        &config,
+        Some(weighing),
+        hooks,
+    )?;
+    // 4. Release it.
+    hw.set_pump(false)
+        .map_err(|e| JobError::Runtime(format!("releasing the object: {e}")))?;
+    track.true_load_g = object_g;
+    Ok(TaskOutcome {
+        track,
+        identification: calibration,
+        object_g,
+        weighed_g,
+        weighed_sigma_g,
+    })
+}
+
+impl TaskOutcome {
+    /// The one JSON object of `smarod task pick-and-track --json` (and of Python's
+    /// `smarod.pick_and_track(...).to_dict()`): the weighing, the true and estimated tip
+    /// errors (% of L), the identification when the task made one.
+    pub fn json(&self, seed: u64) -> serde_json::Value {
+        let o = self;
+        let identified_here = o.identification.is_some();
+        let r = &o.track.report;
+        let identification = o.identification.as_ref().map(|c| {
+            json!({
+                "youngs_modulus_pa": c.youngs_modulus_pa,
+                "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
+                "friction_mu": c.friction_mu,
+                "hole_angle_errors_rad": c.hole_angle_errors_rad,
+                "rms_before_mm": c.rms_before_m * 1e3,
+                "rms_after_mm": c.rms_after_m * 1e3,
+                "samples": c.samples.len(),
+            })
+        });
+        json!({
+            "status": smarod_controller::track::status_str(r.status),
+            "trajectory": r.trajectory,
+            "seed": seed,
+            "identified_here": identified_here,
+            "identification": identification,
+            "object_g": o.object_g,
+            "weighed_g": o.weighed_g,
+            "weighed_sigma_g": o.weighed_sigma_g,
+            "weighing_error_g": o.weighed_g - o.object_g,
+            "pretension_n": o.track.pretension_n,
+            "max_error_pct": r.tracked.map(|s| s.max_pct),
+            "mean_error_pct": r.tracked.map(|s| s.mean_pct),
+            "max_error_est_pct": r.estimated.max_pct,
+            "mean_error_est_pct": r.estimated.mean_pct,
+            "plant_time_s": r.plant_time_s,
+            "log": r.log.as_ref().map(|p| p.display().to_string()),
+        })
+    }
 }

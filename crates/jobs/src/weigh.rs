@@ -583,13 +583,40 @@ pub(crate) fn weigh_for_adapt(
     hw: &mut Guarded<'_, SimPlant>,
     load_kg: f64,
 ) -> JobResult<(f64, Weighing)> {
+    let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
+    weigh_tensions_only_and_cool(hw, load_kg, &mut place)
+}
+
+/// The weighing of a pick: the calibration masses go on and off the tip as in
+/// [`weigh_for_adapt`], the unknown object is gripped by the suction pump (the plant's
+/// `pump_object_kg`, which the estimator never sees) and stays gripped.
+pub(crate) fn weigh_pick(hw: &mut Guarded<'_, SimPlant>) -> JobResult<(f64, Weighing)> {
+    let mut place = |p: &mut SimPlant, kg: f64| {
+        if kg.is_nan() {
+            Hardware::set_pump(p, true).map_err(|e| e.to_string())
+        } else {
+            if kg == 0.0 {
+                Hardware::set_pump(p, false).map_err(|e| e.to_string())?;
+            }
+            p.set_load_kg(kg).map_err(|e| e.to_string())
+        }
+    };
+    weigh_tensions_only_and_cool(hw, f64::NAN, &mut place)
+}
+
+/// The default routine, tensions only, weighing `load_kg` (NaN: the unknown object `place`
+/// grips); the load stays on and the heating goes off for [`ADAPT_COOL_S`].
+fn weigh_tensions_only_and_cool(
+    hw: &mut Guarded<'_, SimPlant>,
+    load_kg: f64,
+    place: &mut PlaceFn<'_, SimPlant>,
+) -> JobResult<(f64, Weighing)> {
     let options = WeighOptions {
         observation: Observation::Tensions,
         ..WeighOptions::default()
     };
     let plan = plan(&options, 1, false)?;
-    let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
-    let o = weigh_core(hw, &plan, &[load_kg], true, &mut place)?;
+    let o = weigh_core(hw, &plan, &[load_kg], true, place)?;
     // Heating off with the load kept on: the run starts from cool springs, as one without a
     // weighing does (starting from the weighing pose's hot spring put the first seconds of
     // the circle 13 % of L off).

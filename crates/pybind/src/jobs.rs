@@ -438,3 +438,41 @@ pub fn weigh(
         .map_err(job_err)?;
     Ok(PyWeighReport { outcome, seed })
 }
+
+/// The paper's workflow as one task, on a fresh simulated plant with `seed` (as
+/// `smarod task pick-and-track --json`): the robot identified unloaded on the simulator unless
+/// `robot` gives it, an `object_g` object gripped by the suction pump (hidden from the
+/// controller), weighed from the tensions alone, `trajectory` tracked carrying it, released.
+/// Returns the CLI's JSON object as a dict.
+#[pyfunction]
+#[pyo3(signature = (trajectory="square", object_g=20.0, plant_config=None, robot=None, seed=0))]
+pub fn pick_and_track<'py>(
+    py: Python<'py>,
+    trajectory: &str,
+    object_g: f64,
+    plant_config: Option<&Bound<'py, PyAny>>,
+    robot: Option<PyRef<'py, PyRobot>>,
+    seed: u64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let options = TrackOptions {
+        trajectory: trajectory.to_string(),
+        log: LogChoice::Off,
+        ..TrackOptions::default()
+    };
+    let identified = robot.map(|r| r.inner);
+    let plant = plant_of(plant_config)?;
+    let outcome = py
+        .detach(|| {
+            smarod_jobs::pick_and_track_simulated(
+                &options,
+                identified,
+                object_g,
+                &plant,
+                seed,
+                &mut Default::default(),
+            )
+        })
+        .map_err(job_err)?;
+    let text = outcome.json(seed).to_string();
+    py.import("json")?.call_method1("loads", (text,))
+}

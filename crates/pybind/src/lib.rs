@@ -29,7 +29,7 @@ mod _native {
     #[pymodule_export]
     use crate::errors::SolveError;
     #[pymodule_export]
-    use crate::jobs::{PyTrackReport, PyWeighReport, track, weigh};
+    use crate::jobs::{PyTrackReport, PyWeighReport, pick_and_track, track, weigh};
     #[pymodule_export]
     use crate::robot::{ForwardBatch, ForwardResult, InverseBatch, InverseResult, PyRobot};
     #[pymodule_export]

@@ -29,6 +29,7 @@ from smarod._native import (
     SolveError,
     TrackReport,
     WeighReport,
+    pick_and_track,
     track,
     weigh,
 )
@@ -68,6 +69,7 @@ __all__ = [
     "TrackReport",
     "WeighReport",
     "__version__",
+    "pick_and_track",
     "read_log",
     "read_log_metadata",
     "track",

@@ -289,3 +289,11 @@ def weigh(
     duties: Sequence[float] | None = None,
     observation: str = "auto",
 ) -> WeighReport: ...
+
+def pick_and_track(
+    trajectory: str = "square",
+    object_g: float = 20.0,
+    plant_config: dict[str, object] | str | os.PathLike[str] | None = None,
+    robot: Robot | None = None,
+    seed: int = 0,
+) -> dict[str, object]: ...

@@ -1,0 +1,152 @@
+//! `smarod task pick-and-track`: the paper's workflow as one task (Figures 10 and 11A).
+
+use std::path::PathBuf;
+
+use smarod_jobs::{LogChoice, PlantSpec, TrackHooks, TrackOptions};
+
+use super::common::{load_robot_file, print_json, say};
+use super::plant_step::PlantArgs;
+use crate::error::{CliError, CliResult};
+
+/// Tasks that chain identification, weighing and tracking.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    pub task: Task,
+}
+
+/// The tasks.
+#[derive(Debug, clap::Subcommand)]
+pub enum Task {
+    /// Identify the robot once unloaded (or read --robot), grip an object the controller does
+    /// not know with the suction pump, weigh it from the tensions alone, track a drawing
+    /// carrying it, release it (simulated plant).
+    PickAndTrack(PickArgs),
+}
+
+/// `smarod task pick-and-track`.
+#[derive(Debug, clap::Args)]
+pub struct PickArgs {
+    /// Drawing to track with the object (as `smarod track --trajectory`).
+    #[arg(long, default_value = "square")]
+    pub trajectory: String,
+    /// Mass the suction cup grips, g (on the simulated plant only; hidden from the controller),
+    /// 0–200.
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
+    pub object_g: f64,
+    /// The identified robot (TOML from `smarod identify --write`). Without it the task first
+    /// identifies the robot unloaded on the simulator, with its tip tracker, and says so.
+    #[arg(long, value_name = "FILE")]
+    pub robot: Option<PathBuf>,
+    /// Run log (MCAP) of the tracking. Default: track-NAME.mcap in the current folder.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
+    /// Do not write a run log.
+    #[arg(long, conflicts_with = "log")]
+    pub no_log: bool,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `smarod task ...`.
+pub fn run(args: Args) -> CliResult {
+    match args.task {
+        Task::PickAndTrack(a) => pick_and_track(a),
+    }
+}
+
+fn pick_and_track(args: PickArgs) -> CliResult {
+    let identified = match &args.robot {
+        Some(path) => Some(
+            load_robot_file(path)?
+                .robot()
+                .map_err(|e| CliError::BadInput(format!("--robot {}: {e}", path.display())))?,
+        ),
+        None => None,
+    };
+    let log = match (&args.log, args.no_log) {
+        (_, true) => LogChoice::Off,
+        (Some(p), false) => LogChoice::File(p.clone()),
+        (None, false) => LogChoice::Default,
+    };
+    let options = TrackOptions {
+        trajectory: args.trajectory.clone(),
+        log,
+        ..TrackOptions::default()
+    };
+    let plant = PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;
+    let mut hooks = TrackHooks {
+        stop: Some(super::stop_on_ctrl_c()),
+        ..TrackHooks::default()
+    };
+    let outcome = smarod_jobs::pick_and_track_simulated(
+        &options,
+        identified,
+        args.object_g,
+        &plant,
+        args.plant.seed,
+        &mut hooks,
+    )
+    .map_err(super::job_error)?;
+    let v = outcome.json(args.plant.seed);
+    if args.json {
+        print_json(&v)?;
+    } else {
+        print_table(&v)?;
+    }
+    if outcome.track.report.status == smarod_controller::log::RunStatus::Stopped {
+        return Err(CliError::Stopped);
+    }
+    Ok(())
+}
+
+fn print_table(v: &serde_json::Value) -> CliResult {
+    let n = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    if let Some(id) = v["identification"].as_object() {
+        let g = |k: &str| {
+            id.get(k)
+                .and_then(serde_json::Value::as_f64)
+                .unwrap_or(f64::NAN)
+        };
+        say!(
+            "identified unloaded on the simulator: E {:.2} GPa, tip mass {:.2} g, mu {:.3}; tip residual {:.2} -> {:.2} mm rms",
+            g("youngs_modulus_pa") * 1e-9,
+            g("tip_mass_offset_g"),
+            g("friction_mu"),
+            g("rms_before_mm"),
+            g("rms_after_mm")
+        );
+    } else {
+        say!("robot           from --robot (not identified here)");
+    }
+    say!(
+        "object          {:.1} g gripped (hidden from the controller)",
+        n("object_g")
+    );
+    say!(
+        "weighed         {:.2} g ± {:.2} g (1σ, tensions only), error {:+.2} g",
+        n("weighed_g"),
+        n("weighed_sigma_g"),
+        n("weighing_error_g")
+    );
+    say!(
+        "{} carrying it: true tip max {:.2} / mean {:.2} % of L, estimated max {:.2} / mean {:.2} %",
+        v["trajectory"].as_str().unwrap_or("-"),
+        n("max_error_pct"),
+        n("mean_error_pct"),
+        n("max_error_est_pct"),
+        n("mean_error_est_pct")
+    );
+    say!(
+        "{:.1} s of plant time, {}, object released",
+        n("plant_time_s"),
+        v["status"].as_str().unwrap_or("-")
+    );
+    if let Some(p) = v["log"].as_str() {
+        say!("log: {p}");
+    }
+    Ok(())
+}

@@ -1,0 +1,60 @@
+//! `smarod task pick-and-track` on the default simulated plant: identified unloaded, the object
+//! gripped by the pump and weighed from the tensions alone, the drawing tracked carrying it.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::Command;
+
+fn smarod(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+/// README: square with a 20 g object weighed 20.29 ± 0.61 g, tracked 2.57 / 0.62 % of L. The
+/// bar is the issue's: within 1.25 × `smarod track --load-g 20` (told the load and calibrated
+/// with it on; README 2.36 / 0.57 %), and the weighing within the tensions-only goal of ±5 g.
+#[test]
+fn pick_and_track_weighs_the_object_and_tracks_the_square_carrying_it() {
+    let out = smarod(&[
+        "task",
+        "pick-and-track",
+        "--trajectory",
+        "square",
+        "--object-g",
+        "20",
+        "--no-log",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(v["status"], "completed");
+    assert_eq!(v["identified_here"], true);
+    assert!(v["identification"]["youngs_modulus_pa"].as_f64().unwrap() > 1e10);
+    assert_eq!(f("object_g"), 20.0);
+    assert!((f("weighed_g") - 20.0).abs() <= 5.0, "{v}");
+    assert!(f("weighed_sigma_g") > 0.0, "{v}");
+    assert!(f("max_error_pct") <= 1.25 * 2.36, "{v}");
+    assert!(f("mean_error_pct") <= 1.25 * 0.57, "{v}");
+    assert!(f("mean_error_est_pct") <= 1.25 * f("mean_error_pct"), "{v}");
+}
+
+#[test]
+fn pick_and_track_refuses_bad_input_with_exit_2() {
+    for (args, needle) in [
+        (vec!["--object-g", "-3"], "--object-g -3"),
+        (vec!["--object-g", "500"], "--object-g 500"),
+        (vec!["--robot", "/nonexistent/robot.toml"], "--robot"),
+        (vec!["--trajectory", "nope.csv"], "nope.csv"),
+    ] {
+        let mut all = vec!["task", "pick-and-track", "--no-log"];
+        all.extend(args);
+        let out = smarod(&all);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{all:?}: {err}");
+        assert!(err.contains(needle), "{all:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{all:?}: {err}");
+    }
+}
