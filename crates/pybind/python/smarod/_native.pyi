@@ -21,6 +21,7 @@ __all__ = [
     "Measurement",
     "TrackReport",
     "WeighReport",
+    "pick_and_track",
     "track",
     "weigh",
     "SimPlant",
