@@ -835,17 +835,7 @@ impl TaskOutcome {
         let o = self;
         let identified_here = o.identification.is_some();
         let r = &o.track.report;
-        let identification = o.identification.as_ref().map(|c| {
-            json!({
-                "youngs_modulus_pa": c.youngs_modulus_pa,
-                "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
-                "friction_mu": c.friction_mu,
-                "hole_angle_errors_rad": c.hole_angle_errors_rad,
-                "rms_before_mm": c.rms_before_m * 1e3,
-                "rms_after_mm": c.rms_after_m * 1e3,
-                "samples": c.samples.len(),
-            })
-        });
+        let identification = o.identification.as_ref().map(calibration_json);
         json!({
             "status": smarod_controller::track::status_str(r.status),
             "trajectory": r.trajectory,
@@ -865,4 +855,20 @@ impl TaskOutcome {
             "log": r.log.as_ref().map(|p| p.display().to_string()),
         })
     }
+}
+
+/// A calibration as the JSON objects of `smarod track`, `task` and `plant-compare` give it
+/// (keys with units).
+pub fn calibration_json(c: &Calibration) -> serde_json::Value {
+    json!({
+        "youngs_modulus_pa": c.youngs_modulus_pa,
+        "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
+        "friction_mu": c.friction_mu,
+        "friction_mu_std_error": c.friction_mu_std_error,
+        "hole_angle_errors_rad": c.hole_angle_errors_rad,
+        "rms_before_mm": c.rms_before_m * 1e3,
+        "rms_after_mm": c.rms_after_m * 1e3,
+        "samples": c.samples.len(),
+        "duration_s": c.duration_s,
+    })
 }

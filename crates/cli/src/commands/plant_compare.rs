@@ -135,15 +135,7 @@ pub fn run(args: Args) -> CliResult {
                 "max_difference_mm": max,
                 "max_after_calibration_mm": max_after,
                 "calibration": match &cal {
-                    Ok((_, c)) => json!({
-                        "youngs_modulus_pa": c.youngs_modulus_pa,
-                        "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
-                        "friction_mu": c.friction_mu,
-                        "hole_angle_errors_rad": c.hole_angle_errors_rad,
-                        "rms_before_mm": c.rms_before_m * 1e3,
-                        "rms_after_mm": c.rms_after_m * 1e3,
-                        "samples": c.samples.len(),
-                    }),
+                    Ok((_, c)) => smarod_jobs::calibration_json(c),
                     Err(why) => json!({"skipped": why}),
                 },
             })

@@ -326,20 +326,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
 }
 
 fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
-    match c {
-        None => serde_json::Value::Null,
-        Some(c) => json!({
-            "youngs_modulus_pa": c.youngs_modulus_pa,
-            "tip_mass_offset_g": c.tip_mass_offset_kg * 1e3,
-            "friction_mu": c.friction_mu,
-            "friction_mu_std_error": c.friction_mu_std_error,
-            "hole_angle_errors_rad": c.hole_angle_errors_rad,
-            "rms_before_mm": c.rms_before_m * 1e3,
-            "rms_after_mm": c.rms_after_m * 1e3,
-            "samples": c.samples.len(),
-            "duration_s": c.duration_s,
-        }),
-    }
+    c.map_or(serde_json::Value::Null, smarod_jobs::calibration_json)
 }
 
 /// The readable table: one row for the trajectory, one per letter.
