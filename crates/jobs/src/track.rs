@@ -730,10 +730,9 @@ fn run_identified<H: Hardware>(
 /// What [`pick_and_track_simulated`] did and found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TaskOutcome {
-    /// The tracking run, carrying the object (its `weighing` is the pick's).
+    /// The tracking run, carrying the object (its `weighing` is the pick's; its `calibration`
+    /// the identification run unloaded first, `None` when the robot was given).
     pub track: TrackOutcome,
-    /// The identification run unloaded on the simulator first (`None`: the robot was given).
-    pub identification: Option<Calibration>,
     /// The object the pump gripped, g (on the plant only; the controller never sees it).
     pub object_g: f64,
     /// What the tensions-only weighing found, g, and its 1σ.
@@ -801,7 +800,6 @@ pub fn pick_and_track_simulated(
         plant.source.as_deref(),
         None,
     );
-    let calibration = identification.as_ref().map(|i| i.calibration.clone());
     let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
     // 3. Track carrying it.
     let mut track = run_identified(
@@ -820,7 +818,6 @@ pub fn pick_and_track_simulated(
     track.true_load_g = object_g;
     Ok(TaskOutcome {
         track,
-        identification: calibration,
         object_g,
         weighed_g,
         weighed_sigma_g,
@@ -833,9 +830,9 @@ impl TaskOutcome {
     /// errors (% of L), the identification when the task made one.
     pub fn json(&self, seed: u64) -> serde_json::Value {
         let o = self;
-        let identified_here = o.identification.is_some();
+        let identified_here = o.track.calibration.is_some();
         let r = &o.track.report;
-        let identification = o.identification.as_ref().map(calibration_json);
+        let identification = o.track.calibration.as_ref().map(calibration_json);
         json!({
             "status": smarod_controller::track::status_str(r.status),
             "trajectory": r.trajectory,
