@@ -30,9 +30,9 @@ mod weigh;
 
 pub use plant::PlantSpec;
 pub use track::{
-    ControllerKind, CorrectionKind, FLOOR_TOLERANCE_N, LogChoice, PRETENSION_MARGIN_N, TaskOutcome,
-    TrackHooks, TrackOptions, TrackOutcome, TrackProgress, Weighing, calibration_json,
-    pick_and_track_simulated, track_on_hardware, track_simulated,
+    ControllerKind, CorrectionKind, FLOOR_TOLERANCE_N, LogChoice, PRETENSION_MARGIN_N,
+    ShakedownChoice, TaskOutcome, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, Weighing,
+    calibration_json, pick_and_track_simulated, track_on_hardware, track_simulated,
 };
 pub use weigh::{
     LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, Verdict, WeighOptions, WeighOutcome,

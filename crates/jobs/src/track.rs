@@ -22,14 +22,10 @@ use smarod_estimation::calibrate::{
     Calibration, CalibrationConfig, calibrate_at, slack_floor_n, trajectory_moments_nm,
 };
 
-/// How far above the pretension a spring's slack-side floor must be before the run raises the
-/// pretension, N (ten times the load cell's noise of a few mN, well inside what the tension
-/// loop holds).
-pub const FLOOR_TOLERANCE_N: f64 = 0.05;
-
-/// The margin the raised pretension keeps above the highest slack-side floor, N: the default
-/// pretension's own margin over a cold spring's rest (0.5 N over about 0.2 N).
-pub const PRETENSION_MARGIN_N: f64 = 0.3;
+pub use smarod_controller::tension::{FLOOR_TOLERANCE_N, PRETENSION_MARGIN_N};
+use smarod_controller::tension::{
+    Shakedown, ShakedownConfig, ShakedownError, raised_floor_n, run_shakedown,
+};
 use smarod_sim_plant::PlantError;
 
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, limits};
@@ -117,6 +113,10 @@ pub struct TrackOptions {
     /// itself (the ring when it needs no bend), and raise the pretension above a spring found
     /// resting higher than it.
     pub calibrate: bool,
+    /// When to run a shakedown before the run (`smarod shakedown`: each spring's cold rest,
+    /// reach, speed and warm floor, from the load cells alone) and raise the pretension above a
+    /// spring that cools back only above it.
+    pub shakedown: ShakedownChoice,
     /// The run log (MCAP).
     pub log: LogChoice,
 }
@@ -140,7 +140,32 @@ impl Default for TrackOptions {
             correction_gain_per_s: 0.5,
             correction_max_mm: 10.0,
             calibrate: true,
+            shakedown: ShakedownChoice::Auto,
             log: LogChoice::Default,
+        }
+    }
+}
+
+/// When the shakedown runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ShakedownChoice {
+    /// When no calibration with a tip tracker runs (that one measures the springs' floors on
+    /// the drawing's own poses).
+    #[default]
+    Auto,
+    /// Always, before the calibration.
+    On,
+    /// Never.
+    Off,
+}
+
+impl ShakedownChoice {
+    /// The name the CLI and the log use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ShakedownChoice::Auto => "auto",
+            ShakedownChoice::On => "on",
+            ShakedownChoice::Off => "off",
         }
     }
 }
@@ -207,6 +232,8 @@ pub struct TrackOutcome {
     pub believed_load_g: f64,
     /// The weighing of `adapt`, if any.
     pub weighing: Option<Weighing>,
+    /// The shakedown before the run, if one ran.
+    pub shakedown: Option<Shakedown>,
 }
 
 /// What the progress callback sees.
@@ -569,14 +596,32 @@ fn run<H: Hardware>(
     hooks: &mut TrackHooks<'_>,
 ) -> JobResult<TrackOutcome> {
     let mut ctl = controllers(options.controller)?;
+    let early = if options.shakedown == ShakedownChoice::On {
+        Some(shake(hw)?)
+    } else {
+        None
+    };
     let identified = if options.calibrate {
         pre_run_calibration(options, &p, hw, &mut ctl)?
     } else {
         None
     };
+    let shakedown = match (early, options.shakedown) {
+        (Some(s), _) => Some(s),
+        (None, ShakedownChoice::Auto) if identified.is_none() => Some(shake(hw)?),
+        _ => None,
+    };
     run_identified(
-        options, p, identified, hw, &mut ctl, run_config, weighing, hooks,
+        options, p, identified, shakedown, hw, &mut ctl, run_config, weighing, hooks,
     )
+}
+
+/// The shakedown with its defaults, its errors as the job's.
+fn shake<H: Hardware>(hw: &mut Guarded<'_, H>) -> JobResult<Shakedown> {
+    run_shakedown(hw, &ShakedownConfig::default()).map_err(|e| match e {
+        ShakedownError::BadConfig { .. } => JobError::BadInput(e.to_string()),
+        other => stopped_or(hw, format!("shakedown: {other}")),
+    })
 }
 
 /// What the pre-run calibration found: the fitted robot, the calibration, the pretension to
@@ -640,11 +685,11 @@ fn pre_run_calibration<H: Hardware>(
         .into_iter()
         .flatten()
         .fold(f64::NEG_INFINITY, f64::max);
-    let pretension_n = if floor > options.pretension_n + FLOOR_TOLERANCE_N {
-        (floor + PRETENSION_MARGIN_N).min(smarod_cosserat::MAX_TENSION_N * 0.5)
-    } else {
-        options.pretension_n
-    };
+    let pretension_n = raised_floor_n(
+        floor,
+        options.pretension_n,
+        smarod_cosserat::MAX_TENSION_N * 0.5,
+    );
     Ok(Some(Identified {
         robot: fitted,
         calibration: c,
@@ -658,6 +703,7 @@ fn run_identified<H: Hardware>(
     options: &TrackOptions,
     p: Prepared,
     identified: Option<Identified>,
+    shakedown: Option<Shakedown>,
     hw: &mut Guarded<'_, H>,
     ctl: &mut [Box<dyn TensionController>; 3],
     run_config: &serde_json::Value,
@@ -678,8 +724,30 @@ fn run_identified<H: Hardware>(
         // The last pose leaves springs hot: give them time to cool to the first point.
         config.lead_in_s = config.lead_in_s.max(30.0);
     }
+    let mut run_config = run_config.clone();
+    if let Some(s) = &shakedown {
+        // A spring that cools back only above the pretension (a warm room) gets its floor
+        // raised, as the calibration's slack-side floor does.
+        let raised = s.floor_for_n(
+            &[1, 2, 3],
+            pretension_n,
+            smarod_cosserat::MAX_TENSION_N * 0.5,
+        );
+        if raised > pretension_n {
+            pretension_n = raised;
+            projection.pretension_n = pretension_n;
+            config.pretension_n = pretension_n;
+        }
+        // Its last spring is still warm: the same time to cool as after a calibration.
+        config.lead_in_s = config.lead_in_s.max(30.0);
+        run_config["shakedown"] = s.json();
+    }
+    let run_config = &run_config;
     let projected = project(&p.trajectory, &robot, &projection)
         .map_err(|e| trajectory_error(&options.trajectory, e))?;
+    if let Some(s) = &shakedown {
+        check_reach(s, &projected.tensions_n)?;
+    }
     // The estimator of the identified robot: its tip residual as the model's uncertainty, the
     // fit's standard error of μ as the friction coefficient's.
     let mut sense = SenseConfig::for_track(&config);
@@ -724,7 +792,26 @@ fn run_identified<H: Hardware>(
         true_load_g: options.load_g,
         believed_load_g: p.believed_kg * 1e3,
         weighing,
+        shakedown,
     })
+}
+
+/// Refuses a drawing that asks a spring for more than the shakedown saw it reach (only a
+/// spring that did not reach the shakedown's target can fall short).
+fn check_reach(s: &Shakedown, tensions_n: &[[f64; 3]]) -> JobResult<()> {
+    for (i, spring) in s.springs.iter().enumerate() {
+        let asked_n = tensions_n.iter().map(|t| t[i]).fold(0.0, f64::max);
+        if !spring.reached_target && asked_n > spring.reach_n {
+            return Err(JobError::Runtime(format!(
+                "spring {} reached only {:.2} N in the shakedown's {:.0} s of full heat; the \
+                 drawing asks {asked_n:.2} N",
+                i + 1,
+                spring.reach_n,
+                spring.heat_s
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// What [`pick_and_track_simulated`] did and found.
@@ -787,6 +874,13 @@ pub fn pick_and_track_simulated(
     } else {
         None
     };
+    // What the springs can do today, unloaded (the identification measured their floors on
+    // its own poses).
+    let shakedown = match options.shakedown {
+        ShakedownChoice::On => Some(shake(&mut hw)?),
+        ShakedownChoice::Auto if identification.is_none() => Some(shake(&mut hw)?),
+        _ => None,
+    };
     // 2. Pick and weigh, from the tensions alone.
     let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;
     prepared.believed_kg = estimate_kg;
@@ -806,6 +900,7 @@ pub fn pick_and_track_simulated(
         &run_options,
         prepared,
         identification,
+        shakedown,
         &mut hw,
         &mut ctl,
         &config,
@@ -844,6 +939,7 @@ impl TaskOutcome {
             "weighed_sigma_g": o.weighed_sigma_g,
             "weighing_error_g": o.weighed_g - o.object_g,
             "pretension_n": o.track.pretension_n,
+            "shakedown": o.track.shakedown.as_ref().map(Shakedown::json),
             "max_error_pct": r.tracked.map(|s| s.max_pct),
             "mean_error_pct": r.tracked.map(|s| s.mean_pct),
             "max_error_est_pct": r.estimated.max_pct,

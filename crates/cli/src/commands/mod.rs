@@ -16,6 +16,7 @@ pub mod plant_step;
 pub mod plot;
 pub mod ports;
 pub mod sense;
+pub mod shakedown;
 pub mod task;
 pub mod tension_track;
 pub mod track;
@@ -42,6 +43,8 @@ pub enum Command {
     /// Shape sensing alone (no control): from the robot, the simulator with scripted duties,
     /// or a run log (--replay), with the estimate's uncertainty; --live serves it to Foxglove.
     Sense(sense::Args),
+    /// What each spring can do today: cold rest, reach, rise and fall speed, warm floor.
+    Shakedown(shakedown::Args),
     /// Tasks that chain identification, weighing and tracking (`task pick-and-track`).
     Task(task::Args),
     /// Track a drawing with the tip (the paper's heart, letters, circle, square, or a CSV).
@@ -70,6 +73,7 @@ pub fn run(command: Command) -> CliResult {
         Command::PlantStep(a) => plant_step::run(a),
         Command::TensionTrack(a) => tension_track::run(a),
         Command::Sense(a) => sense::run(a),
+        Command::Shakedown(a) => shakedown::run(a),
         Command::Task(a) => task::run(a),
         Command::Track(a) => track::run(a),
         Command::Ports(a) => ports::run(a),

@@ -38,6 +38,11 @@ pub struct PickArgs {
     /// identifies the robot unloaded on the simulator, with its tip tracker, and says so.
     #[arg(long, value_name = "FILE")]
     pub robot: Option<PathBuf>,
+    /// Shakedown before the pick (`smarod shakedown`; the pretension is raised above a spring
+    /// that cools back only above it): `auto` when the task does not identify the robot
+    /// itself (that identification measures the springs' floors), `on` always, `off` never.
+    #[arg(long, value_enum, default_value_t = super::track::ShakedownArg::Auto)]
+    pub shakedown: super::track::ShakedownArg,
     /// Run log (MCAP) of the tracking. Default: track-NAME.mcap in the current folder.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
@@ -75,6 +80,7 @@ fn pick_and_track(args: PickArgs) -> CliResult {
     let options = TrackOptions {
         trajectory: args.trajectory.clone(),
         log,
+        shakedown: args.shakedown.choice(),
         ..TrackOptions::default()
     };
     let plant = PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;
@@ -121,6 +127,17 @@ fn print_table(v: &serde_json::Value) -> CliResult {
         );
     } else {
         say!("robot           from --robot (not identified here)");
+    }
+    if let Some(s) = v["shakedown"]["springs"].as_array() {
+        let floor: Vec<String> = s
+            .iter()
+            .map(|p| format!("{:.3}", p["warm_floor_n"].as_f64().unwrap_or(f64::NAN)))
+            .collect();
+        say!(
+            "shakedown       springs cool back to {} N; pretension {:.3} N",
+            floor.join(" "),
+            n("pretension_n")
+        );
     }
     say!(
         "object          {:.1} g gripped (hidden from the controller)",

@@ -5,8 +5,8 @@ use super::common::say;
 use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::tension::{
-    Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController, TensionTrackConfig, TensionTrackError,
-    Warmup, run_tension_track,
+    Pid, PidConfig, RbfSmc, RbfSmcConfig, ShakedownConfig, TensionController, TensionTrackConfig,
+    TensionTrackError, Warmup, run_shakedown, run_tension_track,
 };
 
 use super::plant_step::PlantArgs;
@@ -29,6 +29,24 @@ pub enum WarmupArg {
     Hold,
 }
 
+/// `--offset-n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Offset {
+    /// This mean tension, N.
+    Fixed(f64),
+    /// From a shakedown.
+    Auto,
+}
+
+fn parse_offset(s: &str) -> Result<Offset, String> {
+    if s == "auto" {
+        return Ok(Offset::Auto);
+    }
+    s.parse::<f64>()
+        .map(Offset::Fixed)
+        .map_err(|_| format!("'{s}' is neither a tension in N nor 'auto'"))
+}
+
 /// Track 1.5 + sin(2πft) N on one spring and report the errors.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -44,6 +62,11 @@ pub struct Args {
     /// Spring: 1, 2 or 3.
     #[arg(long, default_value_t = 1)]
     pub spring: usize,
+    /// Mean tension of the reference, N, or `auto`: a shakedown first measures the spring's
+    /// warm floor (`smarod shakedown`), and a spring that cools back only above the paper's
+    /// 0.5 N trough gets its trough 0.3 N above that floor instead.
+    #[arg(long, default_value = "1.5", value_parser = parse_offset, allow_hyphen_values = true)]
+    pub offset_n: Offset,
     /// Warm-up before the scored window, s (not scored).
     #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     pub settle_s: f64,
@@ -71,6 +94,28 @@ pub fn run(args: Args) -> CliResult {
         ..TensionTrackConfig::default()
     };
     let mut plant = args.plant.plant()?;
+    let mut config = config;
+    let shakedown = match args.offset_n {
+        Offset::Fixed(offset_n) => {
+            config.offset_n = offset_n;
+            None
+        }
+        Offset::Auto => {
+            if !(1..=3).contains(&config.spring) {
+                return Err(CliError::BadInput(format!(
+                    "--spring {} is out of range: must be 1, 2 or 3",
+                    config.spring
+                )));
+            }
+            let s = run_shakedown(&mut plant, &ShakedownConfig::default())
+                .map_err(|e| CliError::Runtime(format!("shakedown: {e}")))?;
+            let nominal_trough_n = config.offset_n - config.amplitude_n;
+            let cap_n = 7.0 - 2.0 * config.amplitude_n;
+            let trough_n = s.floor_for_n(&[config.spring], nominal_trough_n, cap_n);
+            config.offset_n = trough_n + config.amplitude_n;
+            Some(s)
+        }
+    };
     let mut controller: Box<dyn TensionController> = match args.controller {
         ControllerArg::Rbf => Box::new(
             RbfSmc::new(RbfSmcConfig::default()).map_err(|e| CliError::Runtime(e.to_string()))?,
@@ -93,6 +138,9 @@ pub fn run(args: Args) -> CliResult {
             "freq_hz": config.freq_hz,
             "period_s": if config.freq_hz > 0.0 { 1.0 / config.freq_hz } else { f64::INFINITY },
             "duration_s": config.duration_s,
+            "offset_n": config.offset_n,
+            "amplitude_n": config.amplitude_n,
+            "shakedown": shakedown.as_ref().map(|s| s.json()),
             "settle_s": config.settle_s,
             "warmup": config.warmup,
             "rate_hz": config.rate_hz,
@@ -106,10 +154,28 @@ pub fn run(args: Args) -> CliResult {
         say!("{out}");
         return Ok(());
     }
+    if let Some(s) = &shakedown {
+        let p = s.springs.get(config.spring - 1);
+        say!(
+            "shakedown: spring {} cools back to {:.3} N (cold rest {:.3} N), falls at {:.3} N/s",
+            config.spring,
+            s.warm_floor_n(&[config.spring]),
+            p.map_or(f64::NAN, |p| p.cold_rest_n),
+            p.map_or(f64::NAN, |p| p.fall_n_per_s)
+        );
+        let needed = core::f64::consts::TAU * config.freq_hz * config.amplitude_n;
+        if p.is_some_and(|p| needed > p.fall_n_per_s) {
+            say!(
+                "note: the reference falls at up to {needed:.3} N/s, faster than the spring cools: it lags on the way down"
+            );
+        }
+    }
     say!(
-        "{} on spring {}: 1.5 + sin(2 pi {:.5} t) N for {} s (settle {} s, seed {})",
+        "{} on spring {}: {:.3} + {:.3} sin(2 pi {:.5} t) N for {} s (settle {} s, seed {})",
         r.controller,
         config.spring,
+        config.offset_n,
+        config.amplitude_n,
         config.freq_hz,
         config.duration_s,
         config.settle_s,

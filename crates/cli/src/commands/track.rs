@@ -13,8 +13,8 @@ use serde_json::json;
 use smarod_controller::track::{ErrorStats, TrackReport};
 use smarod_estimation::calibrate::Calibration;
 use smarod_jobs::{
-    ControllerKind, CorrectionKind, LogChoice, PlantSpec, TrackHooks, TrackOptions, TrackOutcome,
-    TrackProgress,
+    ControllerKind, CorrectionKind, LogChoice, PlantSpec, ShakedownChoice, TrackHooks,
+    TrackOptions, TrackOutcome, TrackProgress,
 };
 
 /// `--correction`.
@@ -26,6 +26,28 @@ pub enum CorrectionArg {
     Estimated,
     /// Outer loop on an external tracker's tip (the simulator has one).
     Tracked,
+}
+
+/// `--shakedown`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ShakedownArg {
+    /// When no calibration runs (no tip tracker, or `--calibrate off`).
+    Auto,
+    /// Always, before the calibration.
+    On,
+    /// Never.
+    Off,
+}
+
+impl ShakedownArg {
+    /// The job's choice.
+    pub fn choice(self) -> ShakedownChoice {
+        match self {
+            ShakedownArg::Auto => ShakedownChoice::Auto,
+            ShakedownArg::On => ShakedownChoice::On,
+            ShakedownArg::Off => ShakedownChoice::Off,
+        }
+    }
 }
 
 /// `--calibrate`.
@@ -81,6 +103,11 @@ pub struct Args {
     /// hardware has a tip tracker (the simulator does): `auto` does it then, `off` never.
     #[arg(long, value_enum, default_value_t = CalibrateArg::Auto)]
     pub calibrate: CalibrateArg,
+    /// Shakedown before the run (`smarod shakedown`: each spring's cold rest, reach, speed and
+    /// warm floor from the load cells alone; the pretension is raised above a spring that
+    /// cools back only above it): `auto` when no calibration runs, `on` always, `off` never.
+    #[arg(long, value_enum, default_value_t = ShakedownArg::Auto)]
+    pub shakedown: ShakedownArg,
     /// Integral gain of the outer correction, 1/s.
     #[arg(long, default_value_t = defaults().correction_gain_per_s, allow_hyphen_values = true)]
     pub correction_gain_per_s: f64,
@@ -133,6 +160,7 @@ impl Args {
             },
             correction_gain_per_s: self.correction_gain_per_s,
             calibrate: self.calibrate == CalibrateArg::Auto,
+            shakedown: self.shakedown.choice(),
             log: match (&self.log, self.no_log) {
                 (_, true) => LogChoice::Off,
                 (Some(p), false) => LogChoice::File(p.clone()),
@@ -261,9 +289,32 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
             c.rms_after_m * 1e3
         );
     }
-    if (outcome.pretension_n - args.pretension_n).abs() > 1e-12 {
+    if let Some(s) = &outcome.shakedown {
+        let floors: Vec<String> = s
+            .springs
+            .iter()
+            .map(|p| format!("{:.3}", p.warm_floor_n().max(p.cold_rest_n)))
+            .collect();
+        let reach: Vec<String> = s
+            .springs
+            .iter()
+            .map(|p| format!("{:.2}", p.reach_n))
+            .collect();
         say!(
-            "pretension      {:.3} N (raised from {:.3} N: a spring rested above it on the slack side during the calibration)",
+            "shakedown in {:.0} s: springs cool back to {} N, reach {} N",
+            s.duration_s,
+            floors.join(" "),
+            reach.join(" ")
+        );
+    }
+    if (outcome.pretension_n - args.pretension_n).abs() > 1e-12 {
+        let why = if outcome.calibration.is_some() {
+            "a spring rested above it on the slack side during the calibration"
+        } else {
+            "a spring cooled back only above it in the shakedown"
+        };
+        say!(
+            "pretension      {:.3} N (raised from {:.3} N: {why})",
             outcome.pretension_n,
             args.pretension_n
         );
@@ -322,6 +373,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         "true_load_g": outcome.true_load_g,
         "believed_load_g": outcome.believed_load_g,
         "weighing": weighing,
+        "shakedown": outcome.shakedown.as_ref().map(|s| s.json()),
     })
 }
 

@@ -18,6 +18,7 @@
 pub mod drive;
 pub mod pid;
 pub mod rbf_smc;
+pub mod shakedown;
 pub mod track;
 
 pub use drive::{
@@ -25,6 +26,10 @@ pub use drive::{
 };
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
+pub use shakedown::{
+    FLOOR_TOLERANCE_N, PRETENSION_MARGIN_N, Shakedown, ShakedownConfig, ShakedownError,
+    SpringShakedown, raised_floor_n, run_shakedown,
+};
 pub use track::{
     TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample, Warmup,
     run_tension_track,

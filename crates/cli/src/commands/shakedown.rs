@@ -1,0 +1,102 @@
+//! `smarod shakedown`: what each spring can do on the day, from the load cells alone: its
+//! cold rest, its reach and rise speed under full heat, and its cooling curve (the tension it
+//! cools back to). On the simulated plant by default, `--port` for the robot.
+
+use super::common::{print_json, say};
+use super::plant_step::PlantArgs;
+use crate::error::{CliError, CliResult};
+use smarod_controller::tension::{Shakedown, ShakedownConfig, ShakedownError, run_shakedown};
+use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
+
+/// Measure each spring's cold rest, reach, rise and fall speed, and warm floor.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Tension at which each spring's heating stops, N.
+    #[arg(long, default_value_t = ShakedownConfig::default().target_n, allow_hyphen_values = true)]
+    pub target_n: f64,
+    /// Cooling recorded after each heating, s.
+    #[arg(long, default_value_t = ShakedownConfig::default().cool_s, allow_hyphen_values = true)]
+    pub cool_s: f64,
+    /// Serial port of the real robot (default: the simulated plant).
+    #[arg(long, conflicts_with = "plant_config")]
+    pub port: Option<String>,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn config_error<E: std::error::Error>(e: ShakedownError<E>) -> CliError {
+    match e {
+        ShakedownError::BadConfig { name, value, limit } => {
+            let flag = name.replace('_', "-");
+            CliError::BadInput(format!("--{flag} {value} is out of range: must be {limit}"))
+        }
+        other => CliError::Runtime(other.to_string()),
+    }
+}
+
+/// Runs `smarod shakedown`.
+pub fn run(args: Args) -> CliResult {
+    let config = ShakedownConfig {
+        target_n: args.target_n,
+        cool_s: args.cool_s,
+        ..ShakedownConfig::default()
+    };
+    let (s, backend) = match &args.port {
+        None => {
+            let mut plant = args.plant.plant()?;
+            (
+                run_shakedown(&mut plant, &config).map_err(config_error)?,
+                "simulation",
+            )
+        }
+        Some(port) => {
+            let mut hw = ArduinoRobot::open(port, ArduinoConfig::default())
+                .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
+            (
+                run_shakedown(&mut hw, &config).map_err(config_error)?,
+                "robot",
+            )
+        }
+    };
+    report(&args, &s, backend)
+}
+
+fn report(args: &Args, s: &Shakedown, backend: &str) -> CliResult {
+    if args.json {
+        let mut out = s.json();
+        out["backend"] = backend.into();
+        out["seed"] = args.plant.seed.into();
+        return print_json(&out);
+    }
+    say!(
+        "shakedown on the {backend}: each spring heated to {} N, then cooled {} s ({:.0} s in all)",
+        s.config.target_n,
+        s.config.cool_s,
+        s.duration_s
+    );
+    say!("spring  cold rest N  reach N  heat s  rise N/s  fall N/s  warm floor N");
+    for (i, p) in s.springs.iter().enumerate() {
+        say!(
+            "{:>6}  {:>11.3}  {:>7.3}{} {:>6.1}  {:>8.3}  {:>8.3}  {:>12.3}",
+            i + 1,
+            p.cold_rest_n,
+            p.reach_n,
+            if p.reached_target { ' ' } else { '!' },
+            p.heat_s,
+            p.rise_n_per_s,
+            p.fall_n_per_s,
+            p.warm_floor_n()
+        );
+    }
+    if s.springs.iter().any(|p| !p.reached_target) {
+        say!(
+            "! did not reach {} N within {} s",
+            s.config.target_n,
+            s.config.heat_max_s
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,167 @@
+//! `smarod shakedown` and what uses it: `tension-track --offset-n auto` and the tracking run's
+//! pretension when no calibration runs. The warm room is the default plant at 35 °C ambient:
+//! nothing of it is told to the controller, the shakedown has to find it.
+
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::process::{Command, Output};
+
+fn smarod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = smarod(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+/// The default plant with its ambient at 35 °C.
+fn warm_room(dir: &std::path::Path) -> String {
+    let toml = String::from_utf8(smarod(&["plant-config"]).stdout).unwrap();
+    assert!(toml.contains("ambient_c = 22.0"));
+    let path = dir.join("warm.toml");
+    std::fs::write(&path, toml.replace("ambient_c = 22.0", "ambient_c = 35.0")).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn shakedown_finds_the_warm_rooms_high_floor_and_the_same_cold_rest() {
+    let dir = tempfile::tempdir().unwrap();
+    let warm = warm_room(dir.path());
+    let room = json(&["shakedown", "--json"]);
+    let hot = json(&["shakedown", "--json", "--plant-config", &warm]);
+    assert_eq!(room["backend"], "simulation");
+    for i in 0..3 {
+        let (a, b) = (&room["springs"][i], &hot["springs"][i]);
+        assert_eq!(a["reached_target"], true, "{a}");
+        assert_eq!(b["reached_target"], true, "{b}");
+        // Cold, both springs rest where their mounting stretches them (about 0.2 N).
+        let (ca, cb) = (f(a, "cold_rest_n"), f(b, "cold_rest_n"));
+        assert!(ca < 0.3 && (ca - cb).abs() < 0.05, "{ca} {cb}");
+        // Once heated, the warm room's spring cools back only to about 0.9 N in 45 s
+        // (0.27 N at 22 °C), and it rises faster.
+        let (wa, wb) = (f(a, "warm_floor_n"), f(b, "warm_floor_n"));
+        assert!(wa < 0.5 && wb > wa + 0.4, "{wa} {wb}");
+        assert!(f(b, "heat_s") < f(a, "heat_s"), "{a} {b}");
+        assert!(f(b, "fall_n_per_s") < f(a, "fall_n_per_s"), "{a} {b}");
+        let curve = a["cooling_curve_s_n"].as_array().unwrap();
+        assert_eq!(curve.len(), 90, "45 s in 0.5 s steps");
+    }
+    let table = String::from_utf8(smarod(&["shakedown"]).stdout).unwrap();
+    assert!(table.contains("warm floor N"), "{table}");
+}
+
+/// README's "Tension tracking on plant variants": the fast and slow references within 1.5 ×
+/// the default plant's README errors (0.657 / 0.231 N and 0.089 / 0.010 N); the middle one
+/// at its README value + 10 % (0.219 / 0.047 N; the 1.5 × bar, 0.20 / 0.042 N, is
+/// not reached).
+#[test]
+fn tension_track_auto_raises_the_trough_in_a_warm_room_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let warm = warm_room(dir.path());
+    let room = json(&[
+        "tension-track",
+        "--freq-hz",
+        "0.0362",
+        "--duration-s",
+        "30",
+        "--offset-n",
+        "auto",
+        "--json",
+    ]);
+    assert_eq!(f(&room, "offset_n"), 1.5, "the paper's reference at 22 °C");
+    assert!(room["shakedown"].is_object());
+    for (freq, max_bar, mean_bar) in [
+        ("0.036232", 1.5 * 0.657, 1.5 * 0.231),
+        ("0.018116", 1.1 * 0.219, 1.1 * 0.047),
+        ("0.012077", 1.5 * 0.089, 1.5 * 0.010),
+    ] {
+        let v = json(&[
+            "tension-track",
+            "--freq-hz",
+            freq,
+            "--offset-n",
+            "auto",
+            "--plant-config",
+            &warm,
+            "--json",
+        ]);
+        let trough = f(&v, "offset_n") - f(&v, "amplitude_n");
+        assert!(trough > 1.0, "{freq}: trough {trough} N");
+        let (max, mean) = (f(&v, "max_error_n"), f(&v, "mean_error_n"));
+        assert!(max <= max_bar && mean <= mean_bar, "{freq}: {max} / {mean}");
+    }
+}
+
+/// Without a calibration (no tracker, or `--calibrate off`) the warm room's heart: 6.85 /
+/// 2.87 % of L at the 0.5 N pretension, 2.71 / 1.02 % after the shakedown raised it to 1.24 N.
+#[test]
+fn track_without_calibration_takes_its_pretension_from_the_shakedown() {
+    let dir = tempfile::tempdir().unwrap();
+    let warm = warm_room(dir.path());
+    let run = |shakedown: &str| {
+        json(&[
+            "track",
+            "--trajectory",
+            "heart",
+            "--calibrate",
+            "off",
+            "--shakedown",
+            shakedown,
+            "--plant-config",
+            &warm,
+            "--no-log",
+            "--json",
+        ])
+    };
+    let (with, without) = (run("auto"), run("off"));
+    assert!(without["shakedown"].is_null());
+    assert_eq!(f(&without, "pretension_n"), 0.5);
+    assert!(f(&with, "pretension_n") > 1.0, "{}", with["shakedown"]);
+    let (a, b) = (f(&with, "mean_error_pct"), f(&without, "mean_error_pct"));
+    assert!(a < 0.5 * b, "mean {a} with the shakedown, {b} without");
+}
+
+#[test]
+fn bad_shakedown_input_exits_2_naming_the_value() {
+    for (args, needle) in [
+        (vec!["shakedown", "--cool-s", "0"], "--cool-s 0"),
+        (vec!["shakedown", "--target-n", "9"], "--target-n 9"),
+        (
+            vec!["tension-track", "--freq-hz", "0.03", "--offset-n", "abc"],
+            "'abc'",
+        ),
+        (
+            vec![
+                "tension-track",
+                "--freq-hz",
+                "0.03",
+                "--offset-n",
+                "auto",
+                "--spring",
+                "4",
+            ],
+            "--spring 4",
+        ),
+    ] {
+        let out = smarod(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
+}

@@ -1,0 +1,598 @@
+//! The shakedown: a short test before a run, from the load cells alone, of what each spring
+//! can do on the day (the room's temperature, the spring's own stiffness and heater).
+//!
+//! With every heater off the springs rest for `rest_s`: the mean tension over the last
+//! second is each spring's **cold rest**. Then, one spring at a time, the heater runs at
+//! `heat_duty` until the load cell reads `target_n` (or `heat_max_s` passes): the highest
+//! tension is its **reach**, the mean slope its **rise speed**. The heater goes off and the
+//! spring cools for `cool_s` while its tension is recorded every `curve_step_s`: its
+//! **cooling curve**, from which the fall speed and the tension it has cooled back to after
+//! any time (its **warm floor**, [`SpringShakedown::cooled_to_n`]) are read. A spring in a
+//! warm room, or one that rests high after its first heating, cools back slowly and not far:
+//! the run that follows must not ask it for less.
+//!
+//! Nothing here knows a plant: it is the routine an operator would run on the robot.
+
+use smarod_hal::Hardware;
+
+/// How the shakedown runs.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ShakedownConfig {
+    /// Rest with every heater off before the cold reading, s.
+    pub rest_s: f64,
+    /// Tension at which the heating stops, N.
+    pub target_n: f64,
+    /// Duty while heating.
+    pub heat_duty: f64,
+    /// Longest heating, s (a spring that has not reached `target_n` by then is reported so).
+    pub heat_max_s: f64,
+    /// Cooling recorded after each heating, s.
+    pub cool_s: f64,
+    /// Spacing of the cooling curve's points, s (each the mean of the readings around it).
+    pub curve_step_s: f64,
+    /// Reading rate, Hz.
+    pub rate_hz: f64,
+}
+
+impl Default for ShakedownConfig {
+    fn default() -> Self {
+        Self {
+            rest_s: 10.0,
+            target_n: 3.5,
+            heat_duty: 1.0,
+            heat_max_s: 40.0,
+            cool_s: 45.0,
+            curve_step_s: 0.5,
+            rate_hz: 50.0,
+        }
+    }
+}
+
+/// What one spring showed.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SpringShakedown {
+    /// Mean tension with every heater off after the rest, N.
+    pub cold_rest_n: f64,
+    /// Tension when the heating started, N.
+    pub heat_start_n: f64,
+    /// Highest tension while heating (and just after, while the heat still spreads), N.
+    pub reach_n: f64,
+    /// Whether the load cell read `target_n` within `heat_max_s`.
+    pub reached_target: bool,
+    /// How long the heater was on, s.
+    pub heat_s: f64,
+    /// Mean rise of the tension while heating, N/s.
+    pub rise_n_per_s: f64,
+    /// Mean fall over the first half of the excursion back from the reach towards the cold
+    /// rest, N/s (0 when it never got that far within `cool_s`).
+    pub fall_n_per_s: f64,
+    /// The cooling curve: (time since the heater went off in s, tension in N).
+    pub cooling_curve: Vec<(f64, f64)>,
+}
+
+impl SpringShakedown {
+    /// The tension the spring had cooled back to `after_s` seconds after its heater went off
+    /// (linear between the curve's points), N; `None` beyond the recorded cooling.
+    pub fn cooled_to_n(&self, after_s: f64) -> Option<f64> {
+        let c = &self.cooling_curve;
+        let (first, last) = (c.first()?, c.last()?);
+        if !after_s.is_finite() || after_s > last.0 + 1e-9 {
+            return None;
+        }
+        if after_s <= first.0 {
+            return Some(first.1);
+        }
+        c.windows(2).find_map(|w| {
+            let ((t0, f0), (t1, f1)) = (w[0], w[1]);
+            (after_s <= t1).then(|| f0 + (f1 - f0) * (after_s - t0) / (t1 - t0).max(1e-12))
+        })
+    }
+
+    /// The tension at the end of the recorded cooling, N.
+    pub fn warm_floor_n(&self) -> f64 {
+        self.cooling_curve.last().map_or(self.reach_n, |p| p.1)
+    }
+}
+
+/// The outcome: every spring's capability.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Shakedown {
+    /// How it ran.
+    pub config: ShakedownConfig,
+    /// Springs 1, 2, 3.
+    pub springs: [SpringShakedown; 3],
+    /// Hardware time it took, s.
+    pub duration_s: f64,
+}
+
+/// How far above the nominal floor (the pretension, a reference's trough) a spring's warm
+/// floor must be before a run raises that floor, N (ten times the load cell's noise of a few
+/// mN, well inside what the tension loop holds).
+pub const FLOOR_TOLERANCE_N: f64 = 0.05;
+
+/// The margin a raised floor keeps above the highest warm floor, N: the default pretension's
+/// own margin over a cold spring's rest (0.5 N over about 0.2 N).
+pub const PRETENSION_MARGIN_N: f64 = 0.3;
+
+/// The lowest tension a run may ask of springs that cool back only to `warm_floor_n`:
+/// `nominal_n` when the springs get below it (within [`FLOOR_TOLERANCE_N`]), else the warm
+/// floor plus [`PRETENSION_MARGIN_N`], as the nominal floor keeps its margin over a cold
+/// spring's rest. Capped at `cap_n`.
+pub fn raised_floor_n(warm_floor_n: f64, nominal_n: f64, cap_n: f64) -> f64 {
+    if warm_floor_n > nominal_n + FLOOR_TOLERANCE_N {
+        (warm_floor_n + PRETENSION_MARGIN_N).min(cap_n)
+    } else {
+        nominal_n
+    }
+}
+
+impl Shakedown {
+    /// The highest warm floor of the 1-based `springs` (their tension at the end of the
+    /// recorded cooling, or their cold rest if higher), N.
+    pub fn warm_floor_n(&self, springs: &[usize]) -> f64 {
+        springs
+            .iter()
+            .filter_map(|&k| self.springs.get(k.wrapping_sub(1)))
+            .map(|s| s.warm_floor_n().max(s.cold_rest_n))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The floor (pretension, a reference's trough) a run on the 1-based `springs` should
+    /// use instead of `nominal_n`: [`raised_floor_n`] of their warm floor.
+    pub fn floor_for_n(&self, springs: &[usize], nominal_n: f64, cap_n: f64) -> f64 {
+        raised_floor_n(self.warm_floor_n(springs), nominal_n, cap_n)
+    }
+
+    /// One JSON object, keys with units.
+    pub fn json(&self) -> serde_json::Value {
+        let springs: Vec<serde_json::Value> = self
+            .springs
+            .iter()
+            .map(|s| {
+                serde_json::json!({
+                    "cold_rest_n": s.cold_rest_n,
+                    "reach_n": s.reach_n,
+                    "reached_target": s.reached_target,
+                    "heat_s": s.heat_s,
+                    "rise_n_per_s": s.rise_n_per_s,
+                    "fall_n_per_s": s.fall_n_per_s,
+                    "warm_floor_n": s.warm_floor_n(),
+                    "cooling_curve_s_n": s.cooling_curve,
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "target_n": self.config.target_n,
+            "cool_s": self.config.cool_s,
+            "duration_s": self.duration_s,
+            "springs": springs,
+        })
+    }
+}
+
+/// Why the shakedown stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ShakedownError<E: std::error::Error + 'static> {
+    /// The hardware failed.
+    #[error("hardware: {0}")]
+    Hardware(#[source] E),
+    /// A parameter is out of range.
+    #[error("shakedown {name} = {value} is out of range: {limit}")]
+    BadConfig {
+        /// The parameter.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The allowed range.
+        limit: &'static str,
+    },
+    /// A load cell gave no finite reading.
+    #[error("load cell {spring} read {value} N during the shakedown")]
+    BadReading {
+        /// 1-based spring.
+        spring: usize,
+        /// The reading.
+        value: f64,
+    },
+}
+
+impl ShakedownConfig {
+    fn validate<E: std::error::Error>(&self) -> Result<(), ShakedownError<E>> {
+        let checks: [(&'static str, f64, bool, &'static str); 7] = [
+            (
+                "rest_s",
+                self.rest_s,
+                (1.0..=600.0).contains(&self.rest_s),
+                "[1, 600] s",
+            ),
+            (
+                "target_n",
+                self.target_n,
+                self.target_n > 0.0 && self.target_n <= 6.0,
+                "(0, 6] N",
+            ),
+            (
+                "heat_duty",
+                self.heat_duty,
+                self.heat_duty > 0.0 && self.heat_duty <= 1.0,
+                "(0, 1]",
+            ),
+            (
+                "heat_max_s",
+                self.heat_max_s,
+                self.heat_max_s > 0.0 && self.heat_max_s <= 300.0,
+                "(0, 300] s",
+            ),
+            (
+                "cool_s",
+                self.cool_s,
+                self.cool_s >= 1.0 && self.cool_s <= 600.0,
+                "[1, 600] s",
+            ),
+            (
+                "curve_step_s",
+                self.curve_step_s,
+                self.curve_step_s > 0.0 && self.curve_step_s <= self.cool_s,
+                "(0, cool_s] s",
+            ),
+            (
+                "rate_hz",
+                self.rate_hz,
+                (1.0..=1000.0).contains(&self.rate_hz),
+                "[1, 1000] Hz",
+            ),
+        ];
+        for (name, value, ok, limit) in checks {
+            if !(value.is_finite() && ok) {
+                return Err(ShakedownError::BadConfig { name, value, limit });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Paces the readings at the configured rate.
+struct Clock {
+    t0_s: f64,
+    dt_s: f64,
+    k: u64,
+}
+
+impl Clock {
+    fn tick<H: Hardware>(
+        &mut self,
+        hw: &mut H,
+    ) -> Result<(f64, [f64; 3]), ShakedownError<H::Error>> {
+        self.k += 1;
+        let t = self.t0_s + self.k as f64 * self.dt_s;
+        hw.wait_until(t).map_err(ShakedownError::Hardware)?;
+        let m = hw.read().map_err(ShakedownError::Hardware)?;
+        for (i, v) in m.tensions_n.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(ShakedownError::BadReading {
+                    spring: i + 1,
+                    value: *v,
+                });
+            }
+        }
+        Ok((self.k as f64 * self.dt_s, m.tensions_n))
+    }
+}
+
+/// Runs the shakedown on `hw`; switches the outputs off at the end (also after an error, as
+/// far as the hardware still answers).
+pub fn run_shakedown<H: Hardware>(
+    hw: &mut H,
+    config: &ShakedownConfig,
+) -> Result<Shakedown, ShakedownError<H::Error>> {
+    config.validate()?;
+    let result = shakedown_inner(hw, config);
+    let off = hw.outputs_off();
+    let result = result?;
+    off.map_err(ShakedownError::Hardware)?;
+    Ok(result)
+}
+
+fn shakedown_inner<H: Hardware>(
+    hw: &mut H,
+    config: &ShakedownConfig,
+) -> Result<Shakedown, ShakedownError<H::Error>> {
+    let dt = 1.0 / config.rate_hz;
+    let mut clock = Clock {
+        t0_s: hw.now_s(),
+        dt_s: dt,
+        k: 0,
+    };
+    hw.set_duties([0.0; 3]).map_err(ShakedownError::Hardware)?;
+    // Cold rest: the mean over the rest's last second.
+    let n_rest = (config.rest_s * config.rate_hz).round() as u64;
+    let n_mean = config.rate_hz.round().max(1.0) as u64;
+    let mut cold = [0.0; 3];
+    for k in 0..n_rest {
+        let (_, t) = clock.tick(hw)?;
+        if k + n_mean >= n_rest {
+            for i in 0..3 {
+                cold[i] += t[i] / n_mean.min(n_rest) as f64;
+            }
+        }
+    }
+    // One spring after the other (array elements are evaluated in order).
+    let springs = [
+        shake_one(hw, config, &mut clock, 0, cold[0])?,
+        shake_one(hw, config, &mut clock, 1, cold[1])?,
+        shake_one(hw, config, &mut clock, 2, cold[2])?,
+    ];
+    let duration_s = clock.k as f64 * dt;
+    Ok(Shakedown {
+        config: config.clone(),
+        springs,
+        duration_s,
+    })
+}
+
+fn shake_one<H: Hardware>(
+    hw: &mut H,
+    config: &ShakedownConfig,
+    clock: &mut Clock,
+    i: usize,
+    cold_rest_n: f64,
+) -> Result<SpringShakedown, ShakedownError<H::Error>> {
+    // Start from the spring's present tension, averaged like the cold rest.
+    let n_mean = (config.rate_hz * 0.2).round().max(1.0) as u64;
+    let mut heat_start_n = 0.0;
+    for _ in 0..n_mean {
+        heat_start_n += clock.tick(hw)?.1[i] / n_mean as f64;
+    }
+    let mut duties = [0.0; 3];
+    duties[i] = config.heat_duty;
+    hw.set_duties(duties).map_err(ShakedownError::Hardware)?;
+    let t_on = clock.k as f64 * clock.dt_s;
+    let mut reach_n = heat_start_n;
+    let mut reached_target = false;
+    let mut heat_s = 0.0;
+    // The readings are noisy: the target counts as reached when a short mean reads it.
+    let mut window: Vec<f64> = Vec::with_capacity(n_mean as usize);
+    while heat_s < config.heat_max_s {
+        let (t, tensions) = clock.tick(hw)?;
+        heat_s = t - t_on;
+        if window.len() == n_mean as usize {
+            window.remove(0);
+        }
+        window.push(tensions[i]);
+        let mean = window.iter().sum::<f64>() / window.len() as f64;
+        reach_n = reach_n.max(mean);
+        if mean >= config.target_n {
+            reached_target = true;
+            break;
+        }
+    }
+    hw.set_duties([0.0; 3]).map_err(ShakedownError::Hardware)?;
+    let rise_n_per_s = (reach_n - heat_start_n) / heat_s.max(clock.dt_s);
+    // The cooling curve, one point per `curve_step_s`, each the mean of its readings.
+    let t_off = clock.k as f64 * clock.dt_s;
+    let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
+    let n_points = (config.cool_s / config.curve_step_s).round().max(1.0) as u64;
+    let mut cooling_curve = Vec::with_capacity(n_points as usize);
+    for _ in 0..n_points {
+        let (mut sum, mut t_sum) = (0.0, 0.0);
+        for _ in 0..per_point {
+            let (t, tensions) = clock.tick(hw)?;
+            sum += tensions[i];
+            t_sum += t - t_off;
+        }
+        let f = sum / per_point as f64;
+        reach_n = reach_n.max(f);
+        cooling_curve.push((t_sum / per_point as f64, f));
+    }
+    // Fall speed: from the peak of the curve to half-way back to the cold rest.
+    let (i_peak, peak) =
+        cooling_curve
+            .iter()
+            .enumerate()
+            .fold((0, (0.0, f64::NEG_INFINITY)), |best, (k, p)| {
+                if p.1 > best.1.1 { (k, *p) } else { best }
+            });
+    let half = 0.5 * (peak.1 + cold_rest_n);
+    let fall_n_per_s = cooling_curve[i_peak..]
+        .iter()
+        .find(|p| p.1 <= half)
+        .map_or(0.0, |p| (peak.1 - p.1) / (p.0 - peak.0).max(clock.dt_s));
+    Ok(SpringShakedown {
+        cold_rest_n,
+        heat_start_n,
+        reach_n,
+        reached_target,
+        heat_s,
+        rise_n_per_s,
+        fall_n_per_s,
+        cooling_curve,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::panic)]
+
+    use super::*;
+    use smarod_hal::{ErrorKind, HardwareError, Measurement, StatusFlags};
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("test spring: {0}")]
+    struct Fault(ErrorKind);
+
+    impl HardwareError for Fault {
+        fn kind(&self) -> ErrorKind {
+            self.0
+        }
+    }
+
+    /// Three first-order springs: the tension relaxes towards `rest + gain·duty` with `tau_s`;
+    /// after a heating a spring's rest is `warm_rest_n` (it does not cool back all the way).
+    struct Springs {
+        time_s: f64,
+        tension_n: [f64; 3],
+        duty: [f64; 3],
+        rest_n: [f64; 3],
+        warm_rest_n: [f64; 3],
+        gain_n: [f64; 3],
+        tau_s: f64,
+        nan_after_s: Option<f64>,
+    }
+
+    impl Springs {
+        fn new() -> Self {
+            Self {
+                time_s: 0.0,
+                tension_n: [0.2; 3],
+                duty: [0.0; 3],
+                rest_n: [0.2; 3],
+                warm_rest_n: [0.2, 0.9, 0.2],
+                gain_n: [6.0, 6.0, 2.0],
+                tau_s: 5.0,
+                nan_after_s: None,
+            }
+        }
+    }
+
+    impl Hardware for Springs {
+        type Error = Fault;
+
+        fn read(&mut self) -> Result<Measurement, Fault> {
+            let mut tensions_n = self.tension_n;
+            if self.nan_after_s.is_some_and(|t| self.time_s >= t) {
+                tensions_n[1] = f64::NAN;
+            }
+            Ok(Measurement {
+                time_s: self.time_s,
+                tensions_n,
+                status: StatusFlags(0),
+                tracked_tip_m: None,
+            })
+        }
+
+        fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), Fault> {
+            if duties.iter().any(|d| !(0.0..=1.0).contains(d)) {
+                return Err(Fault(ErrorKind::OutOfRange));
+            }
+            for i in 0..3 {
+                if duties[i] > 0.0 {
+                    self.rest_n[i] = self.warm_rest_n[i];
+                }
+            }
+            self.duty = duties;
+            Ok(())
+        }
+
+        fn set_pump(&mut self, _on: bool) -> Result<(), Fault> {
+            Ok(())
+        }
+
+        fn tare(&mut self) -> Result<(), Fault> {
+            Ok(())
+        }
+
+        fn now_s(&self) -> f64 {
+            self.time_s
+        }
+
+        fn wait_until(&mut self, time_s: f64) -> Result<(), Fault> {
+            let dt = time_s - self.time_s;
+            if dt > 0.0 {
+                let decay = (-dt / self.tau_s).exp();
+                for i in 0..3 {
+                    let target = self.rest_n[i] + self.gain_n[i] * self.duty[i];
+                    self.tension_n[i] = target + (self.tension_n[i] - target) * decay;
+                }
+                self.time_s = time_s;
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn measures_rest_reach_speed_and_warm_floor_per_spring() {
+        let mut hw = Springs::new();
+        let config = ShakedownConfig {
+            heat_max_s: 20.0,
+            cool_s: 30.0,
+            ..ShakedownConfig::default()
+        };
+        let s = run_shakedown(&mut hw, &config).unwrap();
+        assert_eq!(hw.duty, [0.0; 3], "heaters off at the end");
+        for p in &s.springs {
+            assert!((p.cold_rest_n - 0.2).abs() < 1e-3, "{p:?}");
+        }
+        // Spring 1 reaches 3.5 N when 0.2 + 6 (1 − e^(−t/5)) = 3.5, at t = 4.0 s (its 0.2 s
+        // mean lags by 0.1 s); spring 2, resting higher once heated, sooner.
+        let p = &s.springs[0];
+        assert!(p.reached_target, "{p:?}");
+        assert!((p.heat_s - 4.1).abs() < 0.15, "{p:?}");
+        assert!((p.rise_n_per_s - 3.3 / 4.1).abs() < 0.05, "{p:?}");
+        assert!(p.fall_n_per_s > 0.0, "{p:?}");
+        assert!(s.springs[1].reached_target && s.springs[1].heat_s < p.heat_s);
+        // Spring 3's heater can only give 2.2 N: reported, not a failure.
+        let weak = &s.springs[2];
+        assert!(!weak.reached_target && weak.heat_s >= 20.0, "{weak:?}");
+        assert!(weak.reach_n > 2.0 && weak.reach_n < 2.25, "{weak:?}");
+        // Spring 2 cools back only to 0.9 N (+ what is left after 30 s: e^(−6) of 2.6 N).
+        let warm = s.springs[1].warm_floor_n();
+        assert!((warm - 0.9).abs() < 0.02, "{warm}");
+        assert!((s.springs[0].warm_floor_n() - 0.2).abs() < 0.02);
+        // The curve starts near the reach and falls.
+        let c = &s.springs[0].cooling_curve;
+        assert!(c[0].1 > 3.0 && c.last().unwrap().1 < c[0].1);
+        let mid = s.springs[0].cooled_to_n(5.0).unwrap();
+        assert!((mid - (0.2 + 3.3 * (-1.0f64).exp())).abs() < 0.05, "{mid}");
+        assert_eq!(s.springs[0].cooled_to_n(31.0), None);
+        assert!(s.duration_s > 3.0 * 30.0);
+        // The floor a run must use: spring 2's warm floor + the margin; the others' nominal.
+        let raised = s.floor_for_n(&[1, 2, 3], 0.5, 3.5);
+        assert!((raised - (warm + PRETENSION_MARGIN_N)).abs() < 1e-12);
+        assert_eq!(s.floor_for_n(&[1, 3], 0.5, 3.5), 0.5);
+        assert_eq!(s.floor_for_n(&[2], 0.5, 1.0), 1.0, "capped");
+        let j = s.json();
+        assert_eq!(j["springs"][1]["reached_target"], true);
+        assert!(j["springs"][2]["reach_n"].as_f64().unwrap() < 2.25);
+    }
+
+    #[test]
+    fn raised_floor_only_beyond_the_tolerance() {
+        assert_eq!(raised_floor_n(0.5 + FLOOR_TOLERANCE_N, 0.5, 3.5), 0.5);
+        let r = raised_floor_n(0.8, 0.5, 3.5);
+        assert!((r - 1.1).abs() < 1e-12, "{r}");
+    }
+
+    #[test]
+    fn bad_config_and_bad_readings_are_errors_with_the_value() {
+        let mut hw = Springs::new();
+        for (config, name) in [
+            (
+                ShakedownConfig {
+                    target_n: 9.0,
+                    ..ShakedownConfig::default()
+                },
+                "target_n",
+            ),
+            (
+                ShakedownConfig {
+                    cool_s: f64::NAN,
+                    ..ShakedownConfig::default()
+                },
+                "cool_s",
+            ),
+        ] {
+            match run_shakedown(&mut hw, &config) {
+                Err(ShakedownError::BadConfig { name: n, .. }) => assert_eq!(n, name),
+                other => panic!("{name}: {other:?}"),
+            }
+        }
+        assert_eq!(hw.time_s, 0.0, "nothing moved");
+        hw.nan_after_s = Some(12.0);
+        match run_shakedown(&mut hw, &ShakedownConfig::default()) {
+            Err(ShakedownError::BadReading { spring: 2, .. }) => {}
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(hw.duty, [0.0; 3], "heaters off after the error");
+    }
+}
