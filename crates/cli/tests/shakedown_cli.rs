@@ -29,13 +29,18 @@ fn f(v: &serde_json::Value, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("{key} missing in {v}"))
 }
 
+/// The default plant with one line of its configuration replaced.
+fn variant(dir: &std::path::Path, name: &str, from: &str, to: &str) -> String {
+    let toml = String::from_utf8(smarod(&["plant-config"]).stdout).unwrap();
+    assert!(toml.contains(from), "{from}");
+    let path = dir.join(name);
+    std::fs::write(&path, toml.replace(from, to)).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
 /// The default plant with its ambient at 35 °C.
 fn warm_room(dir: &std::path::Path) -> String {
-    let toml = String::from_utf8(smarod(&["plant-config"]).stdout).unwrap();
-    assert!(toml.contains("ambient_c = 22.0"));
-    let path = dir.join("warm.toml");
-    std::fs::write(&path, toml.replace("ambient_c = 22.0", "ambient_c = 35.0")).unwrap();
-    path.to_str().unwrap().to_string()
+    variant(dir, "warm.toml", "ambient_c = 22.0", "ambient_c = 35.0")
 }
 
 #[test]
@@ -65,10 +70,57 @@ fn shakedown_finds_the_warm_rooms_high_floor_and_the_same_cold_rest() {
     assert!(table.contains("warm floor N"), "{table}");
 }
 
-/// README's "Tension tracking on plant variants": the fast and slow references within 1.5 ×
-/// the default plant's README errors (0.657 / 0.231 N and 0.089 / 0.010 N); the middle one
-/// at its README value + 10 % (0.219 / 0.047 N; the 1.5 × bar, 0.20 / 0.042 N, is
-/// not reached).
+/// The default plant's README errors at the paper's three periods (27.6, 55.2, 82.8 s), N.
+const DEFAULT_ERRORS_N: [(&str, f64, f64); 3] = [
+    ("0.036232", 0.657, 0.231),
+    ("0.018116", 0.133, 0.028),
+    ("0.012077", 0.089, 0.010),
+];
+
+/// docs/plant-and-tension.md's variant table: a cold room and a weaker spring keep the paper's
+/// reference under `auto` and track it within 1.5 × the default plant's errors.
+#[test]
+fn tension_track_in_a_cold_room_and_with_a_weaker_spring_within_1_5x_the_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let plants = [
+        variant(
+            dir.path(),
+            "cold.toml",
+            "ambient_c = 22.0",
+            "ambient_c = 15.0",
+        ),
+        variant(
+            dir.path(),
+            "weak.toml",
+            "stiffness_scale = [1.0, 1.0, 1.0]",
+            "stiffness_scale = [0.85, 1.0, 1.0]",
+        ),
+    ];
+    for plant in &plants {
+        for (freq, max_n, mean_n) in DEFAULT_ERRORS_N {
+            let v = json(&[
+                "tension-track",
+                "--freq-hz",
+                freq,
+                "--offset-n",
+                "auto",
+                "--plant-config",
+                plant,
+                "--json",
+            ]);
+            assert_eq!(f(&v, "offset_n"), 1.5, "{plant}");
+            let (max, mean) = (f(&v, "max_error_n"), f(&v, "mean_error_n"));
+            assert!(
+                max <= 1.5 * max_n && mean <= 1.5 * mean_n,
+                "{plant} at {freq} Hz: {max} / {mean}"
+            );
+        }
+    }
+}
+
+/// docs/plant-and-tension.md's variant table, 35 °C: the fast and slow references within
+/// 1.5 × the default plant's README errors; the middle one at its documented value + 10 %
+/// (0.219 / 0.047 N; the 1.5 × bar, 0.20 / 0.042 N, is not reached).
 #[test]
 fn tension_track_auto_raises_the_trough_in_a_warm_room_only() {
     let dir = tempfile::tempdir().unwrap();
@@ -85,10 +137,11 @@ fn tension_track_auto_raises_the_trough_in_a_warm_room_only() {
     ]);
     assert_eq!(f(&room, "offset_n"), 1.5, "the paper's reference at 22 °C");
     assert!(room["shakedown"].is_object());
+    let [fast, mid, slow] = DEFAULT_ERRORS_N;
     for (freq, max_bar, mean_bar) in [
-        ("0.036232", 1.5 * 0.657, 1.5 * 0.231),
-        ("0.018116", 1.1 * 0.219, 1.1 * 0.047),
-        ("0.012077", 1.5 * 0.089, 1.5 * 0.010),
+        (fast.0, 1.5 * fast.1, 1.5 * fast.2),
+        (mid.0, 1.1 * 0.219, 1.1 * 0.047),
+        (slow.0, 1.5 * slow.1, 1.5 * slow.2),
     ] {
         let v = json(&[
             "tension-track",
