@@ -6,8 +6,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use smarod_jobs::{
-    ControllerKind, CorrectionKind, JobError, LogChoice, Observation, PlantSpec, TrackOptions,
-    TrackOutcome, WeighOptions, WeighOutcome,
+    ControllerKind, CorrectionKind, JobError, LogChoice, Observation, PlantSpec, ShakedownChoice,
+    TrackOptions, TrackOutcome, WeighOptions, WeighOutcome,
 };
 
 use crate::errors::bad_input;
@@ -213,6 +213,15 @@ impl PyTrackReport {
         d.set_item("true_load_g", self.outcome.true_load_g)?;
         d.set_item("believed_load_g", self.outcome.believed_load_g)?;
         d.set_item("pretension_n", self.outcome.pretension_n)?;
+        match &self.outcome.shakedown {
+            None => d.set_item("shakedown", py.None())?,
+            Some(s) => {
+                let v = py
+                    .import("json")?
+                    .call_method1("loads", (s.json().to_string(),))?;
+                d.set_item("shakedown", v)?;
+            }
+        }
         match &self.outcome.weighing {
             None => d.set_item("weighing", py.None())?,
             Some(w) => {
@@ -261,6 +270,17 @@ fn correction_of(name: &str) -> PyResult<CorrectionKind> {
     }
 }
 
+fn shakedown_of(name: &str) -> PyResult<ShakedownChoice> {
+    match name {
+        "auto" => Ok(ShakedownChoice::Auto),
+        "on" => Ok(ShakedownChoice::On),
+        "off" => Ok(ShakedownChoice::Off),
+        _ => Err(bad_input(format!(
+            "shakedown '{name}': expected 'auto', 'on' or 'off'"
+        ))),
+    }
+}
+
 /// Tracks a drawing on the simulated plant: `smarod track` as a function.
 ///
 /// `plant_config`: None (the default plant), a dict of dotted overrides on the default plant
@@ -272,7 +292,7 @@ fn correction_of(name: &str) -> PyResult<CorrectionKind> {
     trajectory, plant_config=None, robot=None, seed=0, *, load_g=0.0, assume_load_g=None,
     adapt=false, controller="rbf", max_speed_mm_s=None, ease_in_mm=None, corner_dwell_s=None,
     pretension_n=None, correction="off", correction_gain_per_s=None, calibrate=true, mu=None,
-    log=None
+    log=None, shakedown="auto"
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn track(
@@ -294,6 +314,7 @@ pub fn track(
     calibrate: bool,
     mu: Option<f64>,
     log: Option<std::path::PathBuf>,
+    shakedown: &str,
 ) -> PyResult<PyTrackReport> {
     let d = TrackOptions::default();
     let options = TrackOptions {
@@ -311,6 +332,7 @@ pub fn track(
         correction: correction_of(correction)?,
         correction_gain_per_s: correction_gain_per_s.unwrap_or(d.correction_gain_per_s),
         calibrate,
+        shakedown: shakedown_of(shakedown)?,
         log: log.map_or(LogChoice::Off, LogChoice::File),
         ..d
     };
@@ -445,7 +467,10 @@ pub fn weigh(
 /// controller), weighed from the tensions alone, `trajectory` tracked carrying it, released.
 /// Returns the CLI's JSON object as a dict.
 #[pyfunction]
-#[pyo3(signature = (trajectory="square", object_g=20.0, plant_config=None, robot=None, seed=0))]
+#[pyo3(signature = (
+    trajectory="square", object_g=20.0, plant_config=None, robot=None, seed=0, *,
+    shakedown="auto"
+))]
 pub fn pick_and_track<'py>(
     py: Python<'py>,
     trajectory: &str,
@@ -453,10 +478,12 @@ pub fn pick_and_track<'py>(
     plant_config: Option<&Bound<'py, PyAny>>,
     robot: Option<PyRef<'py, PyRobot>>,
     seed: u64,
+    shakedown: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let options = TrackOptions {
         trajectory: trajectory.to_string(),
         log: LogChoice::Off,
+        shakedown: shakedown_of(shakedown)?,
         ..TrackOptions::default()
     };
     let identified = robot.map(|r| r.inner);

@@ -15,3 +15,19 @@ def test_pick_and_track_matches_the_cli_json():
     assert got == want
     assert got["status"] == "completed"
     assert abs(got["weighed_g"] - 10.0) <= 5.0
+
+
+def test_pick_and_track_with_a_given_robot_shakes_down_a_warm_room():
+    """With `robot` given nothing identifies the springs, so the shakedown measures them: at
+    35 °C they cool back to about 0.9 N and the pretension is raised above that."""
+    robot = smarod.Robot.paper()
+    got = smarod.pick_and_track("circle", 10.0, plant_config={"thermal.ambient_c": 35.0},
+                                robot=robot, seed=0)
+    assert got["identified_here"] is False
+    floors = [s["warm_floor_n"] for s in got["shakedown"]["springs"]]
+    assert min(floors) > 0.7, floors
+    assert got["pretension_n"] > max(floors)
+    off = smarod.pick_and_track("circle", 10.0, plant_config={"thermal.ambient_c": 35.0},
+                                robot=robot, seed=0, shakedown="off")
+    assert off["shakedown"] is None and off["pretension_n"] == 0.5
+    assert got["mean_error_pct"] < 0.5 * off["mean_error_pct"]

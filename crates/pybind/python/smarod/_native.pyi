@@ -275,6 +275,7 @@ def track(
     calibrate: bool = True,
     mu: float | None = None,
     log: str | os.PathLike[str] | None = None,
+    shakedown: str = "auto",
 ) -> TrackReport: ...
 def weigh(
     load_g: float | Sequence[float] | None = None,
@@ -297,4 +298,6 @@ def pick_and_track(
     plant_config: dict[str, object] | str | os.PathLike[str] | None = None,
     robot: Robot | None = None,
     seed: int = 0,
+    *,
+    shakedown: str = "auto",
 ) -> dict[str, object]: ...
