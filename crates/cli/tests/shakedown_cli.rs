@@ -166,8 +166,10 @@ fn tension_track_auto_raises_the_trough_in_a_warm_room_only() {
 fn track_without_calibration_takes_its_pretension_from_the_shakedown() {
     let dir = tempfile::tempdir().unwrap();
     let warm = warm_room(dir.path());
-    let run = |shakedown: &str| {
-        json(&[
+    let log = dir.path().join("run.mcap");
+    let log = log.to_str().unwrap();
+    let run = |shakedown: &str, log: &[&str]| {
+        let mut args = vec![
             "track",
             "--trajectory",
             "heart",
@@ -177,11 +179,19 @@ fn track_without_calibration_takes_its_pretension_from_the_shakedown() {
             shakedown,
             "--plant-config",
             &warm,
-            "--no-log",
             "--json",
-        ])
+        ];
+        args.extend_from_slice(log);
+        json(&args)
     };
-    let (with, without) = (run("auto"), run("off"));
+    let (with, without) = (run("auto", &["--log", log]), run("off", &["--no-log"]));
+    // The run log's configuration carries what the shakedown measured.
+    let bytes = std::fs::read(log).unwrap();
+    let needle = b"\"shakedown\":{\"cool_s\"";
+    assert!(
+        bytes.windows(needle.len()).any(|w| w == needle),
+        "no shakedown in the log's configuration"
+    );
     assert!(without["shakedown"].is_null());
     assert_eq!(f(&without, "pretension_n"), 0.5);
     assert!(f(&with, "pretension_n") > 1.0, "{}", with["shakedown"]);
