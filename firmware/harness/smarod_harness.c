@@ -194,6 +194,12 @@ static void hx_reset_all(void) {
         hx[i].bit = 0;
         hx[i].ready = 0;
         hx[i].converting = 0;
+        /* DOUT high (not ready). simavr drops a raise that repeats the IRQ's last value, and
+         * the MCU reset cleared the pin behind the IRQ's back: a plain raise of 1 after a
+         * readout that ended high left the pin reading low, "ready", and the firmware read
+         * the converter in the middle of a conversion. Lower it first (the MCU does not run
+         * in between). */
+        avr_raise_irq(hx[i].dout, 0);
         avr_raise_irq(hx[i].dout, 1);
         hx_start_conversion(&hx[i]);
     }

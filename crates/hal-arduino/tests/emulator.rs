@@ -364,11 +364,10 @@ fn calibration_survives_a_reset() {
     }
     hold(&mut robot, Duration::from_millis(200));
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
-    // KNOWN DEFECT, open: after the external reset channel 3 reads -210707 µN instead of 0
-    // (its calibration reads back right, channels 1 and 2 read right). Only 1 and 2 are
-    // asserted until it is found; the session note says so.
-    assert_eq!(t.tension_un[..2], [22_500, 11_000]);
-    eprintln!("channel 3 after reset: {} µN (expected 0)", t.tension_un[2]);
+    // Channel 3 read (30000 >> 5 − 30000) · 7.25 = −210707 µN here while the harness kept the
+    // conversion timer of before the reset beside the new one, restarting every readout five
+    // bits in.
+    assert_eq!(t.tension_un, [22_500, 11_000, 0]);
 }
 
 #[test]
