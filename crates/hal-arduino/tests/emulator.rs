@@ -364,9 +364,9 @@ fn calibration_survives_a_reset() {
     }
     hold(&mut robot, Duration::from_millis(200));
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
-    // Channel 3 read (30000 >> 5 − 30000) · 7.25 = −210707 µN here while the harness kept the
-    // conversion timer of before the reset beside the new one, restarting every readout five
-    // bits in.
+    // Channel 3 read (30000 >> 5 − 30000) · 7.25 = −210707 µN here while the harness's reset
+    // left its DOUT pin low (simavr dropped the repeated raise of 1), so the firmware read it
+    // in the middle of a conversion.
     assert_eq!(t.tension_un, [22_500, 11_000, 0]);
 }
 
