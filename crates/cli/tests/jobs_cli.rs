@@ -119,7 +119,7 @@ fn ctrl_c_stops_the_calibration_and_the_run_with_exit_130() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "stderr: {err}");
     assert_eq!(err.trim(), "stopped");
-    // Without calibration, interrupted in the tracking loop: the report says stopped.
+    // The shakedown (about 170 s of plant time, first when there is no calibration).
     let out = interrupted(
         dir.path(),
         &[
@@ -127,6 +127,26 @@ fn ctrl_c_stops_the_calibration_and_the_run_with_exit_130() {
             "--trajectory",
             "heart",
             "--calibrate",
+            "off",
+            "--no-log",
+            "--json",
+        ],
+        Duration::from_millis(200),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "stderr: {err}");
+    assert!(err.contains("stopped"), "stderr: {err}");
+    // Without calibration and shakedown, interrupted in the tracking loop: the report says
+    // stopped.
+    let out = interrupted(
+        dir.path(),
+        &[
+            "track",
+            "--trajectory",
+            "heart",
+            "--calibrate",
+            "off",
+            "--shakedown",
             "off",
             "--no-log",
             "--json",
