@@ -25,6 +25,7 @@ TRACK_OPTIONS = {
     "correction",
     "correction_gain_per_s",
     "calibrate",
+    "shakedown",
     "mu",
 }
 
