@@ -61,33 +61,49 @@ fn weigh_json_reports_the_estimate_and_is_reproducible_for_a_seed() {
 #[test]
 fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
     // Heavy after light and light after heavy, on one plant after one calibration, with the
-    // default routine (7 masses × 2 passes). Measured on this seed: worst tracker error 0.50 g
-    // (margin 1.5 g to the bar), worst tensions-only error 1.12 g (margin 3.9 g to ±5 g). Over
-    // seeds 0–3 with nine loads in this kind of order the worst was +2.04 g (tracker, seed 2,
-    // 100 g right after 0 g; docs/load-and-identify.md), so the bar has little room there.
-    let out = smarod(&[
-        "weigh",
-        "--load-g",
-        "95,7,61,0,100",
-        "--seed",
-        "1",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let ws = v["weighings"].as_array().unwrap();
-    assert_eq!(ws.len(), 5);
-    for w in ws {
-        assert_eq!(w["status"], "ok", "{w}");
-        let err = w["error_g"].as_f64().unwrap();
-        assert!(err.abs() <= 2.0, "tracker {w}");
-        let t = &w["tensions_only"];
-        assert_eq!(t["status"], "ok", "{w}");
-        assert!(t["error_g"].as_f64().unwrap().abs() <= 5.0, "tensions {w}");
+    // default routine (7 masses × 2 passes), on two seeds at once (about 6 s of CPU each).
+    // Seed 2 is where the tip's motion alone read 100 g right after 0 g as 102.04 g (the hot
+    // spring's draft-driven transformation during the grasp, docs/load-and-identify.md); the
+    // tip read together with the tensions gives +0.40 g there. Measured worst over the five
+    // loads: tracker 0.27 g (seed 1) and 0.40 g (seed 2), tensions-only 1.12 g and 1.49 g
+    // (margins 1.6 g and 3.5 g to the bars).
+    let runs: Vec<_> = ["1", "2"]
+        .into_iter()
+        .map(|seed| {
+            std::thread::spawn(move || {
+                smarod(&[
+                    "weigh",
+                    "--load-g",
+                    "95,7,61,0,100",
+                    "--seed",
+                    seed,
+                    "--json",
+                ])
+            })
+        })
+        .collect();
+    for run in runs {
+        let out = run.join().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let ws = v["weighings"].as_array().unwrap();
+        assert_eq!(ws.len(), 5);
+        for w in ws {
+            assert_eq!(w["status"], "ok", "{w}");
+            let err = w["error_g"].as_f64().unwrap();
+            assert!(err.abs() <= 2.0, "tracker, seed {}: {w}", v["seed"]);
+            let t = &w["tensions_only"];
+            assert_eq!(t["status"], "ok", "{w}");
+            assert!(
+                t["error_g"].as_f64().unwrap().abs() <= 5.0,
+                "tensions, seed {}: {w}",
+                v["seed"]
+            );
+        }
     }
 }
 

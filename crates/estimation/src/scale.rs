@@ -22,9 +22,20 @@
 //!   sandwich (aᵀ C' a)^½ of that weighted fit with the full covariance C' = C·(1 + 1/n) (the
 //!   new grasp's scatter plus the scatter of an n-fold calibration mean), so correlated rows
 //!   count once, widened by Student's t over the normal quantile for the covariance's few
-//!   degrees of freedom (×1.21 for 7). The misfit is the Mahalanobis distance of the residual over C' per degree
-//!   of freedom: about 1 when the load acts like the calibration masses, large when it does not
-//!   (hung off the tip, the robot pushed, a tendon slack).
+//!   degrees of freedom (×1.21 for 7). The misfit is the Mahalanobis distance of the residual
+//!   over C' per degree of freedom: about 1 when the load acts like the calibration masses,
+//!   large when it does not (hung off the tip, the robot pushed, a tendon slack).
+//! - **Tracker and tensions together**: at heavy loads the hot spring transforms a little
+//!   during each grasp, by an amount the drafts decide (at 100 g on the default plant: a
+//!   random 0–0.7 % of martensite, ±0.3 mm of tip motion, ±1.3 g read from the tip alone).
+//!   That extra transformation moves the tip further, as more load would, but drops tension 1,
+//!   as less load would (at a fixed load the tip-only error and ΔF₁ correlate at −0.96…−0.99).
+//!   With a tracker the weighing therefore also fits all six rows at once, weighted by the
+//!   inverse of C' whose correlations are shrunk towards zero by the intensity the
+//!   calibration's repeats support ([`ScaleCalibration::shrinkage`], Schäfer–Strimmer), and
+//!   reports that joint estimate when it is the more certain one and agrees with the tip's
+//!   alone within twice the standard deviation of their difference (a Hausman-type test:
+//!   tensions that something else moved, such as friction, do not pull the camera's reading).
 
 use crate::weigh::{Observation, Snapshot, WeighError, WeighEstimate};
 
@@ -36,7 +47,7 @@ pub const ROWS: usize = 6;
 pub enum Evidence {
     /// The tension changes only (all an Arduino robot reports).
     Tensions,
-    /// The tracked tip's motion only (a camera).
+    /// The tracked tip's motion (a camera), refined by the tensions when they agree with it.
     Tracker,
 }
 
@@ -153,6 +164,17 @@ pub struct ScaleCalibration {
     dof: usize,
     /// True when every calibration grasp had a tracked tip.
     has_tip: bool,
+    /// Helmert contrasts of each mass's repeats: `dof` independent draws of the scatter.
+    contrasts: Vec<[f64; ROWS]>,
+}
+
+/// One weighted fit of a response to the calibrated curve.
+#[derive(Debug, Clone, Copy)]
+struct ScaleFit {
+    w: f64,
+    uncertainty_kg: f64,
+    misfit: f64,
+    iterations: u32,
 }
 
 /// Settings of [`ScaleCalibration::weigh`].
@@ -257,6 +279,7 @@ impl ScaleCalibration {
         }];
         let mut covariance = [[0.0; ROWS]; ROWS];
         let mut dof = 0usize;
+        let mut contrasts: Vec<[f64; ROWS]> = Vec::new();
         let mut min_repeats = usize::MAX;
         for &m in &masses {
             let group: Vec<&ScalePoint> = points.iter().filter(|p| p.mass_kg == m).collect();
@@ -287,6 +310,16 @@ impl ScaleCalibration {
                 }
             }
             dof += group.len() - 1;
+            for jj in 1..group.len() {
+                let norm = ((jj * (jj + 1)) as f64).sqrt();
+                contrasts.push(core::array::from_fn(|a| {
+                    if a >= used {
+                        return f64::NAN;
+                    }
+                    let sum: f64 = group[..jj].iter().map(|p| p.response.rows[a]).sum();
+                    (sum - jj as f64 * group[jj].response.rows[a]) / norm
+                }));
+            }
             knots.push(ScaleKnot {
                 mass_kg: m,
                 mean,
@@ -323,6 +356,7 @@ impl ScaleCalibration {
             min_repeats,
             dof,
             has_tip,
+            contrasts,
         };
         // The spread of each mass's repeats in grams, for the log.
         for k in 1..cal.knots.len() {
@@ -353,6 +387,43 @@ impl ScaleCalibration {
             cal.knots[k].spread_g = spread;
         }
         Ok(cal)
+    }
+
+    /// Shrinkage intensity of the scatter's correlations over `rows` towards zero, estimated
+    /// from the calibration's own repeats (Schäfer and Strimmer 2005, target "diagonal,
+    /// unequal variances"): the summed sampling variance of the correlations over their summed
+    /// squares, within 0..=1. A correlation that few repeats cannot pin down is trusted less.
+    pub fn shrinkage(&self, rows: &[usize]) -> f64 {
+        let n = self.contrasts.len();
+        if n < 2 {
+            return 1.0;
+        }
+        let nf = n as f64;
+        let sd: Vec<f64> = rows
+            .iter()
+            .map(|&a| (self.contrasts.iter().map(|c| c[a] * c[a]).sum::<f64>() / nf).sqrt())
+            .collect();
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, &a) in rows.iter().enumerate() {
+            for (j, &b) in rows.iter().enumerate() {
+                if i == j || !(sd[i] > 0.0 && sd[j] > 0.0) {
+                    continue;
+                }
+                let w: Vec<f64> = self
+                    .contrasts
+                    .iter()
+                    .map(|c| c[a] * c[b] / (sd[i] * sd[j]))
+                    .collect();
+                let mean = w.iter().sum::<f64>() / nf;
+                num += w.iter().map(|x| (x - mean).powi(2)).sum::<f64>() * nf / (nf - 1.0).powi(3);
+                den += (mean * nf / (nf - 1.0)).powi(2);
+            }
+        }
+        if den > 0.0 && num.is_finite() {
+            (num / den).clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
     }
 
     /// The calibrated masses with their mean responses and spreads (the zero knot left out).
@@ -413,45 +484,132 @@ impl ScaleCalibration {
     }
 
     /// Weighs one grasp's `response` with the rows of `evidence`.
+    ///
+    /// Tensions: the three tension changes. Tracker: the tip's motion, and beside it the tip's
+    /// motion together with the tensions; the joint estimate is reported when it is the more
+    /// certain one and agrees with the tip's alone (their difference within twice its
+    /// standard deviation, √(σ_tip² − σ_joint²)), else the tip's.
     pub fn weigh(
         &self,
         response: &Response,
         evidence: Evidence,
         config: &ScaleWeighConfig,
     ) -> Result<WeighEstimate, WeighError> {
-        let rows = evidence.rows();
         if evidence == Evidence::Tracker && !(self.has_tip && response.has_tip()) {
             return Err(WeighError::NoTrackedTip {
                 which: if self.has_tip { "after" } else { "calibration" },
             });
         }
-        if rows.clone().any(|j| !response.rows[j].is_finite()) {
+        let rows: Vec<usize> = evidence.rows().collect();
+        if rows.iter().any(|&j| !response.rows[j].is_finite()) {
             return Err(smarod_cosserat::Error::NonFinite { what: "response" }.into());
         }
-        let floor = match evidence {
-            Evidence::Tensions => config.noise_floor[0],
-            Evidence::Tracker => config.noise_floor[1],
+        let mut fit = self.fit_rows(response, &rows, false, config)?;
+        if evidence == Evidence::Tracker && response.rows.iter().all(|v| v.is_finite()) {
+            let all: Vec<usize> = (0..ROWS).collect();
+            if let Ok(joint) = self.fit_rows(response, &all, true, config) {
+                let gap_sd = (fit.uncertainty_kg.powi(2) - joint.uncertainty_kg.powi(2))
+                    .max(0.0)
+                    .sqrt();
+                if joint.uncertainty_kg < fit.uncertainty_kg
+                    && (joint.w - fit.w).abs() <= 2.0 * gap_sd
+                {
+                    fit = ScaleFit {
+                        iterations: fit.iterations + joint.iterations,
+                        ..joint
+                    };
+                }
+            }
+        }
+        crate::weigh::check_estimate(
+            fit.w,
+            fit.uncertainty_kg,
+            fit.misfit,
+            config.max_uncertainty_kg,
+            config.max_misfit,
+            self.max_mass_kg(),
+        )?;
+        Ok(WeighEstimate {
+            estimated_load_kg: fit.w,
+            uncertainty_kg: fit.uncertainty_kg,
+            observation: evidence.observation(),
+            misfit: fit.misfit,
+            iterations: fit.iterations,
+        })
+    }
+
+    /// The mass whose calibrated response is nearest `response` in the rows `idx`: weighted
+    /// by 1/C'_jj (`correlated` false), or by the inverse of C' with its correlations shrunk
+    /// by [`ScaleCalibration::shrinkage`] (`correlated` true).
+    fn fit_rows(
+        &self,
+        response: &Response,
+        idx: &[usize],
+        correlated: bool,
+        config: &ScaleWeighConfig,
+    ) -> Result<ScaleFit, WeighError> {
+        let floor_of = |j: usize| {
+            if j < 3 {
+                config.noise_floor[0]
+            } else {
+                config.noise_floor[1]
+            }
         };
         let inflate = 1.0 + 1.0 / self.min_repeats.max(1) as f64;
-        let m = rows.len();
-        let r0 = rows.start;
-        // C' over the rows used.
+        let m = idx.len();
+        // C' over the rows used: one new grasp's scatter plus that of the calibration mean.
         let mut c = vec![vec![0.0; m]; m];
         for a in 0..m {
             for b in 0..m {
-                c[a][b] = self.covariance[r0 + a][r0 + b] * inflate;
+                c[a][b] = self.covariance[idx[a]][idx[b]] * inflate;
             }
-            c[a][a] += floor * floor;
+            c[a][a] += floor_of(idx[a]).powi(2);
         }
-        let weights: Vec<f64> = (0..m).map(|a| 1.0 / c[a][a]).collect();
-        let cost = |w: f64| {
-            let y = self.response_at(w);
+        // The weights: C' with its correlations shrunk towards zero by the intensity the
+        // calibration's own scatter supports (few repeats estimate a correlation poorly).
+        let lambda = if correlated { self.shrinkage(idx) } else { 1.0 };
+        let mut shrunk = c.clone();
+        for (a, row) in shrunk.iter_mut().enumerate() {
+            for (b, v) in row.iter_mut().enumerate() {
+                if a != b {
+                    *v *= 1.0 - lambda;
+                }
+            }
+        }
+        let Some(l) = crate::lm::cholesky(&shrunk) else {
+            return Err(WeighError::NotObservable {
+                uncertainty_kg: f64::INFINITY,
+                limit_kg: config.max_uncertainty_kg,
+            });
+        };
+        let mut weights = vec![vec![0.0; m]; m];
+        for b in 0..m {
+            let unit: Vec<f64> = (0..m).map(|a| if a == b { 1.0 } else { 0.0 }).collect();
+            for (a, v) in crate::lm::cholesky_solve(&l, &unit).into_iter().enumerate() {
+                weights[a][b] = v;
+            }
+        }
+        let quad = |x: &[f64], y: &[f64]| -> f64 {
             (0..m)
-                .map(|a| (response.rows[r0 + a] - y[r0 + a]).powi(2) * weights[a])
-                .sum::<f64>()
+                .map(|a| (0..m).map(|b| x[a] * weights[a][b] * y[b]).sum::<f64>())
+                .sum()
+        };
+        let residual = |w: f64| -> Vec<f64> {
+            let y = self.response_at(w);
+            idx.iter().map(|&j| response.rows[j] - y[j]).collect()
+        };
+        let cost = |w: f64| {
+            let r = residual(w);
+            quad(&r, &r)
         };
         // Grid over −20 %…+150 % of the calibrated range, then golden-section refinement.
         let max = self.max_mass_kg();
+        if !(max > 0.0) {
+            return Err(WeighError::NotObservable {
+                uncertainty_kg: f64::INFINITY,
+                limit_kg: config.max_uncertainty_kg,
+            });
+        }
         let (lo, hi) = (-0.2 * max, 1.5 * max);
         let steps = 2000;
         let mut best = (f64::INFINITY, 0.0);
@@ -479,16 +637,19 @@ impl ScaleCalibration {
         }
         let w = 0.5 * (a + b);
         let slope = self.slope(w);
-        let j: Vec<f64> = (0..m).map(|a| slope[r0 + a]).collect();
-        let jwj: f64 = (0..m).map(|a| j[a] * j[a] * weights[a]).sum();
+        let j: Vec<f64> = idx.iter().map(|&r| slope[r]).collect();
+        let jwj = quad(&j, &j);
         if !(jwj.is_finite() && jwj > 0.0) {
             return Err(WeighError::NotObservable {
                 uncertainty_kg: f64::INFINITY,
                 limit_kg: config.max_uncertainty_kg,
             });
         }
-        // Sandwich: w is Σ g_a r_a near the optimum with g = W J / (JᵀWJ).
-        let gain: Vec<f64> = (0..m).map(|a| j[a] * weights[a] / jwj).collect();
+        // Sandwich: w is Σ g_a r_a near the optimum with g = W J / (JᵀWJ), its variance gᵀC'g
+        // with the unshrunk C'.
+        let gain: Vec<f64> = (0..m)
+            .map(|a| (0..m).map(|b| weights[a][b] * j[b]).sum::<f64>() / jwj)
+            .collect();
         let mut var = 0.0;
         for a in 0..m {
             for b in 0..m {
@@ -498,35 +659,39 @@ impl ScaleCalibration {
         // The covariance is estimated from few repeats: widen by Student's t over the normal
         // quantile so that ±2σ keeps its 95 % meaning.
         let uncertainty_kg = var.max(0.0).sqrt() * t_over_normal(self.dof);
-        // Misfit: Mahalanobis distance of the residual over C' per degree of freedom.
-        let y = self.response_at(w);
-        let resid: Vec<f64> = (0..m).map(|a| response.rows[r0 + a] - y[r0 + a]).collect();
-        let misfit = match crate::lm::cholesky(&c) {
-            Some(l) => {
-                let mut z = vec![0.0; m];
-                for i in 0..m {
-                    let mut s = resid[i];
-                    for k in 0..i {
-                        s -= l[i][k] * z[k];
-                    }
-                    z[i] = s / l[i][i];
-                }
-                (z.iter().map(|v| v * v).sum::<f64>() / (m - 1).max(1) as f64).sqrt()
+        // Misfit: Mahalanobis distance of the residual over C' per degree of freedom, for the
+        // tensions and for the tip apart (the worse of the two), so that one kind of evidence
+        // that no load explains is not diluted by the other's rows.
+        let resid = residual(w);
+        let mut misfit: f64 = 0.0;
+        for block in [0..3usize, 3..ROWS] {
+            let pick: Vec<usize> = (0..m).filter(|&a| block.contains(&idx[a])).collect();
+            if pick.is_empty() {
+                continue;
             }
-            None => f64::INFINITY,
-        };
-        crate::weigh::check_estimate(
+            let sub: Vec<Vec<f64>> = pick
+                .iter()
+                .map(|&a| pick.iter().map(|&b| c[a][b]).collect())
+                .collect();
+            let Some(l) = crate::lm::cholesky(&sub) else {
+                misfit = f64::INFINITY;
+                continue;
+            };
+            let n = pick.len();
+            let mut z = vec![0.0; n];
+            for i in 0..n {
+                let mut s = resid[pick[i]];
+                for k in 0..i {
+                    s -= l[i][k] * z[k];
+                }
+                z[i] = s / l[i][i];
+            }
+            misfit =
+                misfit.max((z.iter().map(|v| v * v).sum::<f64>() / (n - 1).max(1) as f64).sqrt());
+        }
+        Ok(ScaleFit {
             w,
             uncertainty_kg,
-            misfit,
-            config.max_uncertainty_kg,
-            config.max_misfit,
-            max,
-        )?;
-        Ok(WeighEstimate {
-            estimated_load_kg: w,
-            uncertainty_kg,
-            observation: evidence.observation(),
             misfit,
             iterations,
         })
@@ -598,6 +763,64 @@ mod tests {
                 assert!(e.misfit < config.max_misfit, "{}", e.misfit);
             }
         }
+    }
+
+    /// A nuisance like the hot spring's draft-driven transformation: the tip moves further
+    /// (as under more load) while tension 1 falls (as under less), growing with the load.
+    fn nuisance(w: f64, eta: f64) -> [f64; ROWS] {
+        let s = eta * (w / 0.1).powi(2);
+        [
+            -0.02 * s,
+            0.001 * s,
+            0.001 * s,
+            -0.3e-3 * s,
+            0.0,
+            0.5e-3 * s,
+        ]
+    }
+
+    #[test]
+    fn the_tip_and_the_tensions_together_cancel_a_nuisance_that_moves_them_apart() {
+        let masses = [0.005, 0.010, 0.020, 0.035, 0.050, 0.070, 0.100];
+        let eta = [
+            0.9, -1.1, 0.4, -0.6, 1.3, -0.2, 0.7, -1.0, 0.1, 1.2, -0.8, 0.5, -1.3, 0.3,
+        ];
+        let mut points = Vec::new();
+        for pass in 0..2usize {
+            for (i, &m) in masses.iter().enumerate() {
+                let k = pass * masses.len() + i;
+                let n = noise(k as u64, 0.5e-3, 0.02e-3);
+                let d = nuisance(m, eta[k]);
+                points.push(ScalePoint {
+                    mass_kg: m,
+                    response: response(m, core::array::from_fn(|j| n[j] + d[j])),
+                });
+            }
+        }
+        let cal = ScaleCalibration::fit(&points).unwrap();
+        let config = ScaleWeighConfig::default();
+        let w = 0.095;
+        let r = response(w, nuisance(w, 1.0));
+        // What a typical nuisance alone shifts the tip's reading by: about 1.4 g.
+        let slope = cal.slope(w);
+        let shift_g = (nuisance(w, 1.0)[3] / slope[3]).abs() * 1e3;
+        assert!(shift_g > 1.0, "{shift_g}");
+        let e = cal.weigh(&r, Evidence::Tracker, &config).unwrap();
+        let err_g = (e.estimated_load_kg - w) * 1e3;
+        let lambda = cal.shrinkage(&[0, 1, 2, 3, 4, 5]);
+        assert!(
+            err_g.abs() < 0.4 * shift_g,
+            "{err_g} g against {shift_g} g (shrinkage {lambda})"
+        );
+        assert!(
+            err_g.abs() < 3.0 * e.uncertainty_kg * 1e3,
+            "{err_g} ± {}",
+            e.uncertainty_kg * 1e3
+        );
+        // The repeats agree on strong correlations here: they are shrunk less than the chance
+        // correlations of independent scatter.
+        let independent = calibration().shrinkage(&[0, 1, 2, 3, 4, 5]);
+        assert!(lambda < independent, "{lambda} against {independent}");
     }
 
     #[test]
