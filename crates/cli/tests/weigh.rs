@@ -108,6 +108,62 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
 }
 
 #[test]
+fn a_saved_scale_calibration_is_reused_on_the_same_plant_and_refused_on_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("scale.json");
+    let file_s = file.to_str().unwrap();
+    let mut args = vec!["weigh", "--load-g", "30", "--seed", "3", "--json"];
+    args.extend_from_slice(&QUICK);
+    args.extend_from_slice(&["--scale-file", file_s]);
+    let first = smarod(&args);
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    assert_eq!(v["scale"]["reused"], false, "{v}");
+    let on = v["scale"]["measured_on"].as_str().unwrap().to_string();
+    assert!(on.contains("seed 3") && on.contains("built-in"), "{on}");
+    assert!(file.exists());
+    // Reused: the same scale, no calibration grasps, the same knots.
+    let again = smarod(&args);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let w: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(w["scale"]["reused"], true, "{w}");
+    assert_eq!(w["scale"]["measured_on"], v["scale"]["measured_on"]);
+    assert_eq!(w["scale"]["knots"], v["scale"]["knots"]);
+    assert_eq!(w["status"], "ok", "{w}");
+    // Another seed (another robot), another routine, not a calibration: refused, exit 2.
+    let mut other = args.clone();
+    other[4] = "4";
+    let mut slower = args.clone();
+    slower[7] = "100";
+    let junk = dir.path().join("junk.json");
+    std::fs::write(&junk, "{}").unwrap();
+    let mut garbage = args.clone();
+    let last = garbage.len() - 1;
+    garbage[last] = junk.to_str().unwrap();
+    for (a, needle) in [
+        (other, "was measured on simulation, seed 3"),
+        (slower, "settle_s: 120.0"),
+        (garbage, "not a scale calibration"),
+    ] {
+        let out = smarod(&a);
+        assert_eq!(out.status.code(), Some(2), "{a:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--scale-file") && err.contains(needle),
+            "{a:?}: {err}"
+        );
+    }
+}
+
+#[test]
 fn weigh_refuses_bad_input_with_exit_2() {
     for (args, needle) in [
         (

@@ -604,7 +604,7 @@ impl ScaleCalibration {
         };
         // Grid over −20 %…+150 % of the calibrated range, then golden-section refinement.
         let max = self.max_mass_kg();
-        if !(max > 0.0) {
+        if max.is_nan() || max <= 0.0 {
             return Err(WeighError::NotObservable {
                 uncertainty_kg: f64::INFINITY,
                 limit_kg: config.max_uncertainty_kg,

@@ -35,8 +35,9 @@ pub use track::{
     pick_and_track_simulated, track_on_hardware, track_simulated,
 };
 pub use weigh::{
-    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, Verdict, WeighOptions, WeighOutcome,
-    WeighStatus, weigh_on_hardware, weigh_simulated,
+    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,
+    ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus,
+    simulated_plant_name, weigh_on_hardware, weigh_simulated,
 };
 
 /// The bounds every run is checked against before it starts.

@@ -64,6 +64,148 @@ pub struct WeighOptions {
     pub observation: Observation,
     /// Largest misfit of an explained response.
     pub max_misfit: f64,
+    /// A scale calibration measured before (by the same routine on the same robot): the
+    /// calibration grasps are skipped (about 2 h of plant time at the defaults; the warm-up
+    /// and the shakedown still run, the robot has to be back in its weighing state).
+    pub scale: Option<ScaleRecord>,
+}
+
+/// The routine settings a scale calibration depends on: a saved one is only reused by a
+/// weighing with the same.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScaleRoutine {
+    /// Known masses, g.
+    pub scale_g: Vec<f64>,
+    /// Passes.
+    pub scale_passes: usize,
+    /// Weighing duties.
+    pub duties: [f64; 3],
+    /// Settling after each load change, s.
+    pub settle_s: f64,
+    /// Averaging window, s.
+    pub record_s: f64,
+}
+
+/// One calibration grasp as saved: its mass and response (tip rows `None` without a tracker).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScaleGrasp {
+    /// Known mass, g.
+    pub mass_g: f64,
+    /// Tension changes, N.
+    pub tension_change_n: [f64; 3],
+    /// Tip motion, m, when tracked.
+    pub tip_motion_m: Option<[f64; 3]>,
+    /// Tensions just before the grasp, N (the robot's calibrated state).
+    pub tensions_before_n: [f64; 3],
+}
+
+/// A scale calibration as `smarod weigh --scale-file` saves and reuses it: the grasps it is
+/// fitted from, the routine that measured them and what it was measured on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScaleRecord {
+    /// File format version (1).
+    pub format: u32,
+    /// What the calibration was measured on (`simulation, seed 2, plant built-in (…)` or
+    /// `robot /dev/ttyACM0`).
+    pub measured_on: String,
+    /// The routine's settings.
+    pub routine: ScaleRoutine,
+    /// Standard error of a mean tension in its recordings, N.
+    pub tension_noise_of_mean_n: f64,
+    /// The grasps, in the order measured.
+    pub grasps: Vec<ScaleGrasp>,
+}
+
+/// Format version of [`ScaleRecord`].
+pub const SCALE_RECORD_FORMAT: u32 = 1;
+
+impl ScaleRecord {
+    /// Reads a record written by [`ScaleRecord::save`].
+    pub fn load(path: &std::path::Path) -> JobResult<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| JobError::bad("scale_file", format!("{}: {e}", path.display())))?;
+        let r: ScaleRecord = serde_json::from_str(&text).map_err(|e| {
+            JobError::bad(
+                "scale_file",
+                format!("{}: not a scale calibration: {e}", path.display()),
+            )
+        })?;
+        if r.format != SCALE_RECORD_FORMAT {
+            return Err(JobError::bad(
+                "scale_file",
+                format!(
+                    "{}: format {} (this version reads {SCALE_RECORD_FORMAT})",
+                    path.display(),
+                    r.format
+                ),
+            ));
+        }
+        Ok(r)
+    }
+
+    /// Writes the record as JSON.
+    pub fn save(&self, path: &std::path::Path) -> JobResult<()> {
+        let text = serde_json::to_string_pretty(self)
+            .map_err(|e| JobError::Runtime(format!("scale file: {e}")))?;
+        std::fs::write(path, text + "\n")
+            .map_err(|e| JobError::Runtime(format!("scale file {}: {e}", path.display())))
+    }
+
+    /// Refuses a record measured on something else or by another routine than `measured_on`
+    /// and `routine`.
+    pub fn check(&self, measured_on: &str, routine: &ScaleRoutine) -> JobResult<()> {
+        if self.measured_on != measured_on {
+            return Err(JobError::bad(
+                "scale_file",
+                format!(
+                    "was measured on {}, this weighing runs on {measured_on}: calibrate again \
+                     (another file name) on this robot",
+                    self.measured_on
+                ),
+            ));
+        }
+        if &self.routine != routine {
+            return Err(JobError::bad(
+                "scale_file",
+                format!(
+                    "was measured with {:?}, this weighing uses {routine:?}: the response of a \
+                     grasp depends on them",
+                    self.routine
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn points(&self) -> Vec<ScalePoint> {
+        self.grasps
+            .iter()
+            .map(|g| {
+                let mut rows = [f64::NAN; 6];
+                rows[..3].copy_from_slice(&g.tension_change_n);
+                if let Some(t) = g.tip_motion_m {
+                    rows[3..].copy_from_slice(&t);
+                }
+                ScalePoint {
+                    mass_kg: g.mass_g * 1e-3,
+                    response: Response { rows },
+                }
+            })
+            .collect()
+    }
+}
+
+impl WeighOptions {
+    /// The settings a scale calibration depends on.
+    pub fn scale_routine(&self) -> ScaleRoutine {
+        ScaleRoutine {
+            scale_g: self.scale_g.clone(),
+            scale_passes: self.scale_passes,
+            duties: self.duties,
+            settle_s: self.settle_s,
+            record_s: self.record_s,
+        }
+    }
 }
 
 impl Default for WeighOptions {
@@ -88,6 +230,7 @@ impl Default for WeighOptions {
             record_s: 10.0,
             observation: Observation::Auto,
             max_misfit: ScaleWeighConfig::default().max_misfit,
+            scale: None,
         }
     }
 }
@@ -214,6 +357,11 @@ pub struct WeighOutcome {
     pub tension_noise_of_mean_n: f64,
     /// The duties of the weighing pose.
     pub duties: [f64; 3],
+    /// The scale calibration's grasps, to save and reuse (`measured_on` empty: the caller
+    /// names it).
+    pub scale_record: ScaleRecord,
+    /// True when the calibration was a saved one (`WeighOptions::scale`), not measured now.
+    pub scale_reused: bool,
 }
 
 impl WeighOutcome {
@@ -279,6 +427,8 @@ struct Plan {
     passes: usize,
     observation: Observation,
     config: ScaleWeighConfig,
+    scale: Option<ScaleRecord>,
+    scale_routine: ScaleRoutine,
 }
 
 fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<Plan> {
@@ -333,7 +483,25 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
         record_s: options.record_s,
         ..WeighRoutine::default()
     };
-    let grasps = options.scale_g.len() * options.scale_passes + loads;
+    if let Some(r) = &options.scale {
+        if r.routine != options.scale_routine() {
+            return Err(JobError::bad(
+                "scale_file",
+                format!(
+                    "was measured with {:?}, this weighing uses {:?}: the response of a grasp \
+                     depends on them",
+                    r.routine,
+                    options.scale_routine()
+                ),
+            ));
+        }
+    }
+    let calibration = if options.scale.is_some() {
+        0
+    } else {
+        options.scale_g.len() * options.scale_passes
+    };
+    let grasps = calibration + loads;
     let grasp_s = CONDITION_S + 2.0 * (options.settle_s + options.record_s);
     let plant_time_s = options.warm_up_s + options.settle_s + grasps as f64 * grasp_s;
     if plant_time_s > MAX_WEIGH_PLANT_TIME_S {
@@ -356,6 +524,8 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
             max_misfit: options.max_misfit,
             ..ScaleWeighConfig::default()
         },
+        scale: options.scale.clone(),
+        scale_routine: options.scale_routine(),
     })
 }
 
@@ -385,28 +555,13 @@ fn weigh_core<H: Hardware>(
         hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
         put(hw, place, 0.0)?;
     }
-    let mut points = Vec::with_capacity(plan.scale_kg.len() * plan.passes);
-    let mut noise: f64 = 0.0;
-    let mut befores: Vec<[f64; 3]> = Vec::new();
-    for pass in 0..plan.passes {
-        let mut masses = plan.scale_kg.clone();
-        masses.sort_by(f64::total_cmp);
-        if pass % 2 == 1 {
-            masses.reverse();
-        }
-        for m in masses {
-            let r = grasp(hw, &routine, place, m)?;
-            noise = noise
-                .max(r.before.tension_noise_of_mean_n())
-                .max(r.after.tension_noise_of_mean_n());
-            befores.push(r.before.snapshot.tensions_n);
-            points.push(ScalePoint {
-                mass_kg: m,
-                response: Response::between(&r.before.snapshot, &r.after.snapshot),
-            });
-            put(hw, place, 0.0)?;
-        }
-    }
+    let (record, reused) = match &plan.scale {
+        Some(r) => (r.clone(), true),
+        None => (calibrate(hw, plan, place)?, false),
+    };
+    let points = record.points();
+    let mut noise: f64 = record.tension_noise_of_mean_n;
+    let befores: Vec<[f64; 3]> = record.grasps.iter().map(|g| g.tensions_before_n).collect();
     let scale = ScaleCalibration::fit(&points)
         .map_err(|e| JobError::Runtime(format!("scale calibration: {e}")))?;
     let evidence = match plan.observation {
@@ -494,6 +649,51 @@ fn weigh_core<H: Hardware>(
         evidence,
         tension_noise_of_mean_n: noise,
         duties: routine.duties,
+        scale_record: record,
+        scale_reused: reused,
+    })
+}
+
+/// The scale calibration's grasps: each known mass once per pass, passes alternately
+/// ascending and descending.
+fn calibrate<H: Hardware>(
+    hw: &mut Guarded<'_, H>,
+    plan: &Plan,
+    place: &mut PlaceFn<'_, H>,
+) -> JobResult<ScaleRecord> {
+    let mut grasps = Vec::with_capacity(plan.scale_kg.len() * plan.passes);
+    let mut noise: f64 = 0.0;
+    for pass in 0..plan.passes {
+        let mut masses = plan.scale_kg.clone();
+        masses.sort_by(f64::total_cmp);
+        if pass % 2 == 1 {
+            masses.reverse();
+        }
+        for m in masses {
+            let r = grasp(hw, &plan.routine, place, m)?;
+            noise = noise
+                .max(r.before.tension_noise_of_mean_n())
+                .max(r.after.tension_noise_of_mean_n());
+            let response = Response::between(&r.before.snapshot, &r.after.snapshot);
+            let mut tension_change_n = [0.0; 3];
+            tension_change_n.copy_from_slice(&response.rows[..3]);
+            grasps.push(ScaleGrasp {
+                mass_g: m * 1e3,
+                tension_change_n,
+                tip_motion_m: response
+                    .has_tip()
+                    .then(|| core::array::from_fn(|i| response.rows[3 + i])),
+                tensions_before_n: r.before.snapshot.tensions_n,
+            });
+            put(hw, place, 0.0)?;
+        }
+    }
+    Ok(ScaleRecord {
+        format: SCALE_RECORD_FORMAT,
+        measured_on: String::new(),
+        routine: plan.scale_routine.clone(),
+        tension_noise_of_mean_n: noise,
+        grasps,
     })
 }
 
@@ -546,10 +746,32 @@ pub fn weigh_simulated(
         .map(|g| g * 1e-3)
         .collect();
     let plan = plan(options, loads.len(), true)?;
+    let measured_on = simulated_plant_name(plant, seed);
+    if let Some(r) = &options.scale {
+        r.check(&measured_on, &options.scale_routine())?;
+    }
     let mut sim = plant.plant(seed)?;
     let mut hw = Guarded::new(&mut sim, stop);
     let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
-    weigh_core(&mut hw, &plan, &loads, false, &mut place)
+    let mut o = weigh_core(&mut hw, &plan, &loads, false, &mut place)?;
+    o.scale_record.measured_on = measured_on;
+    Ok(o)
+}
+
+/// What a scale calibration on the simulated `plant` with `seed` was measured on: the seed,
+/// the configuration's source and a hash of the configuration itself (64-bit FNV-1a of its
+/// JSON), so that a file from another plant is told apart even under the same file name.
+pub fn simulated_plant_name(plant: &PlantSpec, seed: u64) -> String {
+    let text = serde_json::to_string(&plant.config).unwrap_or_default();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!(
+        "simulation, seed {seed}, plant {} (config {h:016x})",
+        plant.source.as_deref().unwrap_or("built-in")
+    )
 }
 
 /// Weighs on a hardware (the robot, the twin); `place(hw, kg)` puts `kg` on the tip (0:

@@ -9,7 +9,7 @@ use super::common::{print_json, say};
 use crate::args::{Numbers, parse_list, parse_numbers};
 use crate::error::{CliError, CliResult};
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
-use smarod_jobs::{Observation, PlantSpec, Verdict, WeighOptions, WeighOutcome};
+use smarod_jobs::{Observation, PlantSpec, ScaleRecord, Verdict, WeighOptions, WeighOutcome};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -97,6 +97,12 @@ pub struct Args {
     /// freedom over the calibration's scatter).
     #[arg(long, default_value_t = defaults().max_misfit, allow_hyphen_values = true)]
     pub max_misfit: f64,
+    /// Scale calibration file: when FILE exists, its calibration is reused (the calibration
+    /// grasps are skipped; it must have been measured on the same plant and seed, or robot,
+    /// with the same --scale-g, --scale-passes, --duties, --settle-s and --record-s); else
+    /// the calibration is measured and saved there.
+    #[arg(long, value_name = "FILE")]
+    pub scale_file: Option<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -129,6 +135,7 @@ impl Args {
                 }
             },
             max_misfit: self.max_misfit,
+            scale: None,
         })
     }
 }
@@ -151,14 +158,32 @@ fn ask_operator(kg: f64) -> Result<(), String> {
 
 /// Runs `smarod weigh`.
 pub fn run(args: Args) -> CliResult {
-    let options = args.options()?;
+    let mut options = args.options()?;
     let stop = super::stop_on_ctrl_c();
-    let (outcome, backend) = match &args.port {
+    let plant = || PlantSpec::load(args.plant_config.as_deref()).map_err(super::job_error);
+    // What this weighing runs on, for a saved scale calibration.
+    let measured_on = match (&args.port, args.backend) {
+        (Some(port), _) => format!("robot {port}"),
+        (None, super::twin::Backend::Twin) => {
+            format!(
+                "twin, {}",
+                smarod_jobs::simulated_plant_name(&plant()?, args.seed)
+            )
+        }
+        (None, super::twin::Backend::Sim) => {
+            smarod_jobs::simulated_plant_name(&plant()?, args.seed)
+        }
+    };
+    if let Some(path) = args.scale_file.as_deref().filter(|p| p.exists()) {
+        let record = ScaleRecord::load(path).map_err(super::job_error)?;
+        record
+            .check(&measured_on, &options.scale_routine())
+            .map_err(super::job_error)?;
+        options.scale = Some(record);
+    }
+    let (mut outcome, backend) = match &args.port {
         None if args.backend == super::twin::Backend::Twin => {
-            let plant = PlantSpec::load(args.plant_config.as_deref())
-                .map_err(super::job_error)?
-                .plant(args.seed)
-                .map_err(super::job_error)?;
+            let plant = plant()?.plant(args.seed).map_err(super::job_error)?;
             let twin = super::twin::start(plant)?;
             let mut hw = ArduinoRobot::open(&twin.pty(), ArduinoConfig::default())
                 .map_err(|e| CliError::Runtime(format!("twin: {e}")))?;
@@ -175,8 +200,7 @@ pub fn run(args: Args) -> CliResult {
             (o, "twin")
         }
         None => {
-            let plant = PlantSpec::load(args.plant_config.as_deref()).map_err(super::job_error)?;
-            let o = smarod_jobs::weigh_simulated(&options, &plant, args.seed, Some(stop))
+            let o = smarod_jobs::weigh_simulated(&options, &plant()?, args.seed, Some(stop))
                 .map_err(super::job_error)?;
             (o, "simulation")
         }
@@ -190,6 +214,12 @@ pub fn run(args: Args) -> CliResult {
             (o, "robot")
         }
     };
+    outcome.scale_record.measured_on = measured_on;
+    if let Some(path) = &args.scale_file {
+        if !outcome.scale_reused {
+            outcome.scale_record.save(path).map_err(super::job_error)?;
+        }
+    }
     report(&args, &outcome, backend)
 }
 
@@ -209,8 +239,13 @@ fn verdict_line(v: &Verdict, true_g: Option<f64>) -> String {
 }
 
 fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
+    let file = args.scale_file.as_ref().map(|p| p.display().to_string());
     if args.json {
-        return print_json(&o.json(backend, Some(args.seed)));
+        let mut v = o.json(backend, Some(args.seed));
+        v["scale"]["measured_on"] = serde_json::json!(o.scale_record.measured_on);
+        v["scale"]["reused"] = serde_json::json!(o.scale_reused);
+        v["scale"]["file"] = serde_json::json!(file);
+        return print_json(&v);
     }
     let sim = backend == "simulation";
     let evidence = o.evidence.observation().name();
@@ -227,6 +262,17 @@ fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
         o.duties[1],
         o.duties[2]
     );
+    match (&file, o.scale_reused) {
+        (Some(f), true) => say!(
+            "scale file      {f}: reused (measured on {})",
+            o.scale_record.measured_on
+        ),
+        (Some(f), false) => say!(
+            "scale file      {f}: saved (measured on {})",
+            o.scale_record.measured_on
+        ),
+        (None, _) => {}
+    }
     let rep = o.scale.repeatability();
     if o.scale.has_tip() {
         say!(
