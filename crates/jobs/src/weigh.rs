@@ -385,6 +385,8 @@ impl WeighOutcome {
         let rep = self.scale.repeatability();
         let tip = self.scale.has_tip();
         v["scale"] = serde_json::json!({
+            "measured_on": self.scale_record.measured_on,
+            "reused": self.scale_reused,
             "masses_g": self.scale_g,
             "passes": self.scale_passes,
             "repeatability_tension_n": [rep[0], rep[1], rep[2]],

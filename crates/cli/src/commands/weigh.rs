@@ -242,9 +242,9 @@ fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
     let file = args.scale_file.as_ref().map(|p| p.display().to_string());
     if args.json {
         let mut v = o.json(backend, Some(args.seed));
-        v["scale"]["measured_on"] = serde_json::json!(o.scale_record.measured_on);
-        v["scale"]["reused"] = serde_json::json!(o.scale_reused);
-        v["scale"]["file"] = serde_json::json!(file);
+        if file.is_some() {
+            v["scale"]["file"] = serde_json::json!(file);
+        }
         return print_json(&v);
     }
     let sim = backend == "simulation";
