@@ -61,33 +61,105 @@ fn weigh_json_reports_the_estimate_and_is_reproducible_for_a_seed() {
 #[test]
 fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
     // Heavy after light and light after heavy, on one plant after one calibration, with the
-    // default routine (7 masses × 2 passes). Measured on this seed: worst tracker error 0.50 g
-    // (margin 1.5 g to the bar), worst tensions-only error 1.12 g (margin 3.9 g to ±5 g). Over
-    // seeds 0–3 with nine loads in this kind of order the worst was +2.04 g (tracker, seed 2,
-    // 100 g right after 0 g; docs/load-and-identify.md), so the bar has little room there.
-    let out = smarod(&[
-        "weigh",
-        "--load-g",
-        "95,7,61,0,100",
-        "--seed",
-        "1",
-        "--json",
-    ]);
+    // default routine (7 masses × 2 passes), on two seeds at once (about 6 s of CPU each).
+    // Seed 2 is where the tip's motion alone read 100 g right after 0 g as 102.04 g (the hot
+    // spring's draft-driven transformation during the grasp, docs/load-and-identify.md); the
+    // tip read together with the tensions gives +0.40 g there. Measured worst over the five
+    // loads: tracker 0.27 g (seed 1) and 0.40 g (seed 2), tensions-only 1.12 g and 1.49 g
+    // (margins 1.6 g and 3.5 g to the bars).
+    let runs: Vec<_> = ["1", "2"]
+        .into_iter()
+        .map(|seed| {
+            std::thread::spawn(move || {
+                smarod(&[
+                    "weigh",
+                    "--load-g",
+                    "95,7,61,0,100",
+                    "--seed",
+                    seed,
+                    "--json",
+                ])
+            })
+        })
+        .collect();
+    for run in runs {
+        let out = run.join().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let ws = v["weighings"].as_array().unwrap();
+        assert_eq!(ws.len(), 5);
+        for w in ws {
+            assert_eq!(w["status"], "ok", "{w}");
+            let err = w["error_g"].as_f64().unwrap();
+            assert!(err.abs() <= 2.0, "tracker, seed {}: {w}", v["seed"]);
+            let t = &w["tensions_only"];
+            assert_eq!(t["status"], "ok", "{w}");
+            assert!(
+                t["error_g"].as_f64().unwrap().abs() <= 5.0,
+                "tensions, seed {}: {w}",
+                v["seed"]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_saved_scale_calibration_is_reused_on_the_same_plant_and_refused_on_another() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("scale.json");
+    let file_s = file.to_str().unwrap();
+    let mut args = vec!["weigh", "--load-g", "30", "--seed", "3", "--json"];
+    args.extend_from_slice(&QUICK);
+    args.extend_from_slice(&["--scale-file", file_s]);
+    let first = smarod(&args);
     assert!(
-        out.status.success(),
+        first.status.success(),
         "{}",
-        String::from_utf8_lossy(&out.stderr)
+        String::from_utf8_lossy(&first.stderr)
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let ws = v["weighings"].as_array().unwrap();
-    assert_eq!(ws.len(), 5);
-    for w in ws {
-        assert_eq!(w["status"], "ok", "{w}");
-        let err = w["error_g"].as_f64().unwrap();
-        assert!(err.abs() <= 2.0, "tracker {w}");
-        let t = &w["tensions_only"];
-        assert_eq!(t["status"], "ok", "{w}");
-        assert!(t["error_g"].as_f64().unwrap().abs() <= 5.0, "tensions {w}");
+    let v: serde_json::Value = serde_json::from_slice(&first.stdout).unwrap();
+    assert_eq!(v["scale"]["reused"], false, "{v}");
+    let on = v["scale"]["measured_on"].as_str().unwrap().to_string();
+    assert!(on.contains("seed 3") && on.contains("built-in"), "{on}");
+    assert!(file.exists());
+    // Reused: the same scale, no calibration grasps, the same knots.
+    let again = smarod(&args);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let w: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(w["scale"]["reused"], true, "{w}");
+    assert_eq!(w["scale"]["measured_on"], v["scale"]["measured_on"]);
+    assert_eq!(w["scale"]["knots"], v["scale"]["knots"]);
+    assert_eq!(w["status"], "ok", "{w}");
+    // Another seed (another robot), another routine, not a calibration: refused, exit 2.
+    let mut other = args.clone();
+    other[4] = "4";
+    let mut slower = args.clone();
+    slower[7] = "100";
+    let junk = dir.path().join("junk.json");
+    std::fs::write(&junk, "{}").unwrap();
+    let mut garbage = args.clone();
+    let last = garbage.len() - 1;
+    garbage[last] = junk.to_str().unwrap();
+    for (a, needle) in [
+        (other, "was measured on simulation, seed 3"),
+        (slower, "settle_s: 120.0"),
+        (garbage, "not a scale calibration"),
+    ] {
+        let out = smarod(&a);
+        assert_eq!(out.status.code(), Some(2), "{a:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--scale-file") && err.contains(needle),
+            "{a:?}: {err}"
+        );
     }
 }
 
