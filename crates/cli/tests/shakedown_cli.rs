@@ -199,6 +199,33 @@ fn track_without_calibration_takes_its_pretension_from_the_shakedown() {
     assert!(a < 0.5 * b, "mean {a} with the shakedown, {b} without");
 }
 
+/// A heater with a quarter of the power (half the supply voltage) gets the springs to about
+/// 0.86 N in the shakedown's 40 s: a drawing that asks more is refused before it runs, with
+/// the numbers, as a runtime failure of the robot (exit 1), not of the input.
+#[test]
+fn track_refuses_a_drawing_beyond_what_the_springs_reached() {
+    let dir = tempfile::tempdir().unwrap();
+    let weak = variant(dir.path(), "weak.toml", "supply_v = 5.0", "supply_v = 2.5");
+    let s = json(&["shakedown", "--json", "--plant-config", &weak]);
+    assert_eq!(s["springs"][0]["reached_target"], false, "{s}");
+    let out = smarod(&[
+        "track",
+        "--trajectory",
+        "heart",
+        "--calibrate",
+        "off",
+        "--plant-config",
+        &weak,
+        "--no-log",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("reached only") && err.contains("the drawing asks"),
+        "{err}"
+    );
+}
+
 #[test]
 fn bad_shakedown_input_exits_2_naming_the_value() {
     for (args, needle) in [
