@@ -3,7 +3,8 @@
  * time, and gives a test what the Uno's board would:
  *   - the UART as a pseudo-terminal (its path is printed as "pty PATH" on stdout),
  *   - three emulated HX711s on the firmware's pins (SCK PD2..PD4, DOUT PD5..PD7), 80 Hz,
- *     delivering values the test sets,
+ *     delivering values the test sets (SCK high for over 60 us powers one down, as the
+ *     chip does),
  *   - PWM duty measured on the spring pins (PB1, PB2, PB3) and the pump pin (PC0) from the
  *     pin levels themselves (time high / window),
  *   - reset of the MCU (EEPROM kept, as on the real chip).
@@ -16,7 +17,10 @@
  *   step C0 C1 C2    the twin's tick in one line: the three HX711s deliver C0 C1 C2 from
  *                    their next conversion, and the answer is the pwm window that ends now
  *                    and the simulated time: "step D0 D1 D2 PUMP WINDOW_US TIME_US"
- *   reset            external reset of the MCU ("ok")
+ *   reset            external reset of the MCU ("ok"); the HX711s keep their state, as on
+ *                    the board (they have their own supply)
+ *   reset-midread CH N  the same while the firmware was clocking HX711 CH out, N of its 24
+ *                    bits read ("ok")
  *   time             "time US" of simulated time
  *   stats            "stats RX_BYTES TX_BYTES RESETS"
  *   hangup           closes the pseudo-terminal (the host sees the port go away) and opens
@@ -71,6 +75,8 @@ typedef struct {
     int bit;        /* rising edges seen in this readout */
     int ready;      /* DOUT low, waiting for SCK */
     int converting; /* a conversion timer is pending */
+    int dout_level; /* what DOUT drives */
+    avr_cycle_count_t sck_high_since;
     avr_irq_t *dout;
 } hx711_t;
 static hx711_t hx[3];
@@ -113,6 +119,17 @@ static void uart_xoff_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
     uart_xon = 0;
 }
 
+/* Drives DOUT. simavr drops a raise that repeats the IRQ's last value, and an MCU reset
+ * clears the pin behind the IRQ's back: `force` lowers it first so the pin follows (the MCU
+ * does not run in between). */
+static void hx_dout(hx711_t *h, int level, int force) {
+    if (force) {
+        avr_raise_irq(h->dout, level ? 0 : 1);
+    }
+    avr_raise_irq(h->dout, level);
+    h->dout_level = level;
+}
+
 static avr_cycle_count_t hx_conversion_done(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)a;
     (void)when;
@@ -121,7 +138,7 @@ static avr_cycle_count_t hx_conversion_done(avr_t *a, avr_cycle_count_t when, vo
     if (!h->stall) {
         h->ready = 1;
         h->bit = 0;
-        avr_raise_irq(h->dout, 0); /* DOUT low: data ready */
+        hx_dout(h, 0, 0); /* DOUT low: data ready */
     }
     return 0;
 }
@@ -133,23 +150,41 @@ static void hx_start_conversion(hx711_t *h) {
     }
 }
 
+/* SCK high for longer than this powers an HX711 down; SCK low again resets it. */
+#define HX_POWER_DOWN_US 60
+
+static void hx_power_up(hx711_t *h) {
+    /* Reset: no readout in progress, DOUT high until the first conversion is done. */
+    avr_cycle_timer_cancel(avr, hx_conversion_done, h);
+    h->converting = 0;
+    h->bit = 0;
+    h->ready = 0;
+    hx_dout(h, 1, 0);
+    hx_start_conversion(h);
+}
+
 static void hx_sck_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     hx711_t *h = (hx711_t *)param;
     if (!value) {
-        return; /* data changes on the rising edge */
+        /* Falling edge: after a long high phase the chip was powered down. */
+        if (avr->cycle - h->sck_high_since > HX_POWER_DOWN_US * (FREQ_HZ / 1000000UL)) {
+            hx_power_up(h);
+        }
+        return;
     }
+    h->sck_high_since = avr->cycle; /* data changes on the rising edge */
     if (!h->ready) {
         return;
     }
     if (h->bit < 24) {
         uint32_t v = (uint32_t)h->value & 0xFFFFFFu;
-        avr_raise_irq(h->dout, (v >> (23 - h->bit)) & 1u);
+        hx_dout(h, (v >> (23 - h->bit)) & 1u, 0);
         h->bit++;
     } else {
         /* 25th pulse: gain 128 selected, DOUT high until the next conversion. */
         h->ready = 0;
-        avr_raise_irq(h->dout, 1);
+        hx_dout(h, 1, 0);
         hx_start_conversion(h);
     }
 }
@@ -194,14 +229,21 @@ static void hx_reset_all(void) {
         hx[i].bit = 0;
         hx[i].ready = 0;
         hx[i].converting = 0;
-        /* DOUT high (not ready). simavr drops a raise that repeats the IRQ's last value, and
-         * the MCU reset cleared the pin behind the IRQ's back: a plain raise of 1 after a
-         * readout that ended high left the pin reading low, "ready", and the firmware read
-         * the converter in the middle of a conversion. Lower it first (the MCU does not run
-         * in between). */
-        avr_raise_irq(hx[i].dout, 0);
-        avr_raise_irq(hx[i].dout, 1);
+        hx_dout(&hx[i], 1, 1);
         hx_start_conversion(&hx[i]);
+    }
+}
+
+/* An MCU reset does not reach the HX711s (they have their own supply): each keeps its state,
+ * a readout in progress included. The pins behind DOUT were cleared with the MCU: drive them
+ * again; the pending conversions went with simavr's cycle timers: start them again. */
+static void hx_after_mcu_reset(void) {
+    for (int i = 0; i < 3; i++) {
+        hx_dout(&hx[i], hx[i].dout_level, 1);
+        if (hx[i].converting) {
+            hx[i].converting = 0;
+            hx_start_conversion(&hx[i]);
+        }
     }
 }
 
@@ -212,7 +254,7 @@ static void do_reset(void) {
     avr->data[0x54] |= 0x02;
     resets++;
     in_len = 0;
-    hx_reset_all();
+    hx_after_mcu_reset();
 }
 
 static int open_pty(char *name) {
@@ -246,11 +288,23 @@ static int handle_command(char *line) {
             hx_start_conversion(&hx[ch]);
         } else {
             hx[ch].ready = 0;
-            avr_raise_irq(hx[ch].dout, 1);
+            hx_dout(&hx[ch], 1, 0);
         }
         fprintf(ctl, "ok\n");
     } else if (strncmp(line, "pwm", 3) == 0) {
         meters_report("pwm", 0);
+    } else if (sscanf(line, "reset-midread %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3 && v >= 0 &&
+               v < 24) {
+        /* The MCU reset while it was clocking converter `ch` out: `v` bits were read. */
+        hx711_t *h = &hx[ch];
+        avr_cycle_timer_cancel(avr, hx_conversion_done, h);
+        h->converting = 0;
+        h->ready = 1;
+        h->bit = (int)v;
+        uint32_t word = (uint32_t)h->value & 0xFFFFFFu;
+        hx_dout(h, v == 0 ? 0 : (int)((word >> (24 - v)) & 1u), 0);
+        do_reset();
+        fprintf(ctl, "ok\n");
     } else if (strncmp(line, "reset", 5) == 0) {
         do_reset();
         fprintf(ctl, "ok\n");

@@ -370,6 +370,33 @@ fn calibration_survives_a_reset() {
     assert_eq!(t.tension_un, [22_500, 11_000, 0]);
 }
 
+/// The HX711s do not reset with the MCU. One caught in the middle of a readout (10 of its 24
+/// bits clocked out) would hand the rest of that word, padded with ones, to the rebooted
+/// firmware as a reading; the firmware power-cycles the converters at boot, so a reading after
+/// a reset is always a whole conversion. The converter is stalled as well, so that no later
+/// conversion can overwrite what the first read after the boot got.
+#[test]
+fn a_reset_in_the_middle_of_a_readout_gives_no_torn_reading() {
+    let _g = serial();
+    let mut emu = Emulator::start();
+    let counts = [10_000, -20_000, 300_000];
+    emu.set_counts(counts);
+    let mut robot = emu.robot(test_config());
+    hold(&mut robot, Duration::from_millis(100));
+    assert_eq!(emu.cmd("hxstall 1 1"), "ok");
+    assert_eq!(emu.cmd("reset-midread 1 10"), "ok");
+    std::thread::sleep(Duration::from_millis(300));
+    let h = robot.hello().unwrap();
+    assert_eq!(h.reset_cause & 0x02, 0x02, "reset cause {:#x}", h.reset_cause);
+    for _ in 0..10 {
+        robot.heartbeat().unwrap();
+        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        // Channel 1 has had no whole conversion since the boot: it reports none.
+        assert_eq!(t.raw_counts[1], 0, "torn reading {:?}", t.raw_counts);
+        assert_eq!([t.raw_counts[0], t.raw_counts[2]], [counts[0], counts[2]]);
+    }
+}
+
 #[test]
 fn watchdog_cuts_pwm_after_silence() {
     let _g = serial();

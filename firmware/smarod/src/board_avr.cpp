@@ -81,10 +81,17 @@ void board_init() {
     DDRB |= _BV(PB1) | _BV(PB2) | _BV(PB3);
     PORTC &= static_cast<uint8_t>(~_BV(PC0));
     DDRC |= _BV(PC0);
-    // HX711: SCK outputs low (high for > 60 us would power the chips down), DOUT inputs.
+    // HX711: SCK outputs low, DOUT inputs.
     PORTD &= static_cast<uint8_t>(~(kSckMask[0] | kSckMask[1] | kSckMask[2]));
     DDRD |= kSckMask[0] | kSckMask[1] | kSckMask[2];
     DDRD &= static_cast<uint8_t>(~(kDoutMask[0] | kDoutMask[1] | kDoutMask[2]));
+    // A reset of this MCU does not reset the HX711s: one caught in the middle of a readout
+    // would hand out the rest of that word as the next reading. Power-cycle them (SCK high
+    // for over 60 us powers them down, low again resets them to channel A, gain 128; the
+    // first conversion follows after their settling time).
+    PORTD |= kSckMask[0] | kSckMask[1] | kSckMask[2];
+    _delay_us(100);
+    PORTD &= static_cast<uint8_t>(~(kSckMask[0] | kSckMask[1] | kSckMask[2]));
 
     // Timer1 and Timer2: fast 8-bit PWM, clk/64 -> 977 Hz, duty (OCR + 1) / 256. 0 % and 100 %
     // disconnect the compare unit and hold the pin (fast PWM cannot make a steady low).
