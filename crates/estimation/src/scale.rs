@@ -30,12 +30,20 @@
 //!   random 0–0.7 % of martensite, ±0.3 mm of tip motion, ±1.3 g read from the tip alone).
 //!   That extra transformation moves the tip further, as more load would, but drops tension 1,
 //!   as less load would (at a fixed load the tip-only error and ΔF₁ correlate at −0.96…−0.99).
-//!   With a tracker the weighing therefore also fits all six rows at once, weighted by the
-//!   inverse of C' whose correlations are shrunk towards zero by the intensity the
-//!   calibration's repeats support ([`ScaleCalibration::shrinkage`], Schäfer–Strimmer), and
-//!   reports that joint estimate when it is the more certain one and agrees with the tip's
-//!   alone within twice the standard deviation of their difference (a Hausman-type test:
-//!   tensions that something else moved, such as friction, do not pull the camera's reading).
+//!   With a tracker the weighing therefore has a second estimator beside the tip alone: all
+//!   six rows fitted at once, weighted by the inverse of C' whose correlations are shrunk
+//!   towards zero by the intensity the calibration's repeats support
+//!   ([`ScaleCalibration::shrinkage`], Schäfer–Strimmer).
+//! - **Which tracker estimator** ([`ScaleCalibration::tracker_selection`]): chosen on the
+//!   calibration's own grasps, leave one grasp out: each grasp is weighed by both estimators
+//!   against the calibration made from the other grasps, and the one with the smaller rms
+//!   error is used (no constant set for a robot: whether the tensions' scatter cancels the
+//!   tip's on this robot is read off its own repeats, the way the real robot would). Its 1σ is multiplied by the rms
+//!   of the held-out errors over their own 1σ when that exceeds 1. The joint estimate is
+//!   reported only when it is also the more certain and agrees with the tip's alone within
+//!   twice the standard deviation of their difference (a Hausman-type test: tensions that
+//!   something else moved after the calibration, which its grasps cannot show, do not pull
+//!   the camera's reading), else the tip's.
 
 use crate::weigh::{Observation, Snapshot, WeighError, WeighEstimate};
 
@@ -166,6 +174,51 @@ pub struct ScaleCalibration {
     has_tip: bool,
     /// Helmert contrasts of each mass's repeats: `dof` independent draws of the scatter.
     contrasts: Vec<[f64; ROWS]>,
+    /// The grasps it was made from, for the leave-one-grasp-out selection of the tracker's
+    /// estimator.
+    points: Vec<ScalePoint>,
+}
+
+/// The tracker's two estimators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackerFit {
+    /// The tip's motion alone, rows weighted by 1/C'_jj.
+    TipAlone,
+    /// The tip's motion and the tensions together, weighted by the shrunk inverse of C'.
+    Joint,
+}
+
+impl TrackerFit {
+    /// Its name in the output.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackerFit::TipAlone => "tip_alone",
+            TrackerFit::Joint => "joint",
+        }
+    }
+}
+
+/// Which tracker estimator the calibration's own grasps favour: each grasp weighed by both
+/// against the calibration made from all the other grasps (leave one grasp out).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerSelection {
+    /// The estimator with the smaller held-out rms error.
+    pub picked: TrackerFit,
+    /// Held-out rms error of the tip alone, kg.
+    pub tip_rms_kg: f64,
+    /// Held-out rms error of the joint fit, kg.
+    pub joint_rms_kg: f64,
+    /// rms of the tip alone's held-out errors over its own 1σ: its uncertainty is multiplied
+    /// by this when it exceeds 1.
+    pub tip_z_rms: f64,
+    /// The same for the joint fit.
+    pub joint_z_rms: f64,
+    /// Grasps weighed by both (those both could weigh).
+    pub grasps: usize,
+    /// Student's t of the joint fit's gain, the tip alone's squared held-out errors minus the
+    /// joint's averaged per mass, over the masses (positive: the joint fit is the better): how
+    /// sure the pick is, for the log (above about 2 for 7 masses: the one-sided 95 % level).
+    pub paired_t: f64,
 }
 
 /// One weighted fit of a response to the calibrated curve.
@@ -251,6 +304,12 @@ pub fn t_over_normal(dof: usize) -> f64 {
 impl ScaleCalibration {
     /// Builds the calibration from its grasps (each mass at least twice).
     pub fn fit(points: &[ScalePoint]) -> Result<Self, ScaleError> {
+        Self::fit_with(points, 2)
+    }
+
+    /// [`ScaleCalibration::fit`] with masses weighed `min_count` times or more (1: a grasp
+    /// left out of a pair leaves its mass's mean and no scatter).
+    fn fit_with(points: &[ScalePoint], min_count: usize) -> Result<Self, ScaleError> {
         for p in points {
             if !(p.mass_kg.is_finite() && p.mass_kg > 0.0) {
                 return Err(ScaleError::BadMass {
@@ -283,7 +342,7 @@ impl ScaleCalibration {
         let mut min_repeats = usize::MAX;
         for &m in &masses {
             let group: Vec<&ScalePoint> = points.iter().filter(|p| p.mass_kg == m).collect();
-            if group.len() < 2 {
+            if group.len() < min_count {
                 return Err(ScaleError::TooFewRepeats {
                     mass_g: m * 1e3,
                     count: group.len(),
@@ -357,6 +416,7 @@ impl ScaleCalibration {
             dof,
             has_tip,
             contrasts,
+            points: points.to_vec(),
         };
         // The spread of each mass's repeats in grams, for the log.
         for k in 1..cal.knots.len() {
@@ -485,45 +545,190 @@ impl ScaleCalibration {
 
     /// Weighs one grasp's `response` with the rows of `evidence`.
     ///
-    /// Tensions: the three tension changes. Tracker: the tip's motion, and beside it the tip's
-    /// motion together with the tensions; the joint estimate is reported when it is the more
-    /// certain one and agrees with the tip's alone (their difference within twice its
-    /// standard deviation, √(σ_tip² − σ_joint²)), else the tip's.
+    /// Tensions: the three tension changes. Tracker: the estimator that
+    /// [`ScaleCalibration::tracker_selection`] picks on the calibration's own grasps (the tip's
+    /// motion alone, or the tip's motion and the tensions together); the joint one only when
+    /// it is also the more certain and agrees with the tip alone (their difference within
+    /// twice its standard deviation, √(σ_tip² − σ_joint²)), else the tip's. The 1σ is
+    /// widened by the held-out scatter of the estimator reported when that exceeds its own.
     pub fn weigh(
         &self,
         response: &Response,
         evidence: Evidence,
         config: &ScaleWeighConfig,
     ) -> Result<WeighEstimate, WeighError> {
+        if evidence == Evidence::Tensions {
+            let fit = self.fit_evidence(response, evidence, None, config)?;
+            return self.checked(fit, 1.0, evidence, config);
+        }
+        let selection = self.tracker_selection(config);
+        let (tip_widen, joint_widen) = selection.map_or((1.0, 1.0), |s| {
+            (s.tip_z_rms.max(1.0), s.joint_z_rms.max(1.0))
+        });
+        let tip = self.fit_evidence(response, evidence, Some(TrackerFit::TipAlone), config)?;
+        if selection.map(|s| s.picked) == Some(TrackerFit::Joint) {
+            if let Ok(joint) =
+                self.fit_evidence(response, evidence, Some(TrackerFit::Joint), config)
+            {
+                // A tension reading that something other than the load moved since the
+                // calibration (a state its grasps did not see) is not caught by the
+                // held-out errors: the joint is kept only when it agrees with the tip alone
+                // within twice the standard deviation of their difference.
+                let gap_sd = (tip.uncertainty_kg.powi(2) - joint.uncertainty_kg.powi(2))
+                    .max(0.0)
+                    .sqrt();
+                if joint.uncertainty_kg < tip.uncertainty_kg
+                    && (joint.w - tip.w).abs() <= 2.0 * gap_sd
+                {
+                    let joint = ScaleFit {
+                        iterations: tip.iterations + joint.iterations,
+                        ..joint
+                    };
+                    return self.checked(joint, joint_widen, evidence, config);
+                }
+            }
+        }
+        self.checked(tip, tip_widen, evidence, config)
+    }
+
+    /// Weighs with the tracker's estimator `fit`, as it is (no selection, no widening).
+    pub fn weigh_tracker_with(
+        &self,
+        response: &Response,
+        fit: TrackerFit,
+        config: &ScaleWeighConfig,
+    ) -> Result<WeighEstimate, WeighError> {
+        let f = self.fit_evidence(response, Evidence::Tracker, Some(fit), config)?;
+        self.checked(f, 1.0, Evidence::Tracker, config)
+    }
+
+    /// Leave one grasp out: each calibration grasp is weighed by the tip alone and by the joint
+    /// fit against the calibration made from all the other grasps; the estimator with the
+    /// smaller rms error over the grasps both could weigh is picked. This is the tracker's
+    /// estimator chosen on the calibration's own data (no constant set for a robot), and the
+    /// held-out errors over the picked estimator's 1σ say whether its uncertainty is honest.
+    /// `None` without a tracker or when no grasp could be weighed by both.
+    pub fn tracker_selection(&self, config: &ScaleWeighConfig) -> Option<TrackerSelection> {
+        if !self.has_tip {
+            return None;
+        }
+        let (mut tip, mut joint, mut masses) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..self.points.len() {
+            let rest: Vec<ScalePoint> = self
+                .points
+                .iter()
+                .enumerate()
+                .filter(|&(k, _)| k != i)
+                .map(|(_, p)| *p)
+                .collect();
+            let Ok(cal) = Self::fit_with(&rest, 1) else {
+                continue;
+            };
+            if cal.dof == 0 || !cal.has_tip {
+                continue;
+            }
+            let p = &self.points[i];
+            let a = cal.fit_evidence(
+                &p.response,
+                Evidence::Tracker,
+                Some(TrackerFit::TipAlone),
+                config,
+            );
+            let b = cal.fit_evidence(
+                &p.response,
+                Evidence::Tracker,
+                Some(TrackerFit::Joint),
+                config,
+            );
+            if let (Ok(a), Ok(b)) = (a, b) {
+                tip.push((a.w - p.mass_kg, a.uncertainty_kg));
+                joint.push((b.w - p.mass_kg, b.uncertainty_kg));
+                masses.push(p.mass_kg);
+            }
+        }
+        if tip.is_empty() {
+            return None;
+        }
+        let n = tip.len() as f64;
+        let rms = |v: &[(f64, f64)]| (v.iter().map(|e| e.0 * e.0).sum::<f64>() / n).sqrt();
+        let z_rms =
+            |v: &[(f64, f64)]| (v.iter().map(|e| (e.0 / e.1).powi(2)).sum::<f64>() / n).sqrt();
+        let (tip_rms_kg, joint_rms_kg) = (rms(&tip), rms(&joint));
+        // The gain of the joint fit per mass: the tip alone's squared held-out errors minus
+        // the joint's, averaged over that mass's repeats (which share their scatter: a pair's
+        // two held-out errors mirror each other), then Student's t over the masses.
+        let mut gains: Vec<f64> = Vec::new();
+        let mut seen: Vec<f64> = masses.clone();
+        seen.sort_by(f64::total_cmp);
+        seen.dedup();
+        for &m in &seen {
+            let d: Vec<f64> = (0..tip.len())
+                .filter(|&k| masses[k] == m)
+                .map(|k| tip[k].0 * tip[k].0 - joint[k].0 * joint[k].0)
+                .collect();
+            gains.push(d.iter().sum::<f64>() / d.len() as f64);
+        }
+        let k = gains.len() as f64;
+        let mean = gains.iter().sum::<f64>() / k;
+        let var = gains.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k - 1.0).max(1.0);
+        let paired_t = if var > 0.0 {
+            mean / (var / k).sqrt()
+        } else {
+            0.0
+        };
+        let picked = if joint_rms_kg < tip_rms_kg {
+            TrackerFit::Joint
+        } else {
+            TrackerFit::TipAlone
+        };
+        Some(TrackerSelection {
+            picked,
+            tip_rms_kg,
+            joint_rms_kg,
+            tip_z_rms: z_rms(&tip),
+            joint_z_rms: z_rms(&joint),
+            grasps: tip.len(),
+            paired_t,
+        })
+    }
+
+    /// The fit of `response` with `evidence` (for the tracker, with the estimator `fit`).
+    fn fit_evidence(
+        &self,
+        response: &Response,
+        evidence: Evidence,
+        fit: Option<TrackerFit>,
+        config: &ScaleWeighConfig,
+    ) -> Result<ScaleFit, WeighError> {
         if evidence == Evidence::Tracker && !(self.has_tip && response.has_tip()) {
             return Err(WeighError::NoTrackedTip {
                 which: if self.has_tip { "after" } else { "calibration" },
             });
         }
-        let rows: Vec<usize> = evidence.rows().collect();
+        let joint = evidence == Evidence::Tracker && fit == Some(TrackerFit::Joint);
+        let rows: Vec<usize> = if joint {
+            (0..ROWS).collect()
+        } else {
+            evidence.rows().collect()
+        };
         if rows.iter().any(|&j| !response.rows[j].is_finite()) {
             return Err(smarod_cosserat::Error::NonFinite { what: "response" }.into());
         }
-        let mut fit = self.fit_rows(response, &rows, false, config)?;
-        if evidence == Evidence::Tracker && response.rows.iter().all(|v| v.is_finite()) {
-            let all: Vec<usize> = (0..ROWS).collect();
-            if let Ok(joint) = self.fit_rows(response, &all, true, config) {
-                let gap_sd = (fit.uncertainty_kg.powi(2) - joint.uncertainty_kg.powi(2))
-                    .max(0.0)
-                    .sqrt();
-                if joint.uncertainty_kg < fit.uncertainty_kg
-                    && (joint.w - fit.w).abs() <= 2.0 * gap_sd
-                {
-                    fit = ScaleFit {
-                        iterations: fit.iterations + joint.iterations,
-                        ..joint
-                    };
-                }
-            }
-        }
+        self.fit_rows(response, &rows, joint, config)
+    }
+
+    /// The estimate of `fit`, its 1σ multiplied by `widen`, checked against the limits.
+    fn checked(
+        &self,
+        fit: ScaleFit,
+        widen: f64,
+        evidence: Evidence,
+        config: &ScaleWeighConfig,
+    ) -> Result<WeighEstimate, WeighError> {
+        let uncertainty_kg = fit.uncertainty_kg * widen;
         crate::weigh::check_estimate(
             fit.w,
-            fit.uncertainty_kg,
+            uncertainty_kg,
             fit.misfit,
             config.max_uncertainty_kg,
             config.max_misfit,
@@ -531,7 +736,7 @@ impl ScaleCalibration {
         )?;
         Ok(WeighEstimate {
             estimated_load_kg: fit.w,
-            uncertainty_kg: fit.uncertainty_kg,
+            uncertainty_kg,
             observation: evidence.observation(),
             misfit: fit.misfit,
             iterations: fit.iterations,
@@ -799,6 +1004,15 @@ mod tests {
         }
         let cal = ScaleCalibration::fit(&points).unwrap();
         let config = ScaleWeighConfig::default();
+        // Left out one at a time, the calibration's own grasps are weighed better together
+        // (held-out rms 0.20 g against 0.30 g measured).
+        let selection = cal.tracker_selection(&config).unwrap();
+        assert_eq!(selection.picked, TrackerFit::Joint, "{selection:?}");
+        assert!(
+            selection.joint_rms_kg < 0.8 * selection.tip_rms_kg,
+            "{selection:?}"
+        );
+        assert_eq!(selection.grasps, 14);
         let w = 0.095;
         let r = response(w, nuisance(w, 1.0));
         // What a typical nuisance alone shifts the tip's reading by: about 1.4 g.
@@ -821,6 +1035,57 @@ mod tests {
         // correlations of independent scatter.
         let independent = calibration().shrinkage(&[0, 1, 2, 3, 4, 5]);
         assert!(lambda < independent, "{lambda} against {independent}");
+    }
+
+    /// Uniform in −½…½ from a counter (a 64-bit mix), for draws of many calibrations.
+    fn unit(k: u64) -> f64 {
+        let mut x = k
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        x ^= x >> 33;
+        x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
+        x ^= x >> 33;
+        (x % 1_000_000) as f64 / 1e6 - 0.5
+    }
+
+    #[test]
+    fn the_selection_keeps_the_tip_alone_when_the_tensions_carry_a_nuisance_unrelated_to_it() {
+        // Each grasp's tensions move along their own load direction by a random amount
+        // (0.05 N rms, some 25 g) that has nothing to do with the load or with the tip's
+        // scatter: the tensions add no information, and fitting them with correlations
+        // estimated from 13 contrasts only adds the chance ones. Over 40 such calibrations
+        // the held-out errors pick the tip alone in most (29 of 40 measured; a selection
+        // that always took the joint fit picks it in none, a coin in about 20).
+        let masses = [0.005, 0.010, 0.020, 0.035, 0.050, 0.070, 0.100];
+        let config = ScaleWeighConfig::default();
+        let mut tip_alone = 0;
+        for draw in 0..40u64 {
+            let mut points = Vec::new();
+            for pass in 0..2u64 {
+                for (i, &m) in masses.iter().enumerate() {
+                    let k = draw * 1000 + pass * 100 + i as u64 * 10;
+                    let e = unit(k + 7) * 3.46 * 0.05;
+                    let n: [f64; ROWS] = [
+                        e + unit(k + 8) * 1e-3,
+                        -0.25 * e + unit(k + 9) * 1e-3,
+                        -0.25 * e + unit(k + 4) * 1e-3,
+                        unit(k) * 3.46 * 0.02e-3,
+                        unit(k + 1) * 3.46 * 0.02e-3,
+                        unit(k + 2) * 3.46 * 0.02e-3,
+                    ];
+                    points.push(ScalePoint {
+                        mass_kg: m,
+                        response: response(m, n),
+                    });
+                }
+            }
+            let cal = ScaleCalibration::fit(&points).unwrap();
+            let selection = cal.tracker_selection(&config).unwrap();
+            if selection.picked == TrackerFit::TipAlone {
+                tip_alone += 1;
+            }
+        }
+        assert!(tip_alone >= 25, "tip alone picked in {tip_alone} of 40");
     }
 
     #[test]

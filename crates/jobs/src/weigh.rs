@@ -15,7 +15,8 @@
 use smarod_controller::Hardware;
 use smarod_estimation::routine::{GraspRecord, WeighRoutine, record_grasp};
 use smarod_estimation::scale::{
-    Evidence, Response, ScaleCalibration, ScalePoint, ScaleWeighConfig,
+    Evidence, Response, ScaleCalibration, ScalePoint, ScaleWeighConfig, TrackerFit,
+    TrackerSelection,
 };
 use smarod_estimation::weigh::{WeighError, WeighEstimate};
 use smarod_sim_plant::SimPlant;
@@ -319,6 +320,9 @@ pub struct LoadWeighing {
     pub verdict: Verdict,
     /// The tensions-only estimate beside it, when the chosen evidence is the tracker.
     pub tensions_only: Option<Verdict>,
+    /// With the tracker: the tip-alone and the joint estimates as they are (before the
+    /// selection and its widening), for comparison.
+    pub tracker_fits: Option<[Verdict; 2]>,
     /// Tensions just before the grasp minus their mean over the calibration's grasps, N: how
     /// far the robot is from the state it was calibrated in.
     pub state_shift_n: [f64; 3],
@@ -333,6 +337,10 @@ impl LoadWeighing {
             .tensions_only
             .as_ref()
             .map_or(serde_json::Value::Null, |t| t.json(true_g));
+        v["tracker_fits"] = self.tracker_fits.as_ref().map_or(
+            serde_json::Value::Null,
+            |[t, j]| serde_json::json!({ "tip_alone": t.json(true_g), "joint": j.json(true_g) }),
+        );
         v["state_shift_n"] = serde_json::json!(self.state_shift_n);
         v["tensions_before_n"] = serde_json::json!(self.record.before.snapshot.tensions_n);
         v["tensions_after_n"] = serde_json::json!(self.record.after.snapshot.tensions_n);
@@ -362,6 +370,8 @@ pub struct WeighOutcome {
     pub scale_record: ScaleRecord,
     /// True when the calibration was a saved one (`WeighOptions::scale`), not measured now.
     pub scale_reused: bool,
+    /// The tracker's estimator chosen on the calibration's grasps (leave one grasp out).
+    pub tracker_selection: Option<TrackerSelection>,
 }
 
 impl WeighOutcome {
@@ -407,6 +417,15 @@ impl WeighOutcome {
                 "spread_tensions_g": k.spread_g[0],
                 "spread_tracker_g": if tip { Some(k.spread_g[1]) } else { None },
             })).collect::<Vec<_>>(),
+            "tracker_selection": self.tracker_selection.map(|t| serde_json::json!({
+                "picked": t.picked.name(),
+                "tip_alone_rms_g": t.tip_rms_kg * 1e3,
+                "joint_rms_g": t.joint_rms_kg * 1e3,
+                "tip_alone_z_rms": t.tip_z_rms,
+                "joint_z_rms": t.joint_z_rms,
+                "paired_t": t.paired_t,
+                "grasps": t.grasps,
+            })),
         });
         v
     }
@@ -632,19 +651,33 @@ fn weigh_core<H: Hardware>(
         } else {
             None
         };
+        let tracker_fits = if evidence == Evidence::Tracker {
+            let of =
+                |f| Verdict::of(scale.weigh_tracker_with(&response, f, &plan.config)).map(explain);
+            Some([of(TrackerFit::TipAlone)?, of(TrackerFit::Joint)?])
+        } else {
+            None
+        };
         weighings.push(LoadWeighing {
             load_g: kg * 1e3,
             record,
             verdict,
             tensions_only,
+            tracker_fits,
             state_shift_n,
         });
         if !(keep_last && i + 1 == loads_kg.len()) {
             put(hw, place, 0.0)?;
         }
     }
+    let tracker_selection = if evidence == Evidence::Tracker {
+        scale.tracker_selection(&plan.config)
+    } else {
+        None
+    };
     Ok(WeighOutcome {
         weighings,
+        tracker_selection,
         scale,
         scale_g: plan.scale_kg.iter().map(|m| m * 1e3).collect(),
         scale_passes: plan.passes,

@@ -292,6 +292,17 @@ fn report(args: &Args, o: &WeighOutcome, backend: &str) -> CliResult {
             rep[2]
         );
     }
+    if let Some(t) = &o.tracker_selection {
+        say!(
+            "tracker fit     {} (leave-one-grasp-out rms: tip alone {:.2} g, with the tensions {:.2} g over {} grasps; held-out error / 1σ rms {:.2} and {:.2})",
+            t.picked.name().replace('_', " "),
+            t.tip_rms_kg * 1e3,
+            t.joint_rms_kg * 1e3,
+            t.grasps,
+            t.tip_z_rms,
+            t.joint_z_rms
+        );
+    }
     for w in &o.weighings {
         let true_g = Some(w.load_g).filter(|_| sim);
         if let Some(t) = true_g {
