@@ -387,7 +387,12 @@ fn a_reset_in_the_middle_of_a_readout_gives_no_torn_reading() {
     assert_eq!(emu.cmd("reset-midread 1 10"), "ok");
     std::thread::sleep(Duration::from_millis(300));
     let h = robot.hello().unwrap();
-    assert_eq!(h.reset_cause & 0x02, 0x02, "reset cause {:#x}", h.reset_cause);
+    assert_eq!(
+        h.reset_cause & 0x02,
+        0x02,
+        "reset cause {:#x}",
+        h.reset_cause
+    );
     for _ in 0..10 {
         robot.heartbeat().unwrap();
         let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
