@@ -220,14 +220,17 @@ fn telemetry_arrives_at_50_hz_with_the_emulated_counts() {
     emu.set_counts([120_000, -3_000, 8_388_000]);
     let mut robot = emu.robot(test_config());
     let first = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    // `next_telemetry` returns the newest frame; count the frames after `first` from here (on
+    // a loaded machine frames arrive during the set-up too, and counting from the first of
+    // those read 51 Hz).
+    let counted_at_first = robot.counters().telemetry;
     let mut last = first;
-    let mut n = 0u32;
-    while n < 50 {
+    let mut frames = 0;
+    while frames < 50 {
         robot.heartbeat().unwrap();
         last = robot.next_telemetry(Duration::from_secs(1)).unwrap();
-        n = robot.counters().telemetry as u32 - 1;
+        frames = robot.counters().telemetry - counted_at_first;
     }
-    let frames = robot.counters().telemetry - 1;
     let span_s = f64::from(last.timestamp_us.wrapping_sub(first.timestamp_us)) * 1e-6;
     let rate_hz = frames as f64 / span_s;
     eprintln!("measured: telemetry {rate_hz:.3} Hz over {frames} frames");
