@@ -160,6 +160,16 @@ pub enum ShakedownChoice {
 }
 
 impl ShakedownChoice {
+    /// Whether the shakedown runs for a run that was (`calibrated`) or was not calibrated
+    /// with a tip tracker first.
+    pub fn runs(self, calibrated: bool) -> bool {
+        match self {
+            ShakedownChoice::Auto => !calibrated,
+            ShakedownChoice::On => true,
+            ShakedownChoice::Off => false,
+        }
+    }
+
     /// The name the CLI and the log use.
     pub fn name(self) -> &'static str {
         match self {
@@ -606,10 +616,10 @@ fn run<H: Hardware>(
     } else {
         None
     };
-    let shakedown = match (early, options.shakedown) {
-        (Some(s), _) => Some(s),
-        (None, ShakedownChoice::Auto) if identified.is_none() => Some(shake(hw)?),
-        _ => None,
+    let shakedown = match early {
+        Some(s) => Some(s),
+        None if options.shakedown.runs(identified.is_some()) => Some(shake(hw)?),
+        None => None,
     };
     run_identified(
         options, p, identified, shakedown, hw, &mut ctl, run_config, weighing, hooks,
@@ -876,10 +886,10 @@ pub fn pick_and_track_simulated(
     };
     // What the springs can do today, unloaded (the identification measured their floors on
     // its own poses).
-    let shakedown = match options.shakedown {
-        ShakedownChoice::On => Some(shake(&mut hw)?),
-        ShakedownChoice::Auto if identification.is_none() => Some(shake(&mut hw)?),
-        _ => None,
+    let shakedown = if options.shakedown.runs(identification.is_some()) {
+        Some(shake(&mut hw)?)
+    } else {
+        None
     };
     // 2. Pick and weigh, from the tensions alone.
     let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;

@@ -10,6 +10,7 @@ use smarod_controller::tension::{
 };
 
 use super::plant_step::PlantArgs;
+use smarod_sim_plant::PlantError;
 
 /// `--controller`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -80,6 +81,17 @@ pub struct Args {
     pub json: bool,
 }
 
+/// A bad parameter names its flag (exit 2); anything else is a runtime failure.
+fn track_error(e: TensionTrackError<PlantError>) -> CliError {
+    match e {
+        TensionTrackError::BadConfig { name, value, limit } => {
+            let flag = name.replace('_', "-");
+            CliError::BadInput(format!("--{flag} {value} is out of range: must be {limit}"))
+        }
+        other => CliError::Runtime(other.to_string()),
+    }
+}
+
 /// Runs `smarod tension-track`.
 pub fn run(args: Args) -> CliResult {
     let config = TensionTrackConfig {
@@ -101,12 +113,8 @@ pub fn run(args: Args) -> CliResult {
             None
         }
         Offset::Auto => {
-            if !(1..=3).contains(&config.spring) {
-                return Err(CliError::BadInput(format!(
-                    "--spring {} is out of range: must be 1, 2 or 3",
-                    config.spring
-                )));
-            }
+            // Refuse a bad spring or frequency before the shakedown heats anything.
+            config.validate::<PlantError>().map_err(track_error)?;
             let s = run_shakedown(&mut plant, &ShakedownConfig::default())
                 .map_err(|e| CliError::Runtime(format!("shakedown: {e}")))?;
             let nominal_trough_n = config.offset_n - config.amplitude_n;
@@ -124,13 +132,7 @@ pub fn run(args: Args) -> CliResult {
             Box::new(Pid::new(PidConfig::default()).map_err(|e| CliError::Runtime(e.to_string()))?)
         }
     };
-    let r = run_tension_track(&mut plant, controller.as_mut(), &config).map_err(|e| match e {
-        TensionTrackError::BadConfig { name, value, limit } => {
-            let flag = name.replace('_', "-");
-            CliError::BadInput(format!("--{flag} {value} is out of range: must be {limit}"))
-        }
-        other => CliError::Runtime(other.to_string()),
-    })?;
+    let r = run_tension_track(&mut plant, controller.as_mut(), &config).map_err(track_error)?;
     if args.json {
         let out = json!({
             "controller": r.controller,

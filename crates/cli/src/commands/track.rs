@@ -293,7 +293,7 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
         let floors: Vec<String> = s
             .springs
             .iter()
-            .map(|p| format!("{:.3}", p.warm_floor_n().max(p.cold_rest_n)))
+            .map(|p| format!("{:.3}", p.floor_n()))
             .collect();
         let reach: Vec<String> = s
             .springs

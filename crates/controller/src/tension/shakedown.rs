@@ -93,6 +93,12 @@ impl SpringShakedown {
     pub fn warm_floor_n(&self) -> f64 {
         self.cooling_curve.last().map_or(self.reach_n, |p| p.1)
     }
+
+    /// The lowest tension a run can count on this spring holding: its warm floor, or its cold
+    /// rest if higher, N.
+    pub fn floor_n(&self) -> f64 {
+        self.warm_floor_n().max(self.cold_rest_n)
+    }
 }
 
 /// The outcome: every spring's capability.
@@ -134,7 +140,7 @@ impl Shakedown {
         springs
             .iter()
             .filter_map(|&k| self.springs.get(k.wrapping_sub(1)))
-            .map(|s| s.warm_floor_n().max(s.cold_rest_n))
+            .map(SpringShakedown::floor_n)
             .fold(f64::NEG_INFINITY, f64::max)
     }
 

@@ -150,7 +150,9 @@ impl TensionTrackConfig {
         self.offset_n + self.amplitude_n * (core::f64::consts::TAU * self.freq_hz * t).sin()
     }
 
-    fn validate<E: std::error::Error>(&self) -> Result<(), TensionTrackError<E>> {
+    /// Checks every parameter against its range (the run does this first; a caller that does
+    /// work before the run can check earlier).
+    pub fn validate<E: std::error::Error>(&self) -> Result<(), TensionTrackError<E>> {
         let checks: [(&'static str, f64, bool, &'static str); 7] = [
             (
                 "spring",
