@@ -25,9 +25,15 @@
 //! | `negative-tension` | a reading more negative than a slack tendon can read (four margins below what a tendon pulling nothing reads: 0 N, moved by every tare) | stop |
 //! | `cell-frozen` | a reading that repeats exactly for more than three times the cell's usual run of equal readings (a live cell's noise changes it every sample) | stop |
 //! | `slack-tendon` | a step down of more than two margins within 0.2 s to below the spring's lowest reading and to about what a tendon pulling nothing reads (within two margins or a quarter of its lowest of it) | stop |
-//! | `no-heat-response` | a spring commanded at least [`HEAT_DUTY`] for [`HEAT_WINDOW_S`] ([`FIRST_HEAT_WINDOW_S`] before it was first seen pulling above its rest) whose tension stayed within a margin of its lowest, or one at [`FULL_DUTY`] or more and [`DUTY_RAISE`] above its duty of the [`RAISED_OVER_S`] before (or at [`ALL_DUTY`]), for [`FALL_WINDOW_S`], whose tension fell by one and a half margins | stop |
-//!
+//! | `no-heat-response` | a spring warming (its duty [`WARMING_DUTY`] above its duty filtered with every one of [`THERMAL_TAUS_S`]: a first-order thermal lag of any time constant in that span) whose tension falls steadily over [`WARMING_FALL_WINDOW_S`] by [`WARMING_FALL_MARGINS`] margins plus [`COUPLING`] of the other springs' mean fall | stop |
+//! | `no-heat-response` | a spring at [`ALL_DUTY`] whose tension falls by one and a half margins over [`FALL_WINDOW_S`] (no healthy spring cools at full heat) | stop |
+//! | `no-heat-response` | a spring commanded at least [`HEAT_DUTY`] for [`HEAT_WINDOW_S`] ([`FIRST_HEAT_WINDOW_S`] before it was first seen pulling above its rest) whose tension stayed within a margin of its lowest | stop |
 //! | `no-heat-response` | a spring held at one duty of at least [`STEADY_DUTY`] for [`SETTLE_S`] whose tension falls steadily (a margin in each half of [`STEADY_FALL_WINDOW_S`]) | stop |
+//!
+//! A fault on one spring carries the moments the loop raised that spring's duty before it was
+//! seen; once the onset is known (the simulator's injected faults), [`Fault::set_onset`] finds
+//! from them when the loop first asked the spring for more ([`Fault::asked_at_s`]): a broken
+//! part of a spring idle at the onset can show itself only from then on.
 //!
 //! `OVERRUN` and `DUTY_CAPPED` are counted ([`FaultCounters`]), not faults.
 
@@ -53,22 +59,12 @@ pub const STEADY_FALL_WINDOW_S: f64 = 2.0;
 pub const SETTLE_S: f64 = 25.0;
 /// A spring commanded at least this duty is "under full heat".
 pub const HEAT_DUTY: f64 = 0.8;
-/// A spring commanded at least this duty gets more heat than still air takes from it below
-/// about 100 °C (2.5 W of the 4.1 W at full duty against the 1.2 W a spring at 60 °C loses),
-/// so a healthy one cannot cool.
-pub const FULL_DUTY: f64 = 0.6;
-/// A spring at [`FULL_DUTY`] or more, and [`DUTY_RAISE`] more than it had in the
-/// [`RAISED_OVER_S`] before, whose tension falls by one and a half margins over this long is
-/// not being heated, s. (A spring whose duty was lowered cools towards its new, lower
-/// equilibrium whatever the duty; one given more heat than before cannot.)
+/// A spring at [`ALL_DUTY`] whose tension falls by one and a half margins over this long is
+/// not being heated, s.
 pub const FALL_WINDOW_S: f64 = 1.5;
 /// At this duty or more no healthy spring can cool, whatever it had before (it is never
 /// hotter than full heat keeps it).
 pub const ALL_DUTY: f64 = 0.98;
-/// How much more duty than before the fall window makes a fall a fault.
-pub const DUTY_RAISE: f64 = 0.2;
-/// How far back "before" reaches, s (about two thermal time constants).
-pub const RAISED_OVER_S: f64 = 20.0;
 /// How long a spring under full heat must go without answering before it is called broken, s.
 /// A healthy spring at full duty rises by a margin within about a second (the shakedown's
 /// rise speeds are 0.3–0.5 N/s after a lag of well under a second).
@@ -82,6 +78,31 @@ pub const FIRST_HEAT_WINDOW_S: f64 = 15.0;
 pub const NOISE_FREE_N: f64 = 1e-4;
 /// Distinct value changes a cell must have shown before the frozen-cell test arms.
 pub const FROZEN_ARM_CHANGES: usize = 32;
+/// The thermal time constants the heat test spans, s. A spring's temperature follows its duty
+/// through a first-order lag (`C T' = P u - h (T - T_a)`), so it rises while the duty is above
+/// the duty filtered with the spring's own time constant; a duty above the filtered duty for
+/// every one of these warms a spring whose time constant lies anywhere between 2 s and 64 s
+/// (the shakedown's cooling curves give about 11 s), whatever the plant, without knowing it.
+pub const THERMAL_TAUS_S: [f64; 6] = [2.0, 4.0, 8.0, 16.0, 32.0, 64.0];
+/// How far the duty must be above every filtered duty for the spring to be warming.
+pub const WARMING_DUTY: f64 = 0.02;
+/// A warming spring whose tension falls steadily over this long is not being heated, s. A
+/// warming SMA spring's tension rises, or stays flat inside its hysteresis; it cannot fall.
+pub const WARMING_FALL_WINDOW_S: f64 = 2.0;
+/// The longest stretch of warming the fall is measured over, s (a slow fall adds up).
+pub const WARMING_LONGEST_S: f64 = 4.0;
+/// The fall over [`WARMING_FALL_WINDOW_S`] that makes it a fault, in margins (0.02 N at the
+/// margin's floor: about 9 σ of the difference of two ten-reading means of the default cells).
+pub const WARMING_FALL_MARGINS: f64 = 0.25;
+/// The largest fraction of the other springs' mean fall that the rod's coupling passes on
+/// to a spring's tension (0.1 measured in the task's identification, where two springs
+/// relaxed by 0.31 N and the third, warming, fell 0.03 N).
+pub const COUPLING: f64 = 0.25;
+/// A duty this much above its lowest since the last raise is a raise (the loop asking the
+/// spring for more tension).
+pub const RAISE_DUTY: f64 = 0.02;
+/// How long the raises of a spring's duty are kept, s.
+pub const RAISES_KEPT_S: f64 = 120.0;
 
 /// What went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -160,6 +181,23 @@ pub struct Fault {
     pub action: String,
     /// What was seen, with the numbers.
     pub detail: String,
+    /// The first moment at or after the onset that the loop raised this spring's duty (asked
+    /// it for more tension), s, where the onset is known: a broken part of a spring that is
+    /// idle at the onset can show itself only from then on.
+    pub asked_at_s: Option<f64>,
+    /// When the loop raised this spring's duty in the [`RAISES_KEPT_S`] before the fault was
+    /// seen, s (what [`Fault::asked_at_s`] is found from once the onset is known).
+    #[serde(skip)]
+    pub duty_raises_s: Vec<f64>,
+}
+
+impl Fault {
+    /// Fills in the onset, and from it [`Fault::asked_at_s`].
+    pub fn set_onset(&mut self, at_s: Option<f64>) {
+        self.at_s = at_s;
+        self.asked_at_s =
+            at_s.and_then(|a| self.duty_raises_s.iter().find(|&&r| r >= a - 1e-9).copied());
+    }
 }
 
 impl Fault {
@@ -286,11 +324,15 @@ struct Channel {
     heat_since_s: Option<f64>,
     answered: bool,
     steady_since_s: Option<(f64, f64)>,
-    duty_history: VecDeque<(f64, f64)>,
     steady_history: VecDeque<(f64, f64)>,
     zero_n: f64,
     tare_from_n: Option<f64>,
     heat_history: VecDeque<(f64, f64, f64)>,
+    /// The duty filtered with each of [`THERMAL_TAUS_S`] (a temperature proxy), and when.
+    thermal: Option<(f64, [f64; THERMAL_TAUS_S.len()])>,
+    /// Readings since the spring began warming (time, tension), and the start.
+    warming: VecDeque<(f64, [f64; 3])>,
+    warming_since_s: Option<f64>,
 }
 
 impl Channel {
@@ -336,6 +378,20 @@ impl Channel {
         self.lowest_n = None;
         self.heat_since_s = None;
         self.heat_history.clear();
+        self.warming.clear();
+        self.warming_since_s = None;
+    }
+
+    /// Advances the temperature proxies to `t` under `duty` (held since the last sample) and
+    /// says whether the spring is warming: its duty above every one of them.
+    fn warm(&mut self, t: f64, duty: f64) -> bool {
+        let (t0, mut th) = self.thermal.unwrap_or((t, [duty; THERMAL_TAUS_S.len()]));
+        let dt = (t - t0).max(0.0);
+        for (x, tau) in th.iter_mut().zip(THERMAL_TAUS_S) {
+            *x += (duty - *x) * (1.0 - (-dt / tau).exp());
+        }
+        self.thermal = Some((t, th));
+        th.iter().all(|&x| duty >= x + WARMING_DUTY)
     }
 }
 
@@ -356,6 +412,9 @@ struct Watch {
     off_pending: bool,
     /// A watchdog trip to re-arm: the duties and the pump sent again.
     rearm_pending: bool,
+    /// When each spring's duty was raised (see [`RAISE_DUTY`]), and its lowest since.
+    raises: [VecDeque<f64>; 3],
+    raise_floor: [f64; 3],
 }
 
 /// A [`Hardware`] that acts on every flag and watches the physics (see the module docs).
@@ -382,6 +441,8 @@ impl<H: Hardware> Supervised<H> {
                 last_read_s: None,
                 off_pending: false,
                 rearm_pending: false,
+                raises: Default::default(),
+                raise_floor: [0.0; 3],
             },
         }
     }
@@ -516,6 +577,11 @@ impl Watch {
             outputs_off_at_s: None,
             action,
             detail,
+            asked_at_s: None,
+            duty_raises_s: spring
+                .and_then(|sp| self.raises.get(sp - 1))
+                .map(|r| r.iter().copied().collect())
+                .unwrap_or_default(),
         };
         self.faults.push(fault.clone());
         self.stopped = Some(self.faults.len() - 1);
@@ -539,6 +605,11 @@ impl Watch {
             outputs_off_at_s: None,
             action: action.to_string(),
             detail,
+            asked_at_s: None,
+            duty_raises_s: spring
+                .and_then(|sp| self.raises.get(sp - 1))
+                .map(|r| r.iter().copied().collect())
+                .unwrap_or_default(),
         });
     }
 
@@ -698,6 +769,61 @@ impl Watch {
             if now > lowest + 3.0 * margin {
                 ch.answered = true;
             }
+            // Warming (its duty above every temperature proxy) and cooling steadily: the heat
+            // does not arrive. The firmware's cuts (a watchdog trip, the heat limit, a capped
+            // duty) leave it without the heat that was commanded.
+            let cut = m.status.contains(StatusFlags::WATCHDOG_TRIPPED) || heat_limited || capped;
+            let applied = if cut { 0.0 } else { self.duties[i] };
+            let warming = ch.warm(t, applied) && !cut;
+            if warming {
+                let since = *ch.warming_since_s.get_or_insert(t);
+                ch.warming.push_back((t, m.tensions_n));
+                while ch
+                    .warming
+                    .front()
+                    .is_some_and(|&(ts, _)| ts < t - WARMING_LONGEST_S - 1e-9)
+                {
+                    ch.warming.pop_front();
+                }
+                let n = ch.warming.len();
+                if t - since >= WARMING_FALL_WINDOW_S && n >= 30 {
+                    let w = &ch.warming;
+                    let mean = |from: usize, j: usize| {
+                        w.range(from..from + 10).map(|r| r.1[j]).sum::<f64>() / 10.0
+                    };
+                    let (first, mid, last) = (mean(0, i), mean(n / 2 - 5, i), mean(n - 10, i));
+                    let fall = first - last;
+                    // The others relaxing shorten this tendon's path (the rod straightens),
+                    // so a fall of theirs pulls this one down too, by a fraction of theirs.
+                    let others_fall = (0..3)
+                        .filter(|&j| j != i)
+                        .map(|j| mean(0, j) - mean(n - 10, j))
+                        .sum::<f64>()
+                        / 2.0;
+                    let largest_drop = w
+                        .iter()
+                        .zip(w.iter().skip(1))
+                        .map(|(a, b)| a.1[i] - b.1[i])
+                        .fold(0.0, f64::max);
+                    if fall > WARMING_FALL_MARGINS * margin + COUPLING * others_fall.max(0.0)
+                        && mid < first - 0.25 * fall
+                        && last < mid - 0.25 * fall
+                        && largest_drop < 0.5 * fall
+                    {
+                        let d = format!(
+                            "spring {} warming (duty raised to {:.0} %, above what it had for {:.1} s) is cooling: tension {first:.3} -> {mid:.3} -> {last:.3} N in {:.1} s; it does not answer heat (an open heater)",
+                            i + 1,
+                            applied * 100.0,
+                            t - since,
+                            t - w.front().map_or(t, |r| r.0)
+                        );
+                        return Err(self.stop(FaultKind::NoHeatResponse, Some(i + 1), t, d));
+                    }
+                }
+            } else {
+                ch.warming_since_s = None;
+                ch.warming.clear();
+            }
             // Held at one duty long enough to have settled, and cooling steadily: the heat
             // does not arrive (a healthy spring at a constant duty settles within a few of its
             // thermal time constants; a load put on or taken off is a step, not a steady fall).
@@ -743,22 +869,7 @@ impl Watch {
             }
             // Under full heat and not answering.
             let duty = self.duties[i];
-            ch.duty_history.push_back((t, duty));
-            while ch
-                .duty_history
-                .front()
-                .is_some_and(|&(ts, _)| ts < t - FALL_WINDOW_S - RAISED_OVER_S - 1e-9)
-            {
-                ch.duty_history.pop_front();
-            }
-            // The most the spring was heated with before the fall window.
-            let before_max = ch
-                .duty_history
-                .iter()
-                .filter(|h| h.0 < t - FALL_WINDOW_S - 1e-9)
-                .map(|h| h.1)
-                .fold(0.0, f64::max);
-            if duty >= FULL_DUTY && !heat_limited && !capped {
+            if duty >= HEAT_DUTY && !heat_limited && !capped {
                 let since = *ch.heat_since_s.get_or_insert(t);
                 ch.heat_history.push_back((t, now, duty));
                 while ch
@@ -768,8 +879,8 @@ impl Watch {
                 {
                     ch.heat_history.pop_front();
                 }
-                // With more heat than still air takes, a healthy spring cannot cool: a fall over
-                // the last FALL_WINDOW_S at FULL_DUTY or more says the heat does not arrive.
+                // At full heat a healthy spring cannot cool (it is never hotter than full heat
+                // keeps it): a fall over the last FALL_WINDOW_S says the heat does not arrive.
                 let recent: Vec<(f64, f64, f64)> = ch
                     .heat_history
                     .iter()
@@ -780,10 +891,7 @@ impl Watch {
                 let fell_from = (t - since >= FALL_WINDOW_S)
                     .then(|| recent.first().copied())
                     .flatten()
-                    .filter(|_| {
-                        min_recent >= ALL_DUTY
-                            || (min_recent >= FULL_DUTY && min_recent >= before_max + DUTY_RAISE)
-                    })
+                    .filter(|_| min_recent >= ALL_DUTY)
                     .map(|h| h.1)
                     .filter(|&start_n| now < start_n - 1.5 * margin);
                 // Under heat for the whole window and still at its coldest.
@@ -800,13 +908,7 @@ impl Watch {
                     .iter()
                     .find(|h| h.0 >= t - window_s - 1e-9)
                     .map_or(start_n, |h| h.1);
-                let hot_all_window = ch
-                    .heat_history
-                    .iter()
-                    .filter(|h| h.0 >= t - window_s - 1e-9)
-                    .all(|h| h.2 >= HEAT_DUTY);
                 let dead = t - since >= window_s
-                    && hot_all_window
                     && now < lowest + margin
                     && (now - start_n).abs() < margin;
                 if fell_from.is_some() || dead {
@@ -871,9 +973,23 @@ impl<H: Hardware> Hardware for Supervised<H> {
         let r = self.hw.set_duties(duties);
         self.pass(r)?;
         for (i, &d) in duties.iter().enumerate() {
-            if d < FULL_DUTY {
+            if d < HEAT_DUTY {
                 self.w.channels[i].heat_since_s = None;
                 self.w.channels[i].heat_history.clear();
+            }
+        }
+        let t = self.hw.now_s();
+        for (i, &d) in duties.iter().enumerate() {
+            let floor = &mut self.w.raise_floor[i];
+            if d < *floor {
+                *floor = d;
+            } else if d >= *floor + RAISE_DUTY {
+                *floor = d;
+                let r = &mut self.w.raises[i];
+                r.push_back(t);
+                while r.front().is_some_and(|&x| x < t - RAISES_KEPT_S) {
+                    r.pop_front();
+                }
             }
         }
         self.w.duties = duties;

@@ -37,6 +37,9 @@ struct Fake {
     flags: u16,
     outputs_off_at: Option<f64>,
     last: [f64; 3],
+    /// What each cell reads of the others' pull above rest (the rod's coupling: the others
+    /// relaxing shorten this tendon's path).
+    coupling: f64,
 }
 
 impl Fake {
@@ -52,6 +55,7 @@ impl Fake {
             flags: 0,
             outputs_off_at: None,
             last: [0.2; 3],
+            coupling: 0.0,
         }
     }
 
@@ -94,7 +98,12 @@ impl Hardware for Fake {
         let mut out = [0.0; 3];
         for i in 0..3 {
             let noise = 0.005 * self.normal();
-            let mut v = self.tension[i] + noise;
+            let others = (0..3)
+                .filter(|&j| j != i)
+                .map(|j| self.tension[j] - 0.2)
+                .sum::<f64>()
+                / 2.0;
+            let mut v = self.tension[i] + self.coupling * others + noise;
             if self.active(Break::Slack, i) {
                 v = noise;
             }
@@ -369,4 +378,80 @@ fn an_open_heater_at_a_constant_duty_is_caught_and_a_load_step_is_not() {
         sup.set_duties([0.5, 0.1, 0.1]).unwrap();
     }
     assert!(sup.faults().is_empty(), "{:?}", sup.faults());
+}
+
+/// Spring 1's duty ramps up from 30 s (the loop asking more) while springs 2 and 3 are cut
+/// from 70 % (or held there); returns the stopping fault and when it was seen, if any.
+fn ramp_while_the_others_relax(
+    coupling: f64,
+    heater_open: bool,
+    others_cut: bool,
+) -> Option<(FaultKind, f64)> {
+    let broken = heater_open.then_some((Break::HeaterOpen, 0, 30.0));
+    let mut fake = Fake::new(broken);
+    fake.coupling = coupling;
+    let mut sup = Supervised::new(fake, MonitorConfig::default());
+    for k in 0..(60.0 / 0.02) as usize {
+        let t = k as f64 * 0.02;
+        if sup.wait_until(t).is_err() {
+            break;
+        }
+        if sup.read().is_err() {
+            break;
+        }
+        let (d1, others) = if t < 30.0 {
+            (0.05, 0.7)
+        } else {
+            let others = if others_cut { 0.0 } else { 0.7 };
+            ((0.05 + 0.03 * (t - 30.0)).min(0.6), others)
+        };
+        if sup.set_duties([d1, others, others]).is_err() {
+            break;
+        }
+    }
+    sup.stopping_fault().map(|f| (f.kind, f.detected_at_s))
+}
+
+#[test]
+fn a_warming_spring_that_cools_is_an_open_heater_but_not_when_the_others_pull_it_down() {
+    // The rod's coupling pulls spring 1's reading down by 0.3 of the others' fall (the plant's
+    // is about 0.1) while its own tension rises more slowly: a fall under rising heat that
+    // the others explain.
+    assert_eq!(ramp_while_the_others_relax(0.3, false, true), None);
+    // The same with an open heater falls by more than the others explain: caught within 5 s
+    // of the ramp's start...
+    let (kind, at) = ramp_while_the_others_relax(0.3, true, true).expect("caught");
+    assert_eq!(kind, FaultKind::NoHeatResponse);
+    assert!(at - 30.0 <= 5.0, "caught at {at} s");
+    // ...and so is an open heater while the others hold (with no coupling at all). (With
+    // no coupling and the others relaxing fast, a fall of less than a quarter of theirs is
+    // not called: the price of the allowance, in docs/faults.md.)
+    let (kind, at) = ramp_while_the_others_relax(0.0, true, false).expect("caught");
+    assert_eq!(kind, FaultKind::NoHeatResponse);
+    assert!(at - 30.0 <= 5.0, "caught at {at} s");
+}
+
+#[test]
+fn a_fault_knows_when_the_loop_asked_the_spring_for_more() {
+    // Spring 1's heater opens at 10 s while it idles; the loop asks it for 3 N at 20 s.
+    let mut sup = Supervised::new(
+        Fake::new(Some((Break::HeaterOpen, 0, 10.0))),
+        MonitorConfig::default(),
+    );
+    // (Pulling 2 N for its first 5 s, then asked for less than nothing, so the loop leaves
+    // it at zero duty.)
+    let demand = |t: f64, i: usize| match i {
+        0 if t < 5.0 => 2.0,
+        0 if t < 20.0 => -1.0,
+        0 => 3.0,
+        _ => 0.5,
+    };
+    run(&mut sup, 60.0, demand).expect("caught");
+    let mut f = sup.stopping_fault().cloned().expect("fault");
+    assert_eq!(f.asked_at_s, None, "unknown until the onset is");
+    f.set_onset(Some(10.0));
+    assert_eq!(f.at_s, Some(10.0));
+    let asked = f.asked_at_s.expect("asked");
+    assert!((19.9..20.1).contains(&asked), "asked at {asked} s");
+    assert!(f.detected_at_s - asked <= 5.0, "{f:?}");
 }

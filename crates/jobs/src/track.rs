@@ -304,11 +304,12 @@ impl PlantRod {
 pub fn onsets(faults: &mut [Fault], injected: &[smarod_sim_plant::FaultSpec]) {
     for f in faults {
         let Some(spring) = f.spring else { continue };
-        f.at_s = injected
+        let at_s = injected
             .iter()
             .filter(|i| i.spring == spring && i.at_s <= f.detected_at_s + 1e-9)
             .map(|i| i.at_s)
             .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+        f.set_onset(at_s);
     }
 }
 

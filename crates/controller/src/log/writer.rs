@@ -279,6 +279,8 @@ impl RunLog {
                     outputs_off_at_s: None,
                     action: "reported; the run goes on".to_string(),
                     detail: detail.to_string(),
+                    asked_at_s: None,
+                    duty_raises_s: Vec::new(),
                 })?;
             }
         }
