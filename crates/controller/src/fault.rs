@@ -1038,9 +1038,15 @@ impl<H: Hardware> Hardware for Supervised<H> {
         }
     }
 
+    /// A link found gone here is the `link-lost` fault; after a stop, a request that cannot
+    /// reach the robot any more is not an error of its own (the firmware's watchdog switches
+    /// the outputs off: the fault already says so).
     fn outputs_off(&mut self) -> Result<(), Self::Error> {
         self.w.duties = [0.0; 3];
         self.w.pump_on = false;
-        self.hw.outputs_off().map_err(SupervisedError::Hardware)
+        match self.hw.outputs_off() {
+            Err(e) if e.kind() == ErrorKind::LinkLost && self.w.stopped.is_some() => Ok(()),
+            r => self.pass(r),
+        }
     }
 }

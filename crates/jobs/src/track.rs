@@ -697,24 +697,50 @@ fn run<H: Hardware>(
     hooks: &mut TrackHooks<'_>,
 ) -> JobResult<TrackOutcome> {
     let mut ctl = controllers(options.controller)?;
+    let logged = |e| logged_fault(p.log.as_deref(), run_config, e);
     let early = if options.shakedown == ShakedownChoice::On {
-        Some(shake(hw)?)
+        Some(shake(hw).map_err(logged)?)
     } else {
         None
     };
     let identified = if options.calibrate {
-        pre_run_calibration(options, &p, hw, &mut ctl)?
+        pre_run_calibration(options, &p, hw, &mut ctl).map_err(logged)?
     } else {
         None
     };
     let shakedown = match early {
         Some(s) => Some(s),
-        None if options.shakedown.runs(identified.is_some()) => Some(shake(hw)?),
+        None if options.shakedown.runs(identified.is_some()) => Some(shake(hw).map_err(logged)?),
         None => None,
     };
     run_identified(
         options, p, identified, shakedown, hw, &mut ctl, run_config, weighing, hooks,
     )
+}
+
+/// A fault that ended the job before its tracking run (in the shakedown, the calibration, the
+/// weighing) still leaves the run log: created then, with the faults on `/faults`, finished
+/// with status `fault`. The job's error is returned as it was (a log that cannot be written
+/// is said in it).
+fn logged_fault(log: Option<&Path>, run_config: &serde_json::Value, e: JobError) -> JobError {
+    let (JobError::Fault(end), Some(path)) = (&e, log) else {
+        return e;
+    };
+    let written = (|| {
+        let mut log = RunLog::create(path, run_config, LogOptions::default())?;
+        for f in &end.faults {
+            log.write_fault(f)?;
+        }
+        log.finish(RunStatus::Fault, &end.json())
+    })();
+    match written {
+        Ok(()) => e,
+        Err(w) => JobError::Runtime(format!(
+            "{}; the run log {}: {w}",
+            end.line(),
+            path.display()
+        )),
+    }
 }
 
 /// The shakedown with its defaults, its errors as the job's.
@@ -978,11 +1004,24 @@ fn pick_and_track_run(
         .map_err(plant_error)?;
     let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
     let mut ctl = controllers(options.controller)?;
+    // The run's configuration before the weighing, for a log of a fault before the tracking.
+    let before = run_config(
+        &run_options,
+        &prepared,
+        None,
+        Some(seed),
+        plant.source.as_deref(),
+        None,
+    );
+    let log_path = prepared.log.clone();
+    let logged = |e| logged_fault(log_path.as_deref(), &before, e);
     // 1. Identify the robot unloaded (only when no robot was given).
     let identification = if identified.is_none() {
-        let id = pre_run_calibration(options, &prepared, &mut hw, &mut ctl)?.ok_or_else(|| {
-            JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
-        })?;
+        let id = pre_run_calibration(options, &prepared, &mut hw, &mut ctl)
+            .map_err(logged)?
+            .ok_or_else(|| {
+                JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
+            })?;
         Some(id)
     } else {
         None
@@ -990,12 +1029,12 @@ fn pick_and_track_run(
     // What the springs can do today, unloaded (the identification measured their floors on
     // its own poses).
     let shakedown = if options.shakedown.runs(identification.is_some()) {
-        Some(shake(&mut hw)?)
+        Some(shake(&mut hw).map_err(logged)?)
     } else {
         None
     };
     // 2. Pick and weigh, from the tensions alone.
-    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;
+    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw).map_err(logged)?;
     prepared.believed_kg = estimate_kg;
     prepared.config.load_kg = estimate_kg;
     prepared.projection.load_kg = estimate_kg;

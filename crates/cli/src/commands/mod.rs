@@ -103,9 +103,22 @@ pub fn job_error(e: smarod_jobs::JobError) -> crate::error::CliError {
 /// [`job_error`], and with `--json` the run's JSON object of a fault exit printed first
 /// (`status: "fault"`, `faults`), so a script reads what happened either way.
 pub fn job_error_json(json: bool) -> impl Fn(smarod_jobs::JobError) -> crate::error::CliError {
+    job_error_json_with(json, None)
+}
+
+/// [`job_error_json`] with what the twin's pins did (`twin`: [`twin::pins_json`]) in the
+/// fault's JSON.
+pub fn job_error_json_with(
+    json: bool,
+    twin: Option<serde_json::Value>,
+) -> impl Fn(smarod_jobs::JobError) -> crate::error::CliError {
     move |e| {
         if let (true, smarod_jobs::JobError::Fault(f)) = (json, &e) {
-            if let Err(out) = common::print_json(&f.json()) {
+            let mut j = f.json();
+            if let Some(t) = &twin {
+                j["twin"] = t.clone();
+            }
+            if let Err(out) = common::print_json(&j) {
                 return out;
             }
         }

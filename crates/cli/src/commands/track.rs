@@ -124,6 +124,10 @@ pub struct Args {
     /// the emulator on it and the whole run goes through the --port path on the twin's pty.
     #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
     pub backend: super::twin::Backend,
+    /// With `--backend twin`: pull the twin's USB link when the emulator's clock reaches this,
+    /// s (a fault test: the firmware's watchdog must switch every output off).
+    #[arg(long, value_name = "S")]
+    pub twin_hangup_at_s: Option<f64>,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Live view in Foxglove (`--live`, `--live-port`, `--speed`).
@@ -227,9 +231,12 @@ pub fn run(args: Args) -> CliResult {
             plant
                 .set_load_kg(options.load_g * 1e-3)
                 .map_err(plant_error)?;
-            Some(super::twin::start(plant)?)
+            Some(super::twin::start(plant, args.twin_hangup_at_s)?)
         }
-        _ => None,
+        _ => {
+            super::twin::no_hangup_without_twin(args.twin_hangup_at_s)?;
+            None
+        }
     };
     let port = twin.as_ref().map(|t| t.pty()).or_else(|| args.port.clone());
     let out = match &port {
@@ -250,12 +257,22 @@ pub fn run(args: Args) -> CliResult {
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    if let Some(t) = twin {
-        t.stop().map_err(super::twin::twin_error)?;
-    }
-    let outcome = out.map_err(super::job_error_json(args.json))?;
+    // Through the twin, what the firmware's pins did.
+    let twin_json = match twin {
+        Some(t) => {
+            let pins = super::twin::pins_json(&t);
+            t.stop().map_err(super::twin::twin_error)?;
+            Some(pins)
+        }
+        None => None,
+    };
+    let outcome = out.map_err(super::job_error_json_with(args.json, twin_json.clone()))?;
     if args.json {
-        print_json(&outcome_json(&outcome))?;
+        let mut j = outcome_json(&outcome);
+        if let Some(t) = twin_json {
+            j["twin"] = t;
+        }
+        print_json(&j)?;
     } else {
         print_table(&args, &outcome)?;
     }

@@ -76,9 +76,52 @@ pub fn host_config() -> smarod_hal_arduino::ArduinoConfig {
     }
 }
 
-/// Starts a twin on `plant` with the default configuration (for `track`/`weigh --backend twin`).
-pub fn start(plant: SimPlant) -> CliResult<Twin> {
-    Twin::start(plant, &TwinConfig::default()).map_err(twin_error)
+/// Starts a twin on `plant` with the default configuration (for `track`/`weigh --backend
+/// twin`), pulling its USB link when the emulator's clock reaches `hangup_at_s`.
+pub fn start(plant: SimPlant, hangup_at_s: Option<f64>) -> CliResult<Twin> {
+    let config = TwinConfig {
+        hangup_at_s,
+        ..TwinConfig::default()
+    };
+    Twin::start(plant, &config).map_err(twin_error)
+}
+
+/// What the twin's pins did so far, as JSON: the faults the plant applied and every output
+/// edge (emulator time), so a fault's onset-to-outputs-off is measured at the pins.
+pub fn pins_json(twin: &Twin) -> serde_json::Value {
+    // After a pulled link or a host fault the firmware's watchdog may still be counting: give
+    // it (and the twin's record of its pins) a few seconds of wall time.
+    let until = std::time::Instant::now() + Duration::from_secs(5);
+    while twin.status().outputs_on && std::time::Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let faults: Vec<serde_json::Value> = twin
+        .applied_faults()
+        .iter()
+        .map(|f| {
+            json!({
+                "kind": f.fault.kind.as_str(),
+                "spring": f.fault.spring,
+                "at_s": f.fault.at_s,
+                "applied_at_s": f.applied_at_s,
+            })
+        })
+        .collect();
+    json!({
+        "applied_faults": faults,
+        "hangup_at_s": twin.status().hangup_at_s,
+        "output_edges": edges_json(&twin.output_edges()),
+    })
+}
+
+/// `--twin-hangup-at-s` without the twin is bad input.
+pub fn no_hangup_without_twin(hangup_at_s: Option<f64>) -> CliResult {
+    match hangup_at_s {
+        Some(t) => Err(CliError::BadInput(format!(
+            "--twin-hangup-at-s {t} needs --backend twin"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The output edges as JSON: `[{"at_s", "wall_s", "on"}, ...]`.

@@ -60,6 +60,10 @@ pub struct Args {
     /// the firmware in the emulator on it (the twin places the loads).
     #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim, conflicts_with = "port")]
     pub backend: super::twin::Backend,
+    /// With `--backend twin`: pull the twin's USB link when the emulator's clock reaches this,
+    /// s (a fault test: the firmware's watchdog must switch every output off).
+    #[arg(long, value_name = "S")]
+    pub twin_hangup_at_s: Option<f64>,
     /// Serial port of the real robot (runs the routine there; the operator places the masses).
     #[arg(long)]
     pub port: Option<String>,
@@ -186,6 +190,9 @@ pub fn run(args: Args) -> CliResult {
             args.operator_s
         )));
     }
+    if !twin_backend {
+        super::twin::no_hangup_without_twin(args.twin_hangup_at_s)?;
+    }
     if twin_backend && args.load_g.0.len() > 1 {
         return Err(CliError::BadInput(format!(
             "--load-g {}: --backend twin weighs one load per run (got {}); run it once per load",
@@ -224,7 +231,7 @@ pub fn run(args: Args) -> CliResult {
     let (mut outcome, backend) = match &args.port {
         None if twin_backend => {
             let plant = plant()?.plant(args.seed).map_err(super::job_error)?;
-            let twin = super::twin::start(plant)?;
+            let twin = super::twin::start(plant, args.twin_hangup_at_s)?;
             let mut hw = ArduinoRobot::open(&twin.pty(), super::twin::host_config())
                 .map_err(|e| CliError::Runtime(format!("twin: {e}")))?;
             let operator_s = args.operator_s;
@@ -242,8 +249,9 @@ pub fn run(args: Args) -> CliResult {
             let counters = hw.counters();
             let edges = twin.output_edges();
             drop(hw);
+            let pins = super::twin::pins_json(&twin);
             twin.stop().map_err(super::twin::twin_error)?;
-            let o = o.map_err(super::job_error_json(args.json))?;
+            let o = o.map_err(super::job_error_json_with(args.json, Some(pins)))?;
             let off_edges = edges.iter().filter(|e| !e.on).count();
             link = Some(serde_json::json!({
                 "operator_s": operator_s,
