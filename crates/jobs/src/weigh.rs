@@ -155,8 +155,11 @@ impl ScaleRecord {
 
     /// Refuses a record measured on something else or by another routine than `measured_on`
     /// and `routine`.
+    /// The twin is the simulated plant behind the firmware: a calibration measured on one is
+    /// one of the other (`twin, ` before the plant's name is not a different robot).
     pub fn check(&self, measured_on: &str, routine: &ScaleRoutine) -> JobResult<()> {
-        if self.measured_on != measured_on {
+        let robot = |s: &'_ str| s.strip_prefix("twin, ").unwrap_or(s).to_string();
+        if robot(&self.measured_on) != robot(measured_on) {
             return Err(JobError::bad(
                 "scale_file",
                 format!(

@@ -8,6 +8,7 @@
 use super::common::{print_json, say};
 use crate::args::{Numbers, parse_list, parse_numbers};
 use crate::error::{CliError, CliResult};
+use smarod_hal_arduino::message::FirmwareConfig;
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
 use smarod_jobs::{Observation, PlantSpec, ScaleRecord, Verdict, WeighOptions, WeighOutcome};
 use std::path::PathBuf;
@@ -170,6 +171,22 @@ fn ask_operator(kg: f64) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
+/// The firmware's safety limits for a weighing: its defaults, except that the weighing's own
+/// constant duties do not count as heating towards the heat limit (20 s at 50 % or more by
+/// default: a weighing holds its duties for hours, at the equilibrium they were chosen for;
+/// anything hotter still counts). Measured through the twin: with the defaults, the weighing's
+/// 50 % on spring 1 was cut after 20 s and the whole weighing ran on a cold spring.
+fn firmware_for(duties: [f64; 3]) -> FirmwareConfig {
+    let highest = duties.iter().copied().fold(0.0, f64::max);
+    let d = FirmwareConfig::default();
+    // One percent above the highest weighing duty, in the firmware's parts per 10 000.
+    let above = ((highest + 0.01) * 10_000.0).ceil().clamp(1.0, 10_000.0) as u16;
+    FirmwareConfig {
+        heat_threshold: d.heat_threshold.max(above),
+        ..d
+    }
+}
+
 /// The longest operator time of the twin, s.
 const MAX_OPERATOR_S: f64 = 600.0;
 
@@ -232,7 +249,11 @@ pub fn run(args: Args) -> CliResult {
         None if twin_backend => {
             let plant = plant()?.plant(args.seed).map_err(super::job_error)?;
             let twin = super::twin::start(plant, args.twin_hangup_at_s)?;
-            let mut hw = ArduinoRobot::open(&twin.pty(), super::twin::host_config())
+            let config = ArduinoConfig {
+                firmware: Some(firmware_for(options.duties)),
+                ..super::twin::host_config()
+            };
+            let mut hw = ArduinoRobot::open(&twin.pty(), config)
                 .map_err(|e| CliError::Runtime(format!("twin: {e}")))?;
             let operator_s = args.operator_s;
             let o = smarod_jobs::weigh_on_hardware(
@@ -268,7 +289,11 @@ pub fn run(args: Args) -> CliResult {
             (o, "simulation")
         }
         Some(port) => {
-            let mut hw = ArduinoRobot::open(port, ArduinoConfig::default())
+            let config = ArduinoConfig {
+                firmware: Some(firmware_for(options.duties)),
+                ..ArduinoConfig::default()
+            };
+            let mut hw = ArduinoRobot::open(port, config)
                 .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
             let o = smarod_jobs::weigh_on_hardware(&options, &mut hw, Some(stop), None, |_, kg| {
                 ask_operator(kg)
