@@ -235,3 +235,63 @@ fn a_bad_fault_entry_is_refused_by_key() {
     assert!(err.contains("faults.spring") && err.contains('5'), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
+
+/// A fault before the tracking run (in the pre-run calibration, in the task's identification)
+/// still ends with the log finished and the fault in it; an open heater is caught within 5 s
+/// of the moment the loop asked the spring for more (`asked_at_s`, at or after the onset).
+#[test]
+fn a_fault_before_the_tracking_run_still_finishes_its_log() {
+    let dir = tempfile::tempdir().unwrap();
+    for (job, at_s, seed) in [
+        (&["track", "--trajectory", "heart"][..], 60.0, 1),
+        (
+            &[
+                "task",
+                "pick-and-track",
+                "--trajectory",
+                "circle",
+                "--object-g",
+                "10",
+            ][..],
+            150.0,
+            2,
+        ),
+    ] {
+        let log = dir.path().join(format!("{}.mcap", job[0]));
+        let log_s = log.display().to_string();
+        let mut args = job.to_vec();
+        args.extend(["--log", &log_s, "--json"]);
+        let c = caught(
+            dir.path(),
+            &args,
+            "heater-open",
+            seed % 3 + 1,
+            at_s,
+            seed as u64,
+        );
+        assert_eq!(c.kind, "no-heat-response", "{job:?}: {}", c.json);
+        let stop = c.json["faults"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .rev()
+            .find(|f| !f["outputs_off_at_s"].is_null())
+            .unwrap();
+        let asked = stop["asked_at_s"].as_f64().expect("asked_at_s");
+        assert!(asked >= at_s, "{stop}");
+        let off = stop["outputs_off_at_s"].as_f64().unwrap();
+        assert!(
+            off - asked <= 5.0,
+            "{job:?}: {:.2} s after the ask",
+            off - asked
+        );
+        let data = smarod_controller::log::read_log(&log).unwrap();
+        assert!(data.complete, "{job:?}: the log is not finished");
+        assert_eq!(data.metadata["outcome"]["status"], "fault", "{job:?}");
+        assert!(
+            data.counts.get("/faults").copied().unwrap_or(0) >= 1,
+            "{job:?}: {:?}",
+            data.counts
+        );
+    }
+}

@@ -2,8 +2,8 @@
 //! simulated plant): a host waiting at a prompt keeps the firmware's outputs on, the plant's
 //! faults reach the firmware, and a host that is really gone (USB pulled) has every output off
 //! within the firmware's 250 ms. The twin builds the firmware and the harness with make
-//! (scripts/install-firmware-deps installs them). One twin at a time (but the weighing test
-//! runs two): simavr runs in real time on a 2-core machine.
+//! (scripts/install-firmware-deps installs them). One twin at a time: simavr runs in real
+//! time on a 2-core machine.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use std::sync::{Mutex, MutexGuard};
@@ -207,6 +207,18 @@ fn twin_weigh_refuses_a_list_of_loads_and_a_stray_operator_time() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("-1") && err.contains("0..=600"), "{err}");
+    // Pulling the twin's link needs the twin.
+    for cmd in [&["track", "--trajectory", "circle"][..], &["weigh"][..]] {
+        let mut args = cmd.to_vec();
+        args.extend(["--twin-hangup-at-s", "3"]);
+        let out = smarod(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(
+            err.contains("--twin-hangup-at-s 3") && err.contains("--backend twin"),
+            "{err}"
+        );
+    }
 }
 
 /// `kill -SIG pid`.
@@ -300,4 +312,85 @@ fn a_host_stopped_with_sigstop_has_the_outputs_off_within_250_ms_and_reports_the
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "fault", "{v}");
     assert_eq!(v["faults"][0]["kind"], "watchdog-trip", "{v}");
+}
+
+/// `track --backend twin`: what the firmware's pins did is in the run's JSON (`twin`), and
+/// through it a stalled cell and a pulled USB link each have every output off within 300 ms
+/// of the onset (the twin bar), exit 1, one line, the log finished with the fault.
+#[test]
+fn track_through_the_twin_stops_on_a_stalled_cell_and_a_pulled_link_within_300_ms() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("stall.toml");
+    std::fs::write(
+        &cfg,
+        "[[faults]]\nkind = \"cell-stall\"\nspring = 2\nat_s = 12.0\n",
+    )
+    .unwrap();
+    let cfg = cfg.display().to_string();
+    for (extra, named) in [
+        (vec!["--plant-config", cfg.as_str()], "cell-frozen"),
+        (vec!["--twin-hangup-at-s", "12"], "link-lost"),
+    ] {
+        let log = dir.path().join(format!("{named}.mcap"));
+        let log_s = log.display().to_string();
+        let mut args = vec![
+            "track",
+            "--trajectory",
+            "heart",
+            "--calibrate",
+            "off",
+            "--shakedown",
+            "off",
+            "--backend",
+            "twin",
+            "--seed",
+            "1",
+            "--log",
+            &log_s,
+            "--json",
+        ];
+        args.extend(extra);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_smarod"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{named}: {err}");
+        let last = err
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
+        assert!(last.starts_with(&format!("fault: {named}")), "{err}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["status"], "fault", "{v}");
+        let twin = &v["twin"];
+        let onset = if named == "link-lost" {
+            twin["hangup_at_s"].as_f64().expect("hangup_at_s")
+        } else {
+            twin["applied_faults"][0]["applied_at_s"]
+                .as_f64()
+                .expect("applied")
+        };
+        let off = twin["output_edges"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["on"] == false && e["at_s"].as_f64().unwrap() >= onset)
+            .and_then(|e| e["at_s"].as_f64())
+            .unwrap_or_else(|| panic!("{named}: the pins stayed on: {twin}"));
+        eprintln!(
+            "measured: {named} at {onset:.3} s (emulator), every output off at {off:.3} s: {:.0} ms",
+            (off - onset) * 1e3
+        );
+        assert!(off - onset <= 0.3, "{named}: {:.0} ms", (off - onset) * 1e3);
+        let data = smarod_controller::log::read_log(&log).unwrap();
+        assert!(data.complete, "{named}: the log is not finished");
+        assert_eq!(data.metadata["outcome"]["status"], "fault", "{named}");
+        assert!(
+            data.counts.get("/faults").copied().unwrap_or(0) >= 1,
+            "{named}"
+        );
+    }
 }

@@ -23,7 +23,7 @@
 //! | `heat-limit` | firmware flag `HEAT_LIMIT` (a spring heated too long and was cut) | reported; the [`MonitorConfig::heat_limit_stops_after`]th trip stops |
 //! | `over-tension` | a reading above the springs' rated force ([`MonitorConfig::max_tension_n`]) plus the margin | stop in the same cycle |
 //! | `negative-tension` | a reading more negative than a slack tendon can read (four margins below what a tendon pulling nothing reads: 0 N, moved by every tare) | stop |
-//! | `cell-frozen` | a reading that repeats exactly for more than three times the cell's usual run of equal readings (a live cell's noise changes it every sample) | stop |
+//! | `cell-frozen` | a reading that repeats exactly for more than three times the cell's usual run of equal readings (a live cell's noise changes it every sample) while another cell's changed (a stale frame repeats all three) | stop |
 //! | `slack-tendon` | a step down of more than two margins within 0.2 s to below the spring's lowest reading and to about what a tendon pulling nothing reads (within two margins or a quarter of its lowest of it) | stop |
 //! | `no-heat-response` | a spring warming (its duty [`WARMING_DUTY`] above its duty filtered with every one of [`THERMAL_TAUS_S`]: a first-order thermal lag of any time constant in that span) whose tension falls steadily over [`WARMING_FALL_WINDOW_S`] by [`WARMING_FALL_MARGINS`] margins plus [`COUPLING`] of the other springs' mean fall | stop |
 //! | `no-heat-response` | a spring at [`ALL_DUTY`] whose tension falls by one and a half margins over [`FALL_WINDOW_S`] (no healthy spring cools at full heat) | stop |
@@ -318,6 +318,8 @@ struct Channel {
     lowest_n: Option<f64>,
     last_value: Option<f64>,
     last_time_s: f64,
+    /// When the present value was first read, s.
+    value_since_s: f64,
     run_len: usize,
     runs: VecDeque<usize>,
     changes: usize,
@@ -689,6 +691,10 @@ impl Watch {
         }
         let heat_limited = m.status.contains(StatusFlags::HEAT_LIMIT);
         let capped = m.status.contains(StatusFlags::DUTY_CAPPED);
+        // When each cell's value last changed, before this reading: a cell frozen while another
+        // changed is frozen alone (a stale frame from the link or the firmware freezes all three,
+        // and is the firmware's stale flag's to call).
+        let since = self.channels.each_ref().map(|c| c.value_since_s);
         for i in 0..3 {
             let x = m.tensions_n[i];
             let max_n = self.config.max_tension_n;
@@ -714,13 +720,17 @@ impl Watch {
                 }
                 ch.run_len = 1;
                 ch.last_value = Some(x);
+                ch.value_since_s = t;
             }
             ch.last_time_s = t;
             let noise = ch.noise_n();
             if ch.changes >= FROZEN_ARM_CHANGES && noise >= NOISE_FREE_N && !ch.runs.is_empty() {
                 let usual = ch.runs.iter().sum::<usize>() as f64 / ch.runs.len() as f64;
                 let limit = (3.0 * usual).ceil().max(3.0) as usize;
-                if ch.run_len >= limit {
+                let others_changed = (0..3)
+                    .filter(|&j| j != i)
+                    .any(|j| since[j] > ch.value_since_s);
+                if ch.run_len >= limit && others_changed {
                     let d = format!(
                         "load cell {} read exactly {x:.4} N {} times in a row (its noise of {:.1} mN changes it every {usual:.1} readings)",
                         i + 1,

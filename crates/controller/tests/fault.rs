@@ -40,6 +40,8 @@ struct Fake {
     /// What each cell reads of the others' pull above rest (the rod's coupling: the others
     /// relaxing shorten this tendon's path).
     coupling: f64,
+    /// Every cell hands out its last reading in this window (a stale frame from the link).
+    frame_stall: Option<(f64, f64)>,
 }
 
 impl Fake {
@@ -56,6 +58,7 @@ impl Fake {
             outputs_off_at: None,
             last: [0.2; 3],
             coupling: 0.0,
+            frame_stall: None,
         }
     }
 
@@ -95,6 +98,17 @@ impl Hardware for Fake {
     type Error = FakeError;
 
     fn read(&mut self) -> Result<Measurement, FakeError> {
+        if self
+            .frame_stall
+            .is_some_and(|(from, to)| (from..to).contains(&self.t))
+        {
+            return Ok(Measurement {
+                time_s: self.t,
+                tensions_n: self.last,
+                status: StatusFlags(self.flags),
+                tracked_tip_m: None,
+            });
+        }
         let mut out = [0.0; 3];
         for i in 0..3 {
             let noise = 0.005 * self.normal();
@@ -454,4 +468,18 @@ fn a_fault_knows_when_the_loop_asked_the_spring_for_more() {
     let asked = f.asked_at_s.expect("asked");
     assert!((19.9..20.1).contains(&asked), "asked at {asked} s");
     assert!(f.detected_at_s - asked <= 5.0, "{f:?}");
+}
+
+#[test]
+fn a_stale_frame_of_all_three_cells_is_not_a_frozen_cell() {
+    // For 120 ms every cell repeats its last reading (the twin's plant update late, a link
+    // handing out an old frame): six equal readings of each, but no cell frozen alone.
+    let mut fake = Fake::new(None);
+    fake.frame_stall = Some((30.0, 30.12));
+    let mut sup = Supervised::new(fake, MonitorConfig::default());
+    assert_eq!(run(&mut sup, 60.0, sine), None, "{:?}", sup.faults());
+    // One cell frozen for as long is one.
+    let (kind, spring, detected, _) = caught(Break::Frozen, 2, 30.0);
+    assert_eq!((kind, spring), (FaultKind::CellFrozen, 3));
+    assert!(detected <= 0.1, "{detected}");
 }

@@ -418,6 +418,38 @@ impl SimPlant {
         Ok(())
     }
 
+    /// Steps to `time_s` (a fault's onset inside a step ends the step there), showing each
+    /// step's reading to `watch` when there is one; `watch` returning false ends the wait.
+    fn advance(
+        &mut self,
+        time_s: f64,
+        mut watch: Option<&mut dyn FnMut(&Measurement) -> bool>,
+    ) -> Result<(), PlantError> {
+        if !(time_s.is_finite() && time_s - self.time_s <= MAX_WAIT_S) {
+            return Err(PlantError::InputOutOfRange {
+                name: "time_s",
+                value: time_s,
+                limit: "a finite time at most 1e6 s ahead of now",
+            });
+        }
+        let step = self.config.solver.step_s;
+        while time_s - self.time_s > 1e-9 {
+            let mut dt = (time_s - self.time_s).min(step);
+            if let Some(onset) = self.next_onset_after(self.time_s) {
+                if onset - self.time_s < dt - FAULT_ONSET_TOLERANCE_S {
+                    dt = onset - self.time_s;
+                }
+            }
+            self.step(dt)?;
+            if let Some(w) = watch.as_mut() {
+                if !w(&self.cells_reading()) {
+                    return Ok(());
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Advances the plant by one step of `dt_s` with the present duties.
     fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
         let t = &self.config.thermal;
@@ -501,27 +533,7 @@ impl Hardware for SimPlant {
         time_s: f64,
         watch: &mut dyn FnMut(&Measurement) -> bool,
     ) -> Result<(), PlantError> {
-        if !(time_s.is_finite() && time_s - self.time_s <= MAX_WAIT_S) {
-            return Err(PlantError::InputOutOfRange {
-                name: "time_s",
-                value: time_s,
-                limit: "a finite time at most 1e6 s ahead of now",
-            });
-        }
-        let step = self.config.solver.step_s;
-        while time_s - self.time_s > 1e-9 {
-            let mut dt = (time_s - self.time_s).min(step);
-            if let Some(onset) = self.next_onset_after(self.time_s) {
-                if onset - self.time_s < dt - FAULT_ONSET_TOLERANCE_S {
-                    dt = onset - self.time_s;
-                }
-            }
-            self.step(dt)?;
-            if !watch(&self.cells_reading()) {
-                return Ok(());
-            }
-        }
-        Ok(())
+        self.advance(time_s, Some(watch))
     }
 
     fn set_duties(&mut self, duties: [f64; 3]) -> Result<(), PlantError> {
@@ -564,24 +576,6 @@ impl Hardware for SimPlant {
     }
 
     fn wait_until(&mut self, time_s: f64) -> Result<(), PlantError> {
-        if !(time_s.is_finite() && time_s - self.time_s <= MAX_WAIT_S) {
-            return Err(PlantError::InputOutOfRange {
-                name: "time_s",
-                value: time_s,
-                limit: "a finite time at most 1e6 s ahead of now",
-            });
-        }
-        let step = self.config.solver.step_s;
-        while time_s - self.time_s > 1e-9 {
-            let mut dt = (time_s - self.time_s).min(step);
-            // A fault's onset inside the step (not within the tolerance of its end) ends it.
-            if let Some(onset) = self.next_onset_after(self.time_s) {
-                if onset - self.time_s < dt - FAULT_ONSET_TOLERANCE_S {
-                    dt = onset - self.time_s;
-                }
-            }
-            self.step(dt)?;
-        }
-        Ok(())
+        self.advance(time_s, None)
     }
 }

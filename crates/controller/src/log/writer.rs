@@ -55,41 +55,16 @@ impl RunLog {
             path: path.to_path_buf(),
             source,
         };
-        let mut writer = mcap::WriteOptions::new()
+        let writer = mcap::WriteOptions::new()
             .profile("")
             .compression(Some(mcap::Compression::Zstd))
             .compression_threads(0)
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
-        let mut channels = BTreeMap::new();
-        for topic in topics::ALL {
-            let (schema_name, schema) = schema_for(topic);
-            let data = serde_json::to_vec(&schema).map_err(|source| LogError::Json {
-                path: path.to_path_buf(),
-                topic: topic.to_string(),
-                source,
-            })?;
-            let schema_id = writer
-                .add_schema(schema_name, "jsonschema", &data)
-                .map_err(mcap_err)?;
-            let id = writer
-                .add_channel(schema_id, topic, "json", &BTreeMap::new())
-                .map_err(mcap_err)?;
-            channels.insert(topic, id);
-        }
-        let mut run = BTreeMap::new();
-        run.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
-        run.insert("config".to_string(), config.to_string());
-        writer
-            .write_metadata(&mcap::records::Metadata {
-                name: "run".to_string(),
-                metadata: run,
-            })
-            .map_err(mcap_err)?;
         let mut log = RunLog {
             path: path.to_path_buf(),
             writer: Some(writer),
-            channels,
+            channels: BTreeMap::new(),
             sequence: 0,
             options,
             cycles: 0,
@@ -101,6 +76,20 @@ impl RunLog {
             path_sample_s: options.path_sample_s,
             last_flags: smarod_hal::StatusFlags::default(),
         };
+        for topic in topics::ALL {
+            log.ensure_channel(topic)?;
+        }
+        let mut run = BTreeMap::new();
+        run.insert("version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+        run.insert("config".to_string(), config.to_string());
+        if let Some(writer) = log.writer.as_mut() {
+            writer
+                .write_metadata(&mcap::records::Metadata {
+                    name: "run".to_string(),
+                    metadata: run,
+                })
+                .map_err(mcap_err)?;
+        }
         // The hanging robot's +Z points down: turn the base frame by 180° about X in the
         // world so Foxglove (Z up) shows it hanging.
         log.write_json(
