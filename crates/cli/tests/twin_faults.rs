@@ -394,3 +394,90 @@ fn track_through_the_twin_stops_on_a_stalled_cell_and_a_pulled_link_within_300_m
         );
     }
 }
+
+/// The shortest honest weighing: one load, its scale from two masses in two passes (measured
+/// on the simulated plant, which the twin is behind the firmware), no shakedown, a short
+/// warm-up; each grasp still holds its mass CONDITION_S (100 s).
+fn weigh_args(scale: &str, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "weigh",
+        "--seed",
+        "3",
+        "--load-g",
+        "35",
+        "--scale-g",
+        "20,50",
+        "--scale-passes",
+        "2",
+        "--shakedown-g",
+        "0",
+        "--warm-up-s",
+        "1",
+        "--settle-s",
+        "10",
+        "--record-s",
+        "5",
+        "--tensions-only",
+        "--json",
+        "--scale-file",
+        scale,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn weigh_json(args: &[String]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn weighing_through_the_twin_with_a_5_s_operator_matches_instant_placement() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let scale = dir.path().join("scale.json").display().to_string();
+    // The scale, measured on the simulated plant (seconds), then reused through the twin.
+    let sim = weigh_json(&weigh_args(&scale, &[]));
+    assert_eq!(sim["scale"]["reused"], false, "{sim}");
+    // Both at once: each twin runs in real time.
+    let instant = {
+        let a = weigh_args(&scale, &["--backend", "twin"]);
+        std::thread::spawn(move || weigh_json(&a))
+    };
+    let operator = {
+        let a = weigh_args(&scale, &["--backend", "twin", "--operator-s", "5"]);
+        std::thread::spawn(move || weigh_json(&a))
+    };
+    let (a, b) = (instant.join().unwrap(), operator.join().unwrap());
+    let ga = a["estimated_load_g"].as_f64().unwrap();
+    let gb = b["estimated_load_g"].as_f64().unwrap();
+    eprintln!(
+        "measured: 35 g through the twin, instant {ga:.3} g, operator 5 s {gb:.3} g, difference {:+.3} g (simulator {:.3} g); heartbeats {} / {}",
+        gb - ga,
+        sim["estimated_load_g"],
+        a["twin"]["keep_alive_heartbeats"],
+        b["twin"]["keep_alive_heartbeats"]
+    );
+    assert_eq!(b["twin"]["operator_s"], 5.0);
+    for v in [&a, &b] {
+        assert_eq!(v["scale"]["reused"], true, "{v}");
+        // Through every prompt the firmware kept the heating on: no watchdog trip, no heat
+        // limit, the pins never off during the run.
+        assert_eq!(v["twin"]["watchdog_trips"], 0, "{}", v["twin"]);
+        assert_eq!(v["twin"]["outputs_off_during_run"], 0, "{}", v["twin"]);
+        assert_eq!(v["faults"], serde_json::json!([]), "{v}");
+    }
+    assert!(b["twin"]["keep_alive_heartbeats"].as_u64().unwrap() > 0);
+    assert!((gb - ga).abs() <= 0.5, "instant {ga} g, operator {gb} g");
+}

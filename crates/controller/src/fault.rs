@@ -318,8 +318,8 @@ struct Channel {
     lowest_n: Option<f64>,
     last_value: Option<f64>,
     last_time_s: f64,
-    /// When the present value was first read, s.
-    value_since_s: f64,
+    /// How many times each cell had changed when the present value was first read.
+    changes_at_value: [usize; 3],
     run_len: usize,
     runs: VecDeque<usize>,
     changes: usize,
@@ -691,10 +691,10 @@ impl Watch {
         }
         let heat_limited = m.status.contains(StatusFlags::HEAT_LIMIT);
         let capped = m.status.contains(StatusFlags::DUTY_CAPPED);
-        // When each cell's value last changed, before this reading: a cell frozen while another
-        // changed is frozen alone (a stale frame from the link or the firmware freezes all three,
-        // and is the firmware's stale flag's to call).
-        let since = self.channels.each_ref().map(|c| c.value_since_s);
+        // How often each cell's value changed, before this reading: a cell frozen while another
+        // went on changing is frozen alone (a stale frame from the link or the firmware freezes
+        // all three, and is the firmware's stale flag's to call).
+        let changes = self.channels.each_ref().map(|c| c.changes);
         for i in 0..3 {
             let x = m.tensions_n[i];
             let max_n = self.config.max_tension_n;
@@ -720,16 +720,18 @@ impl Watch {
                 }
                 ch.run_len = 1;
                 ch.last_value = Some(x);
-                ch.value_since_s = t;
+                ch.changes_at_value = changes;
             }
             ch.last_time_s = t;
             let noise = ch.noise_n();
             if ch.changes >= FROZEN_ARM_CHANGES && noise >= NOISE_FREE_N && !ch.runs.is_empty() {
                 let usual = ch.runs.iter().sum::<usize>() as f64 / ch.runs.len() as f64;
                 let limit = (3.0 * usual).ceil().max(3.0) as usize;
+                // Another cell went on changing meanwhile (twice at least: a late update of
+                // every cell changes the others once, at its end).
                 let others_changed = (0..3)
                     .filter(|&j| j != i)
-                    .any(|j| since[j] > ch.value_since_s);
+                    .any(|j| changes[j] >= ch.changes_at_value[j] + 2);
                 if ch.run_len >= limit && others_changed {
                     let d = format!(
                         "load cell {} read exactly {x:.4} N {} times in a row (its noise of {:.1} mN changes it every {usual:.1} readings)",

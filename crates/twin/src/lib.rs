@@ -477,8 +477,7 @@ impl Twin {
     /// Pulls the link: the pty closes (the host sees the port go away) and a new one, under a
     /// new name, takes its place. Returns the new path.
     pub fn hangup(&self) -> Result<String, TwinError> {
-        let at_s = self.status().emulator_time_s;
-        let p = hangup(&self.ctl, &self.pty)?;
+        let (p, at_s) = hangup(&self.ctl, &self.pty)?;
         lock(&self.status).hangup_at_s = Some(at_s);
         Ok(p)
     }
@@ -576,12 +575,29 @@ fn check_time(what: &'static str, value: f64) -> Result<(), TwinError> {
     }
 }
 
-fn hangup(ctl: &Mutex<Control>, pty: &Mutex<String>) -> Result<String, TwinError> {
+/// The emulator's clock now, s (the harness's `time`).
+fn emulator_time_s(ctl: &Mutex<Control>) -> Result<f64, TwinError> {
+    let answer = lock(ctl).cmd("time")?;
+    answer
+        .strip_prefix("time ")
+        .and_then(|us| us.trim().parse::<f64>().ok())
+        .map(|us| us * 1e-6)
+        .ok_or(TwinError::Harness {
+            command: "time".into(),
+            answer,
+        })
+}
+
+/// Pulls the link; returns the new pty's path and the emulator's clock just before the old
+/// one closed (the earliest the host can have lost it: a delay measured from it is an upper
+/// bound).
+fn hangup(ctl: &Mutex<Control>, pty: &Mutex<String>) -> Result<(String, f64), TwinError> {
+    let at_s = emulator_time_s(ctl)?;
     let answer = lock(ctl).cmd("hangup")?;
     match answer.strip_prefix("pty ") {
         Some(p) => {
             *lock(pty) = p.to_string();
-            Ok(p.to_string())
+            Ok((p.to_string(), at_s))
         }
         None => Err(TwinError::Harness {
             command: "hangup".into(),
@@ -722,8 +738,8 @@ fn run_ticks(
         }
         if hangup_at_s.is_some_and(|h| t_emu >= h) {
             hangup_at_s = None;
-            hangup(ctl, &sh.pty)?;
-            lock(status).hangup_at_s = Some(t_emu);
+            let (_, at_s) = hangup(ctl, &sh.pty)?;
+            lock(status).hangup_at_s = Some(at_s);
         }
         ticks += 1;
         {
