@@ -91,8 +91,9 @@ pub const WARMING_DUTY: f64 = 0.02;
 pub const WARMING_FALL_WINDOW_S: f64 = 2.0;
 /// The longest stretch of warming the fall is measured over, s (a slow fall adds up).
 pub const WARMING_LONGEST_S: f64 = 4.0;
-/// The fall over [`WARMING_FALL_WINDOW_S`] that makes it a fault, in margins (0.02 N at the
-/// margin's floor: about 9 σ of the difference of two ten-reading means of the default cells).
+/// The fall over the warming (at least [`WARMING_FALL_WINDOW_S`], at most the last
+/// [`WARMING_LONGEST_S`]) that makes it a fault, in margins (12.5 mN at the margin's floor:
+/// about 5.6 σ of the difference of two ten-reading means of the default cells' 5 mN).
 pub const WARMING_FALL_MARGINS: f64 = 0.25;
 /// The largest fraction of the other springs' mean fall that the rod's coupling passes on
 /// to a spring's tension (0.1 measured in the task's identification, where two springs
