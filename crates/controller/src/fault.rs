@@ -312,6 +312,13 @@ impl<E: HardwareError> HardwareError for SupervisedError<E> {
     }
 }
 
+/// Drops the entries of `q` older than `from_s` (by the time `at` reads off each).
+fn keep_since<T>(q: &mut VecDeque<T>, from_s: f64, at: impl Fn(&T) -> f64) {
+    while q.front().is_some_and(|e| at(e) < from_s - 1e-9) {
+        q.pop_front();
+    }
+}
+
 /// What the supervisor knows of one spring and its cell.
 #[derive(Debug, Clone, Default)]
 struct Channel {
@@ -791,13 +798,7 @@ impl Watch {
             if warming {
                 let since = *ch.warming_since_s.get_or_insert(t);
                 ch.warming.push_back((t, m.tensions_n));
-                while ch
-                    .warming
-                    .front()
-                    .is_some_and(|&(ts, _)| ts < t - WARMING_LONGEST_S - 1e-9)
-                {
-                    ch.warming.pop_front();
-                }
+                keep_since(&mut ch.warming, t - WARMING_LONGEST_S, |e| e.0);
                 let n = ch.warming.len();
                 if t - since >= WARMING_FALL_WINDOW_S && n >= 30 {
                     let w = &ch.warming;
@@ -849,13 +850,7 @@ impl Watch {
                 }
             }
             ch.steady_history.push_back((t, x));
-            while ch
-                .steady_history
-                .front()
-                .is_some_and(|&(ts, _)| ts < t - STEADY_FALL_WINDOW_S - 1e-9)
-            {
-                ch.steady_history.pop_front();
-            }
+            keep_since(&mut ch.steady_history, t - STEADY_FALL_WINDOW_S, |e| e.0);
             if let Some((since, d)) = ch.steady_since_s {
                 let h: Vec<f64> = ch.steady_history.iter().map(|&(_, v)| v).collect();
                 let n = h.len();
@@ -885,13 +880,7 @@ impl Watch {
             if duty >= HEAT_DUTY && !heat_limited && !capped {
                 let since = *ch.heat_since_s.get_or_insert(t);
                 ch.heat_history.push_back((t, now, duty));
-                while ch
-                    .heat_history
-                    .front()
-                    .is_some_and(|&(ts, _, _)| ts < t - FIRST_HEAT_WINDOW_S - 1e-9)
-                {
-                    ch.heat_history.pop_front();
-                }
+                keep_since(&mut ch.heat_history, t - FIRST_HEAT_WINDOW_S, |e| e.0);
                 // At full heat a healthy spring cannot cool (it is never hotter than full heat
                 // keeps it): a fall over the last FALL_WINDOW_S says the heat does not arrive.
                 let recent: Vec<(f64, f64, f64)> = ch

@@ -95,23 +95,28 @@ pub fn pins_json(twin: &Twin) -> serde_json::Value {
     while twin.status().outputs_on && std::time::Instant::now() < until {
         std::thread::sleep(Duration::from_millis(20));
     }
-    let faults: Vec<serde_json::Value> = twin
-        .applied_faults()
-        .iter()
-        .map(|f| {
-            json!({
-                "kind": f.fault.kind.as_str(),
-                "spring": f.fault.spring,
-                "at_s": f.fault.at_s,
-                "applied_at_s": f.applied_at_s,
-            })
-        })
-        .collect();
     json!({
-        "applied_faults": faults,
+        "applied_faults": applied_json(&twin.applied_faults()),
         "hangup_at_s": twin.status().hangup_at_s,
         "output_edges": edges_json(&twin.output_edges()),
     })
+}
+
+/// The faults the plant applied, as JSON: `[{"kind", "spring", "at_s", "applied_at_s"}, ...]`.
+fn applied_json(faults: &[smarod_twin::AppliedFault]) -> serde_json::Value {
+    serde_json::Value::Array(
+        faults
+            .iter()
+            .map(|f| {
+                json!({
+                    "kind": f.fault.kind.as_str(),
+                    "spring": f.fault.spring,
+                    "at_s": f.fault.at_s,
+                    "applied_at_s": f.applied_at_s,
+                })
+            })
+            .collect(),
+    )
 }
 
 /// `--twin-hangup-at-s` without the twin is bad input.
@@ -258,15 +263,7 @@ pub fn run(args: Args) -> CliResult {
             "output_edges": edges_json(&edges),
             "outputs_off_at_s": s.outputs_off_at_s,
             "hangup_at_s": s.hangup_at_s,
-            "applied_faults": faults
-                .iter()
-                .map(|f| json!({
-                    "kind": f.fault.kind.as_str(),
-                    "spring": f.fault.spring,
-                    "at_s": f.fault.at_s,
-                    "applied_at_s": f.applied_at_s,
-                }))
-                .collect::<Vec<_>>(),
+            "applied_faults": applied_json(&faults),
         }));
     }
     say!(
