@@ -274,11 +274,11 @@ fn a_host_stopped_with_sigstop_has_the_outputs_off_within_250_ms_and_reports_the
         std::thread::sleep(Duration::from_millis(20));
     }
     // The emulator's clock just before the stop: the measured delay is an upper bound.
-    let before = twin.status().emulator_time_s;
+    let before = twin.emulator_time_s().unwrap();
     signal("-STOP", host.id());
     let stopped = Instant::now();
     // And just after it: the stop came between the two.
-    let after = twin.status().emulator_time_s;
+    let after = twin.emulator_time_s().unwrap();
     // 1 s stopped, and long enough for the firmware's clock to pass 0.6 s after the stop
     // when simavr runs slower than real time.
     while stopped.elapsed() < Duration::from_secs(1) || twin.status().emulator_time_s < before + 0.6

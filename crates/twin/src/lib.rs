@@ -454,6 +454,12 @@ impl Twin {
         lock(&self.pty).clone()
     }
 
+    /// The emulator's clock now, s (asked of the harness; [`Twin::status`] has it as of the
+    /// last tick, up to a tick old).
+    pub fn emulator_time_s(&self) -> Result<f64, TwinError> {
+        emulator_time_s(&self.ctl)
+    }
+
     /// The twin's latest status.
     pub fn status(&self) -> TwinStatus {
         *lock(&self.status)
