@@ -1,5 +1,7 @@
 //! A small, seedable pseudo-random generator (xoshiro256** seeded by splitmix64) with a
-//! normal deviate. Own code, so a seed gives the same numbers on every platform and version.
+//! normal deviate. Own code, and its normal deviate uses `libm` (a fixed implementation of
+//! `log`, `sin`, `cos`; `sqrt` is exact in IEEE 754) rather than std's, whose precision Rust
+//! leaves to the platform, so a seed gives the same numbers on every platform and version.
 
 /// Deterministic random numbers for the plant's noise.
 #[derive(Debug, Clone)]
@@ -57,10 +59,10 @@ impl Rng {
         }
         let u1 = self.uniform();
         let u2 = self.uniform();
-        let r = (-2.0 * u1.ln()).sqrt();
+        let r = (-2.0 * libm::log(u1)).sqrt();
         let a = core::f64::consts::TAU * u2;
-        self.spare_normal = Some(r * a.sin());
-        r * a.cos()
+        self.spare_normal = Some(r * libm::sin(a));
+        r * libm::cos(a)
     }
 }
 
@@ -78,6 +80,26 @@ mod tests {
         let xc: Vec<u64> = (0..8).map(|_| c.next_u64()).collect();
         assert_eq!(xa, xb);
         assert_ne!(xa, xc);
+    }
+
+    /// Known answers for seed 3, stream 2, from an independent implementation (Python's
+    /// xoshiro256** and Box-Muller, on glibc's correctly rounded `log`/`sin`/`cos`): the
+    /// generator's bits, so any platform whose maths differs in a last bit fails here.
+    #[test]
+    fn normal_deviates_are_the_known_bits() {
+        let mut r = Rng::new(3, 2);
+        let got: Vec<u64> = (0..6).map(|_| r.normal().to_bits()).collect();
+        assert_eq!(
+            got,
+            [
+                0x3fef_13ef_9edf_61a7,
+                0xbf71_3c74_8161_73d6,
+                0x3ffc_4dd7_40db_7652,
+                0xbfc6_2828_33fb_6021,
+                0x3fc3_f411_ec4b_28a7,
+                0x3fe7_135e_8bd0_7f35,
+            ]
+        );
     }
 
     #[test]
