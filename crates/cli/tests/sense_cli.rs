@@ -138,6 +138,7 @@ fn handshake(port: u16, stream: TcpStream, subprotocol: &str) -> Result<(Ws, Str
 }
 
 #[test]
+#[cfg(feature = "live")]
 fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
     use tungstenite::Message;
 
@@ -191,6 +192,7 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
         }
         let mut backbone: Option<u64> = None;
         let mut subscribed = false;
+        let mut advertised_topics = std::collections::BTreeSet::new();
         while Instant::now() < deadline {
             let msg = match ws.read() {
                 Ok(m) => m,
@@ -207,6 +209,19 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
                         serde_json::from_str(text.as_str()).map_err(|e| e.to_string())?;
                     if v["op"] == "advertise" {
                         for ch in v["channels"].as_array().into_iter().flatten() {
+                            // Every live channel carries the run log's schema for its topic.
+                            let topic = ch["topic"].as_str().unwrap_or_default();
+                            let (name, schema) = smarod_controller::log::schema(topic);
+                            let advertised: serde_json::Value =
+                                serde_json::from_str(ch["schema"].as_str().unwrap_or("null"))
+                                    .map_err(|e| format!("{topic} schema: {e}"))?;
+                            if ch["schemaName"] != name || advertised != schema {
+                                return Err(format!(
+                                    "{topic}: live schema {} {advertised} is not the log's {name} {schema}",
+                                    ch["schemaName"]
+                                ));
+                            }
+                            advertised_topics.insert(topic.to_string());
                             if ch["topic"] == "/robot/backbone" {
                                 if ch["schemaName"] != "foxglove.SceneUpdate" {
                                     return Err(format!("backbone schema {}", ch["schemaName"]));
@@ -223,6 +238,13 @@ fn live_serves_the_backbone_to_a_foxglove_websocket_client() {
                         let body: serde_json::Value =
                             serde_json::from_slice(&bytes[13..]).map_err(|e| e.to_string())?;
                         if sub == 7 && body["entities"][0]["lines"][0]["points"].is_array() {
+                            let served: std::collections::BTreeSet<String> =
+                                smarod_live::SERVED.iter().map(|t| t.to_string()).collect();
+                            if advertised_topics != served {
+                                return Err(format!(
+                                    "advertised {advertised_topics:?}, served {served:?}"
+                                ));
+                            }
                             return Ok(());
                         }
                     }

@@ -5,14 +5,16 @@
 //! ([`subprotocol`]) on the public port. Open Foxglove on `ws://localhost:8765` and the backbone
 //! bends while the robot runs.
 //!
-//! Channels (JSON, `jsonschema`):
+//! Channels (JSON, `jsonschema`), with the run log's topic names and schemas
+//! (`smarod_controller::log::schema`), so a panel laid out on a log shows a live run too:
 //!
 //! | topic | schema |
 //! |---|---|
 //! | `/robot/backbone` | `foxglove.SceneUpdate` (a line strip in frame `base`) |
 //! | `/tip/estimated`, `/tip/true`, `/tip/reference` | `smarod.Tip` |
 //! | `/tip/sigma` | `smarod.TipSigma` (1σ of the estimated tip, m) |
-//! | `/tensions/measured`, `/tensions/desired` | `smarod.Tensions` |
+//! | `/tensions/desired` | `smarod.Tensions` |
+//! | `/tensions/measured` | `smarod.MeasuredTensions` (with the firmware's status bits) |
 //! | `/duties` | `smarod.Duties` |
 //!
 //! Publishing is cheap when nobody is connected (the SDK drops messages without a subscriber).
@@ -23,25 +25,20 @@ use std::sync::Arc;
 
 pub mod subprotocol;
 
-/// Topics the live view serves.
-pub mod topics {
-    /// The estimated backbone.
-    pub const BACKBONE: &str = "/robot/backbone";
-    /// The estimated tip.
-    pub const ESTIMATED_TIP: &str = "/tip/estimated";
-    /// The tracked (true) tip.
-    pub const TRUE_TIP: &str = "/tip/true";
-    /// The reference tip.
-    pub const REFERENCE_TIP: &str = "/tip/reference";
-    /// 1σ of the estimated tip.
-    pub const SIGMA: &str = "/tip/sigma";
-    /// Measured tensions.
-    pub const MEASURED: &str = "/tensions/measured";
-    /// Desired tensions.
-    pub const DESIRED: &str = "/tensions/desired";
-    /// Duties.
-    pub const DUTIES: &str = "/duties";
-}
+/// Topic names: the run log's.
+pub use smarod_controller::log::topics;
+
+/// The topics the live view serves, in the order it advertises them.
+pub const SERVED: [&str; 8] = [
+    topics::BACKBONE,
+    topics::ESTIMATED_TIP,
+    topics::TRUE_TIP,
+    topics::REFERENCE_TIP,
+    topics::TIP_SIGMA,
+    topics::MEASURED_TENSIONS,
+    topics::DESIRED_TENSIONS,
+    topics::DUTIES,
+];
 
 /// Why the server did not start or a channel could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -73,6 +70,8 @@ pub struct Frame<'a> {
     pub reference_tip_m: Option<[f64; 3]>,
     /// Measured tensions, N.
     pub measured_n: [f64; 3],
+    /// The firmware's status bits with the measurement.
+    pub status: u16,
     /// Desired tensions, N, when there is control.
     pub desired_n: Option<[f64; 3]>,
     /// Duties, [0, 1].
@@ -107,7 +106,8 @@ impl LiveServer {
         };
         let ctx = Context::new();
         let mut channels = Vec::new();
-        for (topic, schema_name, schema) in schemas() {
+        for topic in SERVED {
+            let (schema_name, schema) = smarod_controller::log::schema(topic);
             let channel = ChannelBuilder::new(topic)
                 .context(&ctx)
                 .message_encoding("json")
@@ -209,15 +209,19 @@ impl LiveServer {
             self.send(topics::REFERENCE_TIP, t, &tip(p));
         }
         if let Some(s) = f.sigma_m {
-            self.send(topics::SIGMA, t, &json!({"time_s": t, "sigma_m": s}));
+            self.send(topics::TIP_SIGMA, t, &json!({"time_s": t, "sigma_m": s}));
         }
         self.send(
-            topics::MEASURED,
+            topics::MEASURED_TENSIONS,
             t,
-            &json!({"time_s": t, "tension_n": f.measured_n}),
+            &json!({"time_s": t, "tension_n": f.measured_n, "status": f.status}),
         );
         if let Some(d) = f.desired_n {
-            self.send(topics::DESIRED, t, &json!({"time_s": t, "tension_n": d}));
+            self.send(
+                topics::DESIRED_TENSIONS,
+                t,
+                &json!({"time_s": t, "tension_n": d}),
+            );
         }
         self.send(topics::DUTIES, t, &json!({"time_s": t, "duty": f.duties}));
     }
@@ -236,35 +240,4 @@ fn stamp(t: f64) -> Value {
     let t = t.max(0.0);
     let sec = t.floor();
     json!({"sec": sec as u64, "nsec": ((t - sec) * 1e9) as u32})
-}
-
-fn schemas() -> Vec<(&'static str, &'static str, Value)> {
-    let vec3 = json!({"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3});
-    let tip =
-        json!({"type": "object", "properties": {"time_s": {"type": "number"}, "position_m": vec3}});
-    let tensions =
-        json!({"type": "object", "properties": {"time_s": {"type": "number"}, "tension_n": vec3}});
-    vec![
-        (
-            topics::BACKBONE,
-            "foxglove.SceneUpdate",
-            json!({"type": "object", "title": "foxglove.SceneUpdate",
-                   "properties": {"deletions": {"type": "array"}, "entities": {"type": "array"}}}),
-        ),
-        (topics::ESTIMATED_TIP, "smarod.Tip", tip.clone()),
-        (topics::TRUE_TIP, "smarod.Tip", tip.clone()),
-        (topics::REFERENCE_TIP, "smarod.Tip", tip),
-        (
-            topics::SIGMA,
-            "smarod.TipSigma",
-            json!({"type": "object", "properties": {"time_s": {"type": "number"}, "sigma_m": {"type": "number"}}}),
-        ),
-        (topics::MEASURED, "smarod.Tensions", tensions.clone()),
-        (topics::DESIRED, "smarod.Tensions", tensions),
-        (
-            topics::DUTIES,
-            "smarod.Duties",
-            json!({"type": "object", "properties": {"time_s": {"type": "number"}, "duty": vec3}}),
-        ),
-    ]
 }

@@ -74,6 +74,7 @@ impl Live {
             true_tip_m: r.true_tip_m,
             reference_tip_m: Some(r.reference_tip_m),
             measured_n: r.measured_n,
+            status: r.status.0,
             desired_n: Some(r.desired_n),
             duties: r.duties,
         });

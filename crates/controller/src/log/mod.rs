@@ -39,6 +39,7 @@ mod schemas;
 mod writer;
 
 pub use reader::{LogData, read_log, read_log_bytes};
+pub use schemas::schema;
 pub use writer::{MAX_PATH_POSES, RunLog};
 
 use serde::{Deserialize, Serialize};
@@ -69,6 +70,8 @@ pub mod topics {
     pub const REFERENCE_PATH: &str = "/reference/path";
     /// The base frame's pose in the world.
     pub const TF: &str = "/tf";
+    /// 1σ of the estimated tip (the live view's; the log keeps it in the report).
+    pub const TIP_SIGMA: &str = "/tip/sigma";
     /// Faults (a firmware flag acted on, a broken part seen): one message each. Its channel is
     /// created with the first fault, so a fault-free log is what it was before faults existed.
     pub const FAULTS: &str = "/faults";

@@ -1,5 +1,6 @@
-//! JSON Schemas of the channels. The Foxglove ones describe the fields this log writes, under
-//! Foxglove's schema names, which is what Foxglove keys its panels on.
+//! JSON Schemas of the channels, one set for the run log and the live view (`smarod-live`). The
+//! Foxglove ones describe the fields this log writes, under Foxglove's schema names, which is
+//! what Foxglove keys its panels on.
 
 use super::topics;
 use serde_json::{Value, json};
@@ -56,7 +57,8 @@ fn pose_schema() -> Value {
     )
 }
 
-pub(super) fn schema_for(topic: &str) -> (&'static str, Value) {
+/// The schema name and JSON Schema of a topic's messages (`topics::*`; a path topic otherwise).
+pub fn schema(topic: &str) -> (&'static str, Value) {
     let time_s =
         json!({"type": "number", "description": "plant time since the start of the run, s"});
     match topic {
@@ -94,6 +96,14 @@ pub(super) fn schema_for(topic: &str) -> (&'static str, Value) {
                        "label": {"type": "string", "description": "letter of the drawing"},
                        "lead_in": {"type": "boolean", "description": "reference held at the first point, not counted in the metrics"}}),
                 &["time_s", "position_m"],
+            ),
+        ),
+        topics::TIP_SIGMA => (
+            "smarod.TipSigma",
+            object(
+                "smarod.TipSigma",
+                json!({"time_s": time_s, "sigma_m": {"type": "number", "description": "1σ of the estimated tip, m"}}),
+                &["time_s", "sigma_m"],
             ),
         ),
         topics::LOAD => (

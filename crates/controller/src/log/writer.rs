@@ -1,6 +1,6 @@
 //! The run-log writer: [`RunLog`] and the Foxglove messages it builds.
 
-use super::schemas::schema_for;
+use super::schemas::schema;
 use super::{
     BASE_FRAME, CycleRecord, DutiesMsg, LoadMsg, LogError, LogOptions, MeasuredMsg, RunStatus,
     TensionsMsg, TipMsg, WORLD_FRAME, topics,
@@ -284,7 +284,7 @@ impl RunLog {
             return Ok(());
         };
         let path = self.path.clone();
-        let (schema_name, schema) = schema_for(topic);
+        let (schema_name, schema) = schema(topic);
         let data = serde_json::to_vec(&schema).map_err(|source| LogError::Json {
             path: path.clone(),
             topic: topic.to_string(),
