@@ -345,20 +345,26 @@ struct Channel {
     warming_since_s: Option<f64>,
 }
 
+/// The reading noise of a load cell, N rms, from consecutive `readings_n` of it: the median of
+/// their absolute second differences (a slow tension change cancels; a second difference of
+/// white noise has σ·√6, and the median absolute value of a normal is 0.6745 σ). `None` with
+/// fewer than 8 readings.
+pub fn reading_noise_n(readings_n: &[f64]) -> Option<f64> {
+    if readings_n.len() < 8 {
+        return None;
+    }
+    let mut d: Vec<f64> = readings_n
+        .windows(3)
+        .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+        .collect();
+    d.sort_by(f64::total_cmp);
+    Some(d[d.len() / 2] / 0.6745 / 6f64.sqrt())
+}
+
 impl Channel {
     fn noise_n(&self) -> f64 {
         let v: Vec<f64> = self.readings.iter().map(|&(_, x)| x).collect();
-        if v.len() < 8 {
-            return 0.0;
-        }
-        let mut d: Vec<f64> = v
-            .windows(3)
-            .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
-            .collect();
-        d.sort_by(f64::total_cmp);
-        let median = d[d.len() / 2];
-        // A second difference of white noise has σ·√6; the MAD of a normal is 0.6745 σ.
-        median / 0.6745 / 6f64.sqrt()
+        reading_noise_n(&v).unwrap_or(0.0)
     }
 
     fn margin_n(&self) -> f64 {
@@ -485,6 +491,12 @@ impl<H: Hardware> Supervised<H> {
     /// The fault that ended the run, if one did.
     pub fn stopping_fault(&self) -> Option<&Fault> {
         self.w.stopped.and_then(|i| self.w.faults.get(i))
+    }
+
+    /// Each load cell's reading noise over its last [`NOISE_WINDOW`] readings, N rms (0 before
+    /// 8 readings): the run's own estimate, which its thresholds scale with.
+    pub fn noise_n(&self) -> [f64; 3] {
+        [0, 1, 2].map(|i| self.w.channels[i].noise_n())
     }
 
     /// The counted flags.

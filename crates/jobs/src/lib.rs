@@ -32,7 +32,7 @@ mod weigh;
 pub use plant::PlantSpec;
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use track::{
-    ControllerKind, CorrectionKind, FLOOR_TOLERANCE_N, LogChoice, PRETENSION_MARGIN_N, PlantRod,
+    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, LogChoice, PlantRod,
     ShakedownChoice, TaskOutcome, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, Weighing,
     calibration_json, onsets, pick_and_track_simulated, track_on_hardware, track_simulated,
 };

@@ -23,7 +23,7 @@ use smarod_estimation::calibrate::{
 };
 
 use smarod_controller::fault::{Fault, FaultCounters};
-pub use smarod_controller::tension::{FLOOR_TOLERANCE_N, PRETENSION_MARGIN_N};
+pub use smarod_controller::tension::{AtRest, FLOOR_TOLERANCE_SIGMAS};
 use smarod_controller::tension::{
     Shakedown, ShakedownConfig, ShakedownError, raised_floor_n, run_shakedown,
 };
@@ -235,7 +235,7 @@ pub struct TrackOutcome {
     /// The calibration run before, if any.
     pub calibration: Option<Calibration>,
     /// The pretension the run used, N: the option's, or higher when the calibration found a
-    /// spring resting above it ([`slack_floor_n`]: floor + [`PRETENSION_MARGIN_N`]).
+    /// spring resting above it ([`slack_floor_n`]: floor + [`AtRest::margin_n`]).
     pub pretension_n: f64,
     /// The load on the plant, g (`TrackOptions::load_g`).
     pub true_load_g: f64,
@@ -757,6 +757,8 @@ struct Identified {
     robot: Robot,
     calibration: Calibration,
     pretension_n: f64,
+    /// The springs' cold rest and the cells' noise the pretension's rule used.
+    at_rest: AtRest,
 }
 
 fn stopped_or<H: Hardware>(hw: &Guarded<'_, H>, e: String) -> JobError {
@@ -803,7 +805,17 @@ fn pre_run_calibration<H: Hardware>(
     let (fitted, c) = fitted.map_err(|e| stopped_or(hw, e.to_string()))?;
     // A spring that could not cool to the pretension on the slack side rests higher: hold
     // every tendon that far above its floor instead, as the pretension holds a cold spring
-    // above its rest.
+    // above its rest. The rule's margin and tolerance are this run's: the springs' cold rest
+    // is the first reading (every heater off, nothing heated yet), the cells' noise the
+    // supervisor's estimate over the calibration's last readings.
+    let at_rest = AtRest {
+        cold_rest_n: first.tensions_n.iter().sum::<f64>() / 3.0,
+        noise_n: hw
+            .supervisor_ref()
+            .noise_n()
+            .into_iter()
+            .fold(0.0, f64::max),
+    };
     let floor = slack_floor_n(&c.samples, options.pretension_n)
         .into_iter()
         .flatten()
@@ -812,11 +824,13 @@ fn pre_run_calibration<H: Hardware>(
         floor,
         options.pretension_n,
         smarod_cosserat::MAX_TENSION_N * 0.5,
+        &at_rest,
     );
     Ok(Some(Identified {
         robot: fitted,
         calibration: c,
         pretension_n,
+        at_rest,
     }))
 }
 
@@ -838,6 +852,7 @@ fn run_identified<H: Hardware>(
     let mut calibration = None;
     let mut projection = p.projection;
     let mut pretension_n = options.pretension_n;
+    let identified_rest = identified.as_ref().map(|id| id.at_rest);
     if let Some(id) = identified {
         robot = id.robot;
         pretension_n = id.pretension_n;
@@ -848,6 +863,15 @@ fn run_identified<H: Hardware>(
         config.lead_in_s = config.lead_in_s.max(30.0);
     }
     let mut run_config = run_config.clone();
+    if let Some(id) = &identified_rest {
+        run_config["pretension_rule"] = serde_json::json!({
+            "cold_rest_n": id.cold_rest_n,
+            "noise_n": id.noise_n,
+            "tolerance_n": id.tolerance_n(),
+            "margin_n": id.margin_n(options.pretension_n),
+            "pretension_n": pretension_n,
+        });
+    }
     if let Some(s) = &shakedown {
         // A spring that cools back only above the pretension (a warm room) gets its floor
         // raised, as the calibration's slack-side floor does.

@@ -67,7 +67,8 @@ pub struct Args {
     pub spring: usize,
     /// Mean tension of the reference, N, or `auto`: a shakedown first measures the spring's
     /// warm floor (`smarod shakedown`), and a spring that cools back only above the paper's
-    /// 0.5 N trough gets its trough 0.3 N above that floor instead.
+    /// 0.5 N trough (by more than ten times its cell's noise) gets its trough above that
+    /// floor by the trough's own margin over the measured cold rest instead.
     #[arg(long, default_value = "1.5", value_parser = parse_offset, allow_hyphen_values = true)]
     pub offset_n: Offset,
     /// Warm-up before the scored window, s (not scored).

@@ -54,6 +54,10 @@ impl Default for ShakedownConfig {
 pub struct SpringShakedown {
     /// Mean tension with every heater off after the rest, N.
     pub cold_rest_n: f64,
+    /// The load cell's reading noise over the rest, N rms ([`crate::fault::reading_noise_n`];
+    /// 0 in a file written before it was measured).
+    #[serde(default)]
+    pub noise_n: f64,
     /// Tension when the heating started, N.
     pub heat_start_n: f64,
     /// Highest tension while heating (and just after, while the heat still spreads), N.
@@ -112,22 +116,43 @@ pub struct Shakedown {
     pub duration_s: f64,
 }
 
-/// How far above the nominal floor (the pretension, a reference's trough) a spring's warm
-/// floor must be before a run raises that floor, N (ten times the load cell's noise of a few
-/// mN, well inside what the tension loop holds).
-pub const FLOOR_TOLERANCE_N: f64 = 0.05;
+/// How many of the load cells' noise σ a warm floor must be above the nominal floor (the
+/// pretension, a reference's trough) before a run raises that floor: well outside what the
+/// noise of a mean makes, well inside what the tension loop holds.
+pub const FLOOR_TOLERANCE_SIGMAS: f64 = 10.0;
 
-/// The margin a raised floor keeps above the highest warm floor, N: the default pretension's
-/// own margin over a cold spring's rest (0.5 N over about 0.2 N).
-pub const PRETENSION_MARGIN_N: f64 = 0.3;
+/// What a run measured of its springs at rest, for [`raised_floor_n`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct AtRest {
+    /// The springs' cold rest, every heater off, N (the shakedown's rest, or the first reading
+    /// of a run).
+    pub cold_rest_n: f64,
+    /// The load cells' reading noise, N rms (the highest of the three).
+    pub noise_n: f64,
+}
+
+impl AtRest {
+    /// How far above the nominal floor a warm floor counts as higher, N:
+    /// [`FLOOR_TOLERANCE_SIGMAS`] × the noise.
+    pub fn tolerance_n(&self) -> f64 {
+        FLOOR_TOLERANCE_SIGMAS * self.noise_n
+    }
+
+    /// The margin a raised floor keeps above a warm floor, N: the nominal floor's own margin
+    /// over the measured cold rest (0.5 N over a cold rest of about 0.2 N keeps 0.3 N), at
+    /// least the tolerance.
+    pub fn margin_n(&self, nominal_n: f64) -> f64 {
+        (nominal_n - self.cold_rest_n).max(self.tolerance_n())
+    }
+}
 
 /// The lowest tension a run may ask of springs that cool back only to `warm_floor_n`:
-/// `nominal_n` when the springs get below it (within [`FLOOR_TOLERANCE_N`]), else the warm
-/// floor plus [`PRETENSION_MARGIN_N`], as the nominal floor keeps its margin over a cold
-/// spring's rest. Capped at `cap_n`.
-pub fn raised_floor_n(warm_floor_n: f64, nominal_n: f64, cap_n: f64) -> f64 {
-    if warm_floor_n > nominal_n + FLOOR_TOLERANCE_N {
-        (warm_floor_n + PRETENSION_MARGIN_N).min(cap_n)
+/// `nominal_n` when the springs get below it (within [`AtRest::tolerance_n`]), else the warm
+/// floor plus [`AtRest::margin_n`], as the nominal floor keeps its margin over a cold spring's
+/// rest. Capped at `cap_n`.
+pub fn raised_floor_n(warm_floor_n: f64, nominal_n: f64, cap_n: f64, rest: &AtRest) -> f64 {
+    if warm_floor_n > nominal_n + rest.tolerance_n() {
+        (warm_floor_n + rest.margin_n(nominal_n)).min(cap_n)
     } else {
         nominal_n
     }
@@ -144,10 +169,30 @@ impl Shakedown {
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// What the rest showed of the 1-based `springs`: their mean cold rest and their cells'
+    /// highest noise.
+    pub fn at_rest(&self, springs: &[usize]) -> AtRest {
+        let chosen: Vec<&SpringShakedown> = springs
+            .iter()
+            .filter_map(|&k| self.springs.get(k.wrapping_sub(1)))
+            .collect();
+        let n = chosen.len().max(1) as f64;
+        AtRest {
+            cold_rest_n: chosen.iter().map(|s| s.cold_rest_n).sum::<f64>() / n,
+            noise_n: chosen.iter().map(|s| s.noise_n).fold(0.0, f64::max),
+        }
+    }
+
     /// The floor (pretension, a reference's trough) a run on the 1-based `springs` should
-    /// use instead of `nominal_n`: [`raised_floor_n`] of their warm floor.
+    /// use instead of `nominal_n`: [`raised_floor_n`] of their warm floor, with the margin and
+    /// tolerance of their own rest ([`Shakedown::at_rest`]).
     pub fn floor_for_n(&self, springs: &[usize], nominal_n: f64, cap_n: f64) -> f64 {
-        raised_floor_n(self.warm_floor_n(springs), nominal_n, cap_n)
+        raised_floor_n(
+            self.warm_floor_n(springs),
+            nominal_n,
+            cap_n,
+            &self.at_rest(springs),
+        )
     }
 
     /// One JSON object, keys with units.
@@ -158,6 +203,7 @@ impl Shakedown {
             .map(|s| {
                 serde_json::json!({
                     "cold_rest_n": s.cold_rest_n,
+                    "noise_n": s.noise_n,
                     "reach_n": s.reach_n,
                     "reached_target": s.reached_target,
                     "heat_s": s.heat_s,
@@ -315,19 +361,29 @@ fn shakedown_inner<H: Hardware>(
     let n_rest = (config.rest_s * config.rate_hz).round() as u64;
     let n_mean = config.rate_hz.round().max(1.0) as u64;
     let mut cold = [0.0; 3];
+    let mut rest_readings: [Vec<f64>; 3] = Default::default();
     for k in 0..n_rest {
         let (_, t) = clock.tick(hw)?;
+        for i in 0..3 {
+            rest_readings[i].push(t[i]);
+        }
         if k + n_mean >= n_rest {
             for i in 0..3 {
                 cold[i] += t[i] / n_mean.min(n_rest) as f64;
             }
         }
     }
+    let rest = |i: usize| {
+        (
+            cold[i],
+            crate::fault::reading_noise_n(&rest_readings[i]).unwrap_or(0.0),
+        )
+    };
     // One spring after the other (array elements are evaluated in order).
     let springs = [
-        shake_one(hw, config, &mut clock, 0, cold[0])?,
-        shake_one(hw, config, &mut clock, 1, cold[1])?,
-        shake_one(hw, config, &mut clock, 2, cold[2])?,
+        shake_one(hw, config, &mut clock, 0, rest(0))?,
+        shake_one(hw, config, &mut clock, 1, rest(1))?,
+        shake_one(hw, config, &mut clock, 2, rest(2))?,
     ];
     let duration_s = clock.k as f64 * dt;
     Ok(Shakedown {
@@ -342,7 +398,7 @@ fn shake_one<H: Hardware>(
     config: &ShakedownConfig,
     clock: &mut Clock,
     i: usize,
-    cold_rest_n: f64,
+    (cold_rest_n, noise_n): (f64, f64),
 ) -> Result<SpringShakedown, ShakedownError<H::Error>> {
     // Start from the spring's present tension, averaged like the cold rest.
     let n_mean = (config.rate_hz * 0.2).round().max(1.0) as u64;
@@ -406,6 +462,7 @@ fn shake_one<H: Hardware>(
         .map_or(0.0, |p| (peak.1 - p.1) / (p.0 - peak.0).max(clock.dt_s));
     Ok(SpringShakedown {
         cold_rest_n,
+        noise_n,
         heat_start_n,
         reach_n,
         reached_target,
@@ -554,7 +611,9 @@ mod tests {
         assert!(s.duration_s > 3.0 * 30.0);
         // The floor a run must use: spring 2's warm floor + the margin; the others' nominal.
         let raised = s.floor_for_n(&[1, 2, 3], 0.5, 3.5);
-        assert!((raised - (warm + PRETENSION_MARGIN_N)).abs() < 1e-12);
+        let rest = s.at_rest(&[1, 2, 3]);
+        assert!((rest.cold_rest_n - 0.2).abs() < 1e-3, "{rest:?}");
+        assert!((raised - (warm + 0.5 - rest.cold_rest_n)).abs() < 1e-12);
         assert_eq!(s.floor_for_n(&[1, 3], 0.5, 3.5), 0.5);
         assert_eq!(s.floor_for_n(&[2], 0.5, 1.0), 1.0, "capped");
         let j = s.json();
@@ -563,10 +622,35 @@ mod tests {
     }
 
     #[test]
-    fn raised_floor_only_beyond_the_tolerance() {
-        assert_eq!(raised_floor_n(0.5 + FLOOR_TOLERANCE_N, 0.5, 3.5), 0.5);
-        let r = raised_floor_n(0.8, 0.5, 3.5);
-        assert!((r - 1.1).abs() < 1e-12, "{r}");
+    fn raised_floor_only_beyond_the_tolerance_with_the_measured_margin() {
+        let rest = AtRest {
+            cold_rest_n: 0.2,
+            noise_n: 0.004,
+        };
+        // Ten σ: 0.04 N.
+        assert_eq!(raised_floor_n(0.5 + 0.039, 0.5, 3.5, &rest), 0.5);
+        let r = raised_floor_n(0.5 + 0.041, 0.5, 3.5, &rest);
+        assert!((r - (0.541 + 0.3)).abs() < 1e-12, "{r}");
+        // A noisier cell tolerates more; a spring resting higher cold keeps a smaller margin.
+        let noisy = AtRest {
+            noise_n: 0.01,
+            ..rest
+        };
+        assert_eq!(raised_floor_n(0.59, 0.5, 3.5, &noisy), 0.5);
+        let high = AtRest {
+            cold_rest_n: 0.35,
+            ..rest
+        };
+        let r = raised_floor_n(0.8, 0.5, 3.5, &high);
+        assert!((r - 0.95).abs() < 1e-12, "{r}");
+        // Cold rest above the nominal floor: the margin is the tolerance, never negative.
+        let above = AtRest {
+            cold_rest_n: 0.7,
+            ..rest
+        };
+        let r = raised_floor_n(0.8, 0.5, 3.5, &above);
+        assert!((r - 0.84).abs() < 1e-12, "{r}");
+        assert_eq!(raised_floor_n(0.8, 0.5, 0.82, &rest), 0.82, "capped");
     }
 
     #[test]
