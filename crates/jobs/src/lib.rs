@@ -29,16 +29,16 @@ mod plant;
 mod track;
 mod weigh;
 
-pub use plant::PlantSpec;
+pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use track::{
-    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, LogChoice, PlantRod,
-    ShakedownChoice, TaskOutcome, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, Weighing,
-    calibration_json, onsets, pick_and_track_simulated, track_on_hardware, track_simulated,
+    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, LogChoice, ShakedownChoice,
+    TaskOutcome, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json,
+    pick_and_track_simulated, track_on_hardware, track_simulated,
 };
 pub use weigh::{
     LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,
-    ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus,
+    ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus, Weighing,
     simulated_plant_name, weigh_on_hardware, weigh_simulated,
 };
 
@@ -287,5 +287,38 @@ pub(crate) fn positive_up_to(
             option,
             format!("{value} is out of range: must be within 0 (exclusive) ..={hi} {unit}"),
         ))
+    }
+}
+
+/// Fills in the onset of each fault from the faults injected in the simulated plant: the
+/// latest injected one on the same spring that began before it was seen.
+pub fn onsets(faults: &mut [Fault], injected: &[smarod_sim_plant::FaultSpec]) {
+    for f in faults {
+        let Some(spring) = f.spring else { continue };
+        let at_s = injected
+            .iter()
+            .filter(|i| i.spring == spring && i.at_s <= f.detected_at_s + 1e-9)
+            .map(|i| i.at_s)
+            .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+        f.set_onset(at_s);
+    }
+}
+
+/// A simulated job's result with the onsets of its faults filled in.
+pub(crate) fn with_onsets<T>(
+    r: JobResult<T>,
+    injected: &[smarod_sim_plant::FaultSpec],
+    faults: impl FnOnce(&mut T) -> &mut Vec<Fault>,
+) -> JobResult<T> {
+    match r {
+        Ok(mut v) => {
+            onsets(faults(&mut v), injected);
+            Ok(v)
+        }
+        Err(JobError::Fault(mut end)) => {
+            onsets(&mut end.faults, injected);
+            Err(JobError::Fault(end))
+        }
+        Err(e) => Err(e),
     }
 }

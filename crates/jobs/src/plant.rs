@@ -1,7 +1,7 @@
 //! Which simulated plant a job runs on: the default, a TOML file, or the default with dotted
 //! overrides (`thermal.ambient_c = 30`), as studies vary it.
 
-use smarod_sim_plant::{DEFAULT_TOML, PlantConfig, SimPlant};
+use smarod_sim_plant::{DEFAULT_TOML, PlantConfig, PlantError, SimPlant};
 
 use crate::{JobError, JobResult};
 
@@ -53,7 +53,7 @@ impl PlantSpec {
 
     /// A fresh plant with this configuration and noise seed.
     pub fn plant(&self, seed: u64) -> JobResult<SimPlant> {
-        SimPlant::new(self.config.clone(), seed).map_err(crate::track::plant_error)
+        SimPlant::new(self.config.clone(), seed).map_err(plant_error)
     }
 }
 
@@ -124,5 +124,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("is a table"), "{e}");
+    }
+}
+
+/// Maps a plant error: bad configurations are input errors, failures of the rod are runtime.
+pub(crate) fn plant_error(e: PlantError) -> JobError {
+    match e {
+        PlantError::Rod { .. } => JobError::Runtime(e.to_string()),
+        _ => JobError::BadInput(e.to_string()),
+    }
+}
+
+/// How the simulated plant's own rod model fared in a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct PlantRod {
+    /// Rod solves.
+    pub solves: u64,
+    /// Solves that failed (the plant kept its last shape).
+    pub failures: u64,
+}
+
+impl PlantRod {
+    pub(crate) fn of(plant: &SimPlant) -> Self {
+        let s = plant.state();
+        Self {
+            solves: s.rod_solves,
+            failures: s.rod_failures,
+        }
     }
 }

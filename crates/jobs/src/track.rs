@@ -27,9 +27,10 @@ pub use smarod_controller::tension::{AtRest, FLOOR_TOLERANCE_SIGMAS};
 use smarod_controller::tension::{
     Shakedown, ShakedownConfig, ShakedownError, raised_floor_n, run_shakedown,
 };
-use smarod_sim_plant::{PlantError, SimPlant};
 
-use crate::{FaultEnd, Guarded, JobError, JobResult, PlantSpec, in_range, limits};
+use crate::plant::{PlantRod, plant_error};
+use crate::weigh::Weighing;
+use crate::{FaultEnd, Guarded, JobError, JobResult, PlantSpec, in_range, limits, with_onsets};
 
 /// The tension controller of each spring.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -203,30 +204,6 @@ impl LogChoice {
     }
 }
 
-/// What the weighing of `adapt` found.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Weighing {
-    /// Estimated load, g.
-    pub estimated_load_g: f64,
-    /// Its 1σ uncertainty, g.
-    pub uncertainty_g: f64,
-    /// The evidence used (`tensions`, `tracker`, `both`).
-    pub observation: &'static str,
-}
-
-impl Weighing {
-    fn json(w: Option<&Weighing>) -> serde_json::Value {
-        match w {
-            None => serde_json::Value::Null,
-            Some(w) => json!({
-                "estimated_load_g": w.estimated_load_g,
-                "uncertainty_g": w.uncertainty_g,
-                "observation": w.observation,
-            }),
-        }
-    }
-}
-
 /// The result of a tracking job.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackOutcome {
@@ -280,58 +257,6 @@ impl TrackOutcome {
     }
 }
 
-/// How the simulated plant's own rod model fared in a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub struct PlantRod {
-    /// Rod solves.
-    pub solves: u64,
-    /// Solves that failed (the plant kept its last shape).
-    pub failures: u64,
-}
-
-impl PlantRod {
-    pub(crate) fn of(plant: &SimPlant) -> Self {
-        let s = plant.state();
-        Self {
-            solves: s.rod_solves,
-            failures: s.rod_failures,
-        }
-    }
-}
-
-/// Fills in the onset of each fault from the faults injected in the simulated plant: the
-/// latest injected one on the same spring that began before it was seen.
-pub fn onsets(faults: &mut [Fault], injected: &[smarod_sim_plant::FaultSpec]) {
-    for f in faults {
-        let Some(spring) = f.spring else { continue };
-        let at_s = injected
-            .iter()
-            .filter(|i| i.spring == spring && i.at_s <= f.detected_at_s + 1e-9)
-            .map(|i| i.at_s)
-            .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
-        f.set_onset(at_s);
-    }
-}
-
-/// A simulated job's result with the onsets of its faults filled in.
-pub(crate) fn with_onsets<T>(
-    r: JobResult<T>,
-    injected: &[smarod_sim_plant::FaultSpec],
-    faults: impl FnOnce(&mut T) -> &mut Vec<Fault>,
-) -> JobResult<T> {
-    match r {
-        Ok(mut v) => {
-            onsets(faults(&mut v), injected);
-            Ok(v)
-        }
-        Err(JobError::Fault(mut end)) => {
-            onsets(&mut end.faults, injected);
-            Err(JobError::Fault(end))
-        }
-        Err(e) => Err(e),
-    }
-}
-
 /// What the progress callback sees.
 pub type TrackProgress = Progress;
 
@@ -360,14 +285,6 @@ impl std::fmt::Debug for TrackHooks<'_> {
             .field("stop", &self.stop)
             .field("progress", &self.progress.is_some())
             .finish()
-    }
-}
-
-/// Maps a plant error: bad configurations are input errors, failures of the rod are runtime.
-pub(crate) fn plant_error(e: PlantError) -> JobError {
-    match e {
-        PlantError::Rod { .. } => JobError::Runtime(e.to_string()),
-        _ => JobError::BadInput(e.to_string()),
     }
 }
 

@@ -22,7 +22,8 @@ use smarod_estimation::scale::{
 use smarod_estimation::weigh::{WeighError, WeighEstimate};
 use smarod_sim_plant::SimPlant;
 
-use crate::track::{PlantRod, Weighing, with_onsets};
+use crate::plant::PlantRod;
+use crate::with_onsets;
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, positive_up_to};
 
 /// Longest weighing, s of plant time: six hours (warm-up and a scale calibration of 7 masses ×
@@ -939,4 +940,28 @@ fn weigh_tensions_only_and_cool(
             observation: est.observation.name(),
         },
     ))
+}
+
+/// What the weighing of `adapt` found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Weighing {
+    /// Estimated load, g.
+    pub estimated_load_g: f64,
+    /// Its 1σ uncertainty, g.
+    pub uncertainty_g: f64,
+    /// The evidence used (`tensions`, `tracker`, `both`).
+    pub observation: &'static str,
+}
+
+impl Weighing {
+    pub(crate) fn json(w: Option<&Weighing>) -> serde_json::Value {
+        match w {
+            None => serde_json::Value::Null,
+            Some(w) => serde_json::json!({
+                "estimated_load_g": w.estimated_load_g,
+                "uncertainty_g": w.uncertainty_g,
+                "observation": w.observation,
+            }),
+        }
+    }
 }
