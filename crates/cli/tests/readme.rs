@@ -1,4 +1,5 @@
-//! The console examples of README.md, docs/load-and-identify.md and docs/plant-and-tension.md,
+//! The console examples of README.md, docs/commands.md, docs/load-and-identify.md and
+//! docs/plant-and-tension.md,
 //! run on the real binary from the repository root and compared line by line with what the
 //! docs print (stdout and stderr together, as a terminal shows them; trailing spaces ignored),
 //! so the docs cannot drift from the code. A `? N` line after the command is the expected exit
@@ -71,8 +72,53 @@ fn run(e: &Example) {
 #[test]
 fn readme_console_examples_print_what_the_readme_says() {
     let all = examples("README.md");
-    assert!(all.len() >= 4, "{} examples", all.len());
+    assert_eq!(all.len(), 3, "fk, ik and identify");
     all.iter().for_each(run);
+}
+
+#[test]
+fn commands_console_examples_print_what_the_doc_says() {
+    let all = examples("docs/commands.md");
+    assert!(!all.is_empty());
+    all.iter().for_each(run);
+}
+
+/// The README stays a manual a newcomer reads in ten minutes (issue #21: at most 250 lines),
+/// and every page it and docs/ link to exists.
+#[test]
+fn readme_is_short_and_its_links_and_the_docs_links_resolve() {
+    let readme = std::fs::read_to_string(format!("{ROOT}/README.md")).unwrap();
+    let lines = readme.lines().count();
+    assert!(
+        lines <= 250,
+        "README.md has {lines} lines, the limit is 250"
+    );
+    let mut docs = vec!["README.md".to_string()];
+    for entry in std::fs::read_dir(format!("{ROOT}/docs")).unwrap() {
+        let name = entry.unwrap().file_name().into_string().unwrap();
+        if name.ends_with(".md") {
+            docs.push(format!("docs/{name}"));
+        }
+    }
+    let mut missing = Vec::new();
+    for doc in &docs {
+        let text = std::fs::read_to_string(format!("{ROOT}/{doc}")).unwrap();
+        let dir = std::path::Path::new(doc).parent().unwrap().to_path_buf();
+        // Markdown links `](target)` that are not web addresses or in-page anchors.
+        for (i, _) in text.match_indices("](") {
+            let rest = &text[i + 2..];
+            let Some(end) = rest.find(')') else { continue };
+            let target = rest[..end].split('#').next().unwrap_or_default();
+            if target.is_empty() || target.contains("://") || target.starts_with("mailto:") {
+                continue;
+            }
+            let path = std::path::Path::new(ROOT).join(&dir).join(target);
+            if !path.exists() {
+                missing.push(format!("{doc}: {target}"));
+            }
+        }
+    }
+    assert!(missing.is_empty(), "links to nothing: {missing:?}");
 }
 
 #[test]

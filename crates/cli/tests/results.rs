@@ -132,7 +132,7 @@ fn circle_with_10_g_and_square_with_20_g_within_the_readme_numbers() {
 
 /// A warm room (ambient 35 °C, the rest of the default plant): the heated springs rest at
 /// 0.6–0.7 N, above the 0.5 N pretension, and the run must find that in its calibration and
-/// hold the tendons above it (heart mean 4.29 % of L without). README: 2.62 / 0.73 %, 0.91 N.
+/// hold the tendons above it (heart mean 4.29 % of L without). docs/results.md: 2.60 / 0.72 %, 0.91 N.
 #[test]
 fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
     let dir = tempfile::tempdir().unwrap();
@@ -151,8 +151,8 @@ fn heart_in_a_warm_room_raises_the_pretension_above_the_springs_floor() {
     let pretension = f(&v, "pretension_n");
     assert!(pretension > 0.8, "pretension {pretension}");
     let (max, mean) = (f(&v, "max_error_pct"), f(&v, "mean_error_pct"));
-    assert!(max <= bound(2.62, Some(3.1)), "warm heart max true {max}");
-    assert!(mean <= bound(0.73, None), "warm heart mean true {mean}");
+    assert!(max <= bound(2.60, Some(3.1)), "warm heart max true {max}");
+    assert!(mean <= bound(0.72, None), "warm heart mean true {mean}");
 }
 
 /// Holes drilled off their place (0.03, −0.02, 0 rad, the rest of the default plant): the
@@ -204,18 +204,24 @@ fn variant(dir: &std::path::Path, name: &str, from: &str, to: &str) -> std::path
     path
 }
 
-/// More friction (μ 0.2) and twice the load-cell noise: the estimated tip on the heart no worse
-/// than 1.5 × the default's README figures (2.20 / 0.55 % of L). README: 2.16 / 0.56 and
-/// 2.35 / 0.63.
+/// More friction (μ 0.2) and twice the load-cell noise: the heart's true and estimated tip
+/// within docs/results.md's numbers for those plants (+ 10 %, as every row here): μ 0.2
+/// 2.76 / 0.76 true, 2.16 / 0.56 estimated; twice the noise 2.67 / 0.71 and 2.35 / 0.63.
 #[test]
 fn heart_estimate_holds_with_more_friction_and_twice_the_noise() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, from, to) in [
-        ("mu.toml", "capstan_mu = 0.12", "capstan_mu = 0.2"),
+    for (name, from, to, doc) in [
+        (
+            "mu.toml",
+            "capstan_mu = 0.12",
+            "capstan_mu = 0.2",
+            [2.76, 0.76, 2.16, 0.56],
+        ),
         (
             "noise.toml",
             "noise_counts_rms = 2000.0",
             "noise_counts_rms = 4000.0",
+            [2.67, 0.71, 2.35, 0.63],
         ),
     ] {
         let path = variant(dir.path(), name, from, to);
@@ -225,11 +231,20 @@ fn heart_estimate_holds_with_more_friction_and_twice_the_noise() {
             "--plant-config",
             path.to_str().unwrap(),
         ]);
-        let (max_est, mean_est) = (f(&v, "max_error_est_pct"), f(&v, "mean_error_est_pct"));
-        assert!(max_est <= 1.5 * 2.20, "{to}: heart max estimated {max_est}");
-        assert!(
-            mean_est <= 1.5 * 0.55,
-            "{to}: heart mean estimated {mean_est}"
-        );
+        for (key, doc) in [
+            "max_error_pct",
+            "mean_error_pct",
+            "max_error_est_pct",
+            "mean_error_est_pct",
+        ]
+        .into_iter()
+        .zip(doc)
+        {
+            let got = f(&v, key);
+            assert!(
+                got <= bound(doc, None),
+                "{to}: heart {key} {got}, documented {doc}"
+            );
+        }
     }
 }

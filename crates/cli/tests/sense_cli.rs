@@ -59,8 +59,19 @@ fn replay_reproduces_the_logged_estimate_with_the_same_robot_and_differs_with_an
     ));
     assert_eq!(run["source"], "simulator");
     assert!(run["cycles"].as_u64().unwrap() >= 300, "{run}");
-    let cover = run["coverage_2sigma"].as_f64().unwrap();
-    assert!((0.0..=1.0).contains(&cover), "{run}");
+    // The run's own metrics against the tracker are real numbers (the replay must give the
+    // same ones below).
+    for key in [
+        "coverage_2sigma",
+        "max_error_mm",
+        "mean_error_mm",
+        "mean_sigma_mm",
+    ] {
+        assert!(
+            run[key].as_f64().is_some_and(f64::is_finite),
+            "{key}: {run}"
+        );
+    }
 
     let same = json_of(&smarod(
         dir.path(),
@@ -81,6 +92,15 @@ fn replay_reproduces_the_logged_estimate_with_the_same_robot_and_differs_with_an
     assert_eq!(same["cycles"], run["cycles"]);
     assert_eq!(same["max_diff_from_log_mm"].as_f64(), Some(0.0), "{same}");
     assert_eq!(same["tip_mm"], run["tip_mm"]);
+    // The same estimate against the same logged tracker: the same metrics, bit for bit.
+    for key in [
+        "coverage_2sigma",
+        "max_error_mm",
+        "mean_error_mm",
+        "mean_sigma_mm",
+    ] {
+        assert_eq!(same[key], run[key], "{key}");
+    }
     assert!(dir.path().join("same.mcap").exists());
 
     let other = json_of(&smarod(

@@ -11,7 +11,8 @@ fn smarod(args: &[&str]) -> std::process::Output {
         .expect("run smarod")
 }
 
-/// README: square with a 20 g object weighed 20.29 ± 0.61 g, tracked 2.57 / 0.62 % of L. The
+/// docs/results.md: square with a 20 g object weighed 20.28 ± 0.61 g, tracked 2.56 / 0.62 % of L
+/// (estimated 2.08 / 0.37 %), each held here at its stated tolerance. The
 /// bar is the issue's: within 1.25 × `smarod track --load-g 20` (told the load and calibrated
 /// with it on; README 2.36 / 0.57 %), and the weighing within the tensions-only goal of ±5 g.
 #[test]
@@ -34,11 +35,27 @@ fn pick_and_track_weighs_the_object_and_tracks_the_square_carrying_it() {
     assert_eq!(v["identified_here"], true);
     assert!(v["identification"]["youngs_modulus_pa"].as_f64().unwrap() > 1e10);
     assert_eq!(f("object_g"), 20.0);
+    // The bars: the tensions-only goal and 1.25 × the told-the-load run.
     assert!((f("weighed_g") - 20.0).abs() <= 5.0, "{v}");
-    assert!(f("weighed_sigma_g") > 0.0, "{v}");
     assert!(f("max_error_pct") <= 1.25 * 2.36, "{v}");
     assert!(f("mean_error_pct") <= 1.25 * 0.57, "{v}");
     assert!(f("mean_error_est_pct") <= 1.25 * f("mean_error_pct"), "{v}");
+    // The documented numbers (seed 0, deterministic): the weighing within 0.1 g of its
+    // value, its σ and the tracking errors at + 10 %.
+    assert!((f("weighed_g") - 20.28).abs() <= 0.1, "{v}");
+    assert!((f("weighed_sigma_g") - 0.61).abs() <= 0.061, "{v}");
+    for (key, doc) in [
+        ("max_error_pct", 2.56),
+        ("mean_error_pct", 0.62),
+        ("max_error_est_pct", 2.08),
+        ("mean_error_est_pct", 0.37),
+    ] {
+        assert!(
+            f(key) <= doc * 1.1,
+            "{key} {} above {doc} + 10 %: {v}",
+            f(key)
+        );
+    }
 }
 
 #[test]

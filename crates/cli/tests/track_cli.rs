@@ -46,9 +46,15 @@ fn track_json_has_the_documented_keys_and_leaves_a_log_that_plots() {
     }
     assert_eq!(v["status"], "completed");
     // The simulator has a tracker: the true-tip error is reported, and it is a real error
-    // (the plant is not the controller's model), yet bounded at this 4x speed.
-    let max_true = v["max_error_pct"].as_f64().unwrap();
-    assert!(max_true > 0.1 && max_true < 25.0, "{max_true}");
+    // (the plant is not the controller's model). At 4 mm/s, five times the default speed, the
+    // springs cannot follow: docs/results.md gives 14.99 / 6.05 % of L (seed 0), held here at
+    // + 10 %.
+    let (max_true, mean_true) = (
+        v["max_error_pct"].as_f64().unwrap(),
+        v["mean_error_pct"].as_f64().unwrap(),
+    );
+    assert!(max_true > 0.1 && max_true <= 14.99 * 1.1, "{max_true}");
+    assert!(mean_true <= 6.05 * 1.1, "{mean_true}");
     // The simulator has a tracker, so the run calibrated the model first, on the drawing's
     // own poses: the fit explains the tracked tips better than the nominal model (measured
     // 0.53 -> 0.39 mm), and finds friction. Its μ is the continuous model's compromise for a

@@ -61,20 +61,23 @@ fn weigh_json_reports_the_estimate_and_is_reproducible_for_a_seed() {
 #[test]
 fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
     // Heavy after light and light after heavy, on one plant after one calibration, with the
-    // default routine (7 masses × 2 passes), on two seeds at once (about 6 s of CPU each).
-    // Seed 2 is where the tip's motion alone read 100 g right after 0 g as 102.04 g (the hot
-    // spring's draft-driven transformation during the grasp, docs/load-and-identify.md); the
-    // tip read together with the tensions gives +0.40 g there. Measured worst over the five
-    // loads: tracker 0.27 g (seed 1) and 0.40 g (seed 2), tensions-only 1.12 g and 1.49 g
-    // (margins 1.6 g and 3.5 g to the bars).
-    let runs: Vec<_> = ["1", "2"]
+    // default routine (7 masses × 2 passes): the first of docs/results.md's three orders of
+    // nine loads, on each of its seeds 0–3 (about 25 s of CPU each). Seed 2 is where the tip's
+    // motion alone read 100 g right after 0 g as 102.04 g (the hot spring's draft-driven
+    // transformation during the grasp, docs/load-and-identify.md); the tip read together with
+    // the tensions gives +0.39 g there. The worst over the three orders, 1.51 g (tracker, seed
+    // 0) and 3.04 g (tensions only, seed 3), are this order's; both are held at + 10 %, inside
+    // the bars of ±2 g and ±5 g.
+    const TRACKER_WORST_G: f64 = 1.51;
+    const TENSIONS_WORST_G: f64 = 3.04;
+    let runs: Vec<_> = ["0", "1", "2", "3"]
         .into_iter()
         .map(|seed| {
             std::thread::spawn(move || {
                 smarod(&[
                     "weigh",
                     "--load-g",
-                    "95,7,61,0,100",
+                    "95,7,61,0,100,20,50,33,80",
                     "--seed",
                     seed,
                     "--json",
@@ -82,6 +85,7 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
             })
         })
         .collect();
+    let (mut tracker_worst, mut tensions_worst) = (0.0f64, 0.0f64);
     for run in runs {
         let out = run.join().unwrap();
         assert!(
@@ -91,20 +95,27 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
         );
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         let ws = v["weighings"].as_array().unwrap();
-        assert_eq!(ws.len(), 5);
+        assert_eq!(ws.len(), 9);
         for w in ws {
             assert_eq!(w["status"], "ok", "{w}");
             let err = w["error_g"].as_f64().unwrap();
             assert!(err.abs() <= 2.0, "tracker, seed {}: {w}", v["seed"]);
+            tracker_worst = tracker_worst.max(err.abs());
             let t = &w["tensions_only"];
             assert_eq!(t["status"], "ok", "{w}");
-            assert!(
-                t["error_g"].as_f64().unwrap().abs() <= 5.0,
-                "tensions, seed {}: {w}",
-                v["seed"]
-            );
+            let err = t["error_g"].as_f64().unwrap();
+            assert!(err.abs() <= 5.0, "tensions, seed {}: {w}", v["seed"]);
+            tensions_worst = tensions_worst.max(err.abs());
         }
     }
+    assert!(
+        tracker_worst <= TRACKER_WORST_G * 1.1,
+        "tracker worst {tracker_worst} g, documented {TRACKER_WORST_G} g"
+    );
+    assert!(
+        tensions_worst <= TENSIONS_WORST_G * 1.1,
+        "tensions-only worst {tensions_worst} g, documented {TENSIONS_WORST_G} g"
+    );
 }
 
 #[test]
@@ -211,10 +222,11 @@ fn track(trajectory: &str, load_g: &str, extra: &[&str]) -> serde_json::Value {
 fn track_adapt_weighs_from_the_tensions_and_tracks_as_well_as_knowing_the_load() {
     // `--adapt`: the scale calibration and the weighing (tensions only, as during a task)
     // on the same plant, heating off for 300 s with the load kept on, then the run with the
-    // weighed load. Measured (seed 0): circle 10 g weighed 9.95 g, mean / max 0.747 / 2.325 %
-    // of L against 0.746 / 2.413 % knowing the load and 4.60 / 5.87 % assuming none; square
-    // 20 g weighed 19.85 g, 0.664 / 2.290 % against 0.659 / 2.272 % and 7.46 / 10.10 %.
-    // The bars are the issue's: within 10 % of the known-load run, clearly below no load.
+    // weighed load. Measured (seed 0): circle 10 g weighed 9.95 g, mean / max 0.759 / 2.294 %
+    // of L against 0.766 / 2.319 % knowing the load and 4.60 / 5.90 % assuming none; square
+    // 20 g weighed 19.87 g, 0.667 / 2.506 % against 0.655 / 2.573 % and 7.44 / 10.03 %.
+    // docs/commands.md claims within 2 % of the known-load run (mean and max), asserted here
+    // (the square's mean is 1.9 % above); and clearly below no load.
     let mean = |v: &serde_json::Value| v["mean_error_pct"].as_f64().unwrap();
     let max = |v: &serde_json::Value| v["max_error_pct"].as_f64().unwrap();
     for (trajectory, load) in [("circle", 10.0), ("square", 20.0)] {
@@ -231,7 +243,7 @@ fn track_adapt_weighs_from_the_tensions_and_tracks_as_well_as_knowing_the_load()
         );
         assert_eq!(adapt["believed_load_g"].as_f64().unwrap(), weighed);
         assert!(
-            mean(&adapt) <= 1.1 * mean(&truth) && max(&adapt) <= 1.1 * max(&truth),
+            mean(&adapt) <= 1.02 * mean(&truth) && max(&adapt) <= 1.02 * max(&truth),
             "{trajectory}: adapt {} / {} vs known {} / {}",
             mean(&adapt),
             max(&adapt),

@@ -15,7 +15,8 @@ fn hidden_robot() -> Robot {
 }
 
 #[test]
-fn recovers_e_within_1_percent_tip_mass_within_0_2_g_and_mu_within_0_01_from_0_2_mm_noise() {
+fn recovers_e_within_0_2_percent_tip_mass_within_0_01_g_and_mu_within_0_0012_from_0_2_mm_noise() {
+    // docs/results.md: worst of seeds 1–3 0.173 %, 0.009 g, 0.0011; asserted at these bars.
     let truth = hidden_robot();
     for seed in [1, 2, 3] {
         let samples =
@@ -36,9 +37,9 @@ fn recovers_e_within_1_percent_tip_mass_within_0_2_g_and_mu_within_0_01_from_0_2
             (fit.tip_mass_offset_kg.upper - fit.tip_mass_offset_kg.value) * 1e3,
             fit.friction_mu.upper - fit.friction_mu.value,
         );
-        assert!(e_err.abs() < 0.01, "E error {e_err}");
-        assert!(m_err_g.abs() < 0.2, "tip mass error {m_err_g} g");
-        assert!(mu_err.abs() < 0.01, "mu error {mu_err}");
+        assert!(e_err.abs() < 0.002, "E error {e_err}");
+        assert!(m_err_g.abs() < 0.01, "tip mass error {m_err_g} g");
+        assert!(mu_err.abs() < 0.0012, "mu error {mu_err}");
         // The residual is the noise: 0.2 mm per coordinate.
         assert!(
             (fit.rms_residual_m - 0.2e-3).abs() < 0.03e-3,

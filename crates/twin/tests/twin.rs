@@ -148,6 +148,28 @@ fn a_short_circle_through_the_twin_stays_within_1_5x_of_the_pure_simulation() {
         through.estimated.max_pct,
         sim.estimated.max_pct
     );
+    // The tension loop through the twin holds its tensions as well (docs/hal-arduino.md:
+    // 0.350 N against 0.360 N).
+    assert!(
+        through.max_tension_error_n <= 1.5 * sim.max_tension_error_n,
+        "max tension error {:.3} N through the twin, {:.3} N in the pure simulation",
+        through.max_tension_error_n,
+        sim.max_tension_error_n
+    );
+    // The cycle's time budget (docs/hal-arduino.md: medians 5.0 ms and 3.5 ms): a frame is at
+    // most one telemetry period old when the host has it, and a command is acknowledged within
+    // one twin tick (10 ms, the resolution of the emulator clock read here). Medians, so one
+    // sample taken while this machine stalled the host does not decide it.
+    assert!(
+        ages_ms[20] <= 20.0,
+        "median telemetry age {:.1} ms, more than one 20 ms period: {ages_ms:?}",
+        ages_ms[20]
+    );
+    assert!(
+        rtts_ms[20] <= 10.0,
+        "median SET_DUTIES -> ACK {:.1} ms, more than one 10 ms tick: {rtts_ms:?}",
+        rtts_ms[20]
+    );
 }
 
 #[test]
