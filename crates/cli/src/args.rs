@@ -52,6 +52,23 @@ pub fn parse_numbers(s: &str) -> Result<Numbers, String> {
         .map(Numbers)
 }
 
+/// Refuses an output path that cannot be written (its folder missing, or a folder itself)
+/// before any work starts, as bad input naming the flag: `flag` is how the user gave it.
+pub fn check_output(flag: &str, path: &std::path::Path) -> crate::error::CliResult<()> {
+    smarod_jobs::check_output_path(path)
+        .map_err(|e| crate::error::CliError::BadInput(format!("{flag} {e}")))
+}
+
+/// Parses a serial port path: anything but an empty or blank string (the OS's own error for a
+/// missing device comes when it is opened).
+pub fn parse_port(s: &str) -> Result<String, String> {
+    if s.trim().is_empty() {
+        Err("the serial port path is empty (e.g. /dev/ttyACM0; `smarod ports` lists them)".into())
+    } else {
+        Ok(s.to_string())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

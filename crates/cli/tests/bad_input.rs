@@ -203,3 +203,87 @@ fn live_without_the_live_feature_is_refused_naming_the_feature() {
         &["--live", "without the live view", "feature `live`"],
     );
 }
+
+/// A robot file that is not TOML: one line naming the file and the line, not the parser's
+/// six-line picture.
+#[test]
+fn a_robot_file_that_is_not_toml_is_one_line_naming_the_file_and_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.toml");
+    std::fs::write(&path, "[rod]\nyoungs_modulus_pa = 7e10\n[tip\n").unwrap();
+    let p = path.to_str().unwrap();
+    refused(&["fk", "--tensions", "0,1,0", "--robot", p], &[p, "line 3"]);
+}
+
+/// An output that cannot be written is refused before any work, with exit 2 and the flag,
+/// as `track --log` always was: nothing is computed, nothing is left behind.
+#[test]
+fn every_output_path_is_checked_before_any_work_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-such-folder");
+    let file = |name: &str| missing.join(name).to_str().unwrap().to_string();
+    let folder = dir.path().to_str().unwrap().to_string();
+    let log = dir.path().join("none.mcap");
+    let log = log.to_str().unwrap();
+    let samples = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/data/table3-samples.csv"
+    );
+    for (args, flag) in [
+        (vec!["plot", log, "-o", &file("x.svg")], "-o"),
+        (
+            vec!["sense", "--duration-s", "1", "--out", &file("x.mcap")],
+            "--out",
+        ),
+        (
+            vec!["identify", "--data", samples, "--write", &file("r.toml")],
+            "--write",
+        ),
+        (
+            vec!["weigh", "--scale-file", &file("s.json")],
+            "--scale-file",
+        ),
+        (
+            vec!["track", "--trajectory", "circle", "--log", &file("t.mcap")],
+            "log",
+        ),
+        (
+            vec!["identify", "--data", samples, "--write", &folder],
+            "--write",
+        ),
+    ] {
+        refused(&args, &[flag, "folder"]);
+    }
+    assert!(!missing.exists());
+}
+
+/// An empty port is a typo, not a device that failed to open.
+#[test]
+fn an_empty_serial_port_is_bad_input() {
+    for cmd in [
+        vec!["hello", "--port", ""],
+        vec!["track", "--port", " "],
+        vec!["weigh", "--port", ""],
+        vec!["sense", "--port", ""],
+        vec!["shakedown", "--port", ""],
+    ] {
+        refused(&cmd, &["serial port path is empty"]);
+    }
+}
+
+/// A friction coefficient past what a tendon on a disk can have is refused, not solved into a
+/// straight rod.
+#[test]
+fn a_friction_coefficient_past_its_limit_is_refused() {
+    for mu in ["1e300", "1.5"] {
+        refused(
+            &["fk", "--tensions", "0,1,0", "--mu", mu],
+            &["--mu", "0..=1"],
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("robot.toml");
+    std::fs::write(&path, "[friction]\nmu = 3.0\n").unwrap();
+    let p = path.to_str().unwrap();
+    refused(&["fk", "--tensions", "0,1,0", "--robot", p], &[p, "mu"]);
+}

@@ -160,6 +160,38 @@ fn ctrl_c_stops_the_calibration_and_the_run_with_exit_130() {
     assert_eq!(v["status"], "stopped");
 }
 
+/// `sense` as every command: Ctrl-C prints its summary of what ran, then `stopped`, exit 130
+/// (it used to exit 0 without a word), and the log is finished as stopped.
+#[test]
+fn ctrl_c_stops_sense_with_its_summary_and_exit_130() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = interrupted(
+        dir.path(),
+        &["sense", "--duration-s", "3600", "--out", "s.mcap", "--json"],
+        Duration::from_millis(1500),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "stderr: {err}");
+    assert_eq!(err.lines().last().map(str::trim), Some("stopped"), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cycles = v["cycles"].as_u64().unwrap();
+    assert!(cycles > 0 && cycles < 3600 * 50, "{v}");
+    let replay = smarod(
+        dir.path(),
+        &["sense", "--replay", "s.mcap", "--no-log", "--json"],
+    );
+    assert!(
+        replay.status.success(),
+        "{}",
+        String::from_utf8_lossy(&replay.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&replay.stdout).unwrap();
+    assert_eq!(
+        r["cycles"], v["cycles"],
+        "the finished log holds every cycle"
+    );
+}
+
 #[test]
 fn weigh_refuses_a_load_past_its_range_up_front() {
     let dir = tempfile::tempdir().unwrap();

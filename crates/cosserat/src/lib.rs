@@ -42,7 +42,7 @@ pub use forward::{FkInput, FkSolution};
 pub use guess::Guess;
 pub use inverse::{IkInput, IkSolution, REACH_TOLERANCE_M, Target};
 pub use params::{
-    Friction, Gravity, MAX_LOAD_KG, MAX_TENSION_N, Robot, RodParams, STANDARD_GRAVITY_M_PER_S2,
-    SolverOptions, TendonModel, TendonMotion, Tendons,
+    Friction, Gravity, MAX_FRICTION_MU, MAX_LOAD_KG, MAX_TENSION_N, Robot, RodParams,
+    STANDARD_GRAVITY_M_PER_S2, SolverOptions, TendonModel, TendonMotion, Tendons,
 };
 pub use rod::{BACKBONE_POINTS, STEPS};

@@ -7,6 +7,10 @@ use core::f64::consts::PI;
 pub const MAX_TENSION_N: f64 = 7.0;
 /// Largest carried mass the model accepts (the load cells read 0–500 g).
 pub const MAX_LOAD_KG: f64 = 0.5;
+/// Largest capstan friction coefficient the model accepts: a tendon on a disk's hole (steel or
+/// fishing line on plastic or metal) has μ of a few tenths; 1 already loses 96 % of a tension
+/// over a half turn of bend.
+pub const MAX_FRICTION_MU: f64 = 1.0;
 /// Standard gravity.
 pub const STANDARD_GRAVITY_M_PER_S2: f64 = 9.81;
 
@@ -249,7 +253,7 @@ impl Friction {
 
     pub(crate) fn validate(&self) -> Result<(), Error> {
         let mu = self.mu();
-        if !mu.is_finite() || mu < 0.0 {
+        if !mu.is_finite() || !(0.0..=MAX_FRICTION_MU).contains(&mu) {
             return Err(Error::InvalidParameter {
                 name: "friction mu",
                 value: mu,

@@ -126,8 +126,15 @@ pub struct RobotFile {
 impl RobotFile {
     /// Parses and checks a file's text.
     pub fn parse(text: &str) -> Result<Self, RobotFileError> {
-        let file: RobotFile =
-            toml::from_str(text).map_err(|e| RobotFileError::Parse(e.to_string()))?;
+        let file: RobotFile = toml::from_str(text).map_err(|e: toml::de::Error| {
+            // One line, as every error the CLI prints: the line number and the reason.
+            let line = e
+                .span()
+                .and_then(|s| text.get(..s.start))
+                .map_or(1, |t| t.matches('\n').count() + 1);
+            let why = e.message().trim().replace('\n', " ");
+            RobotFileError::Parse(format!("line {line}: {why}"))
+        })?;
         file.robot()?;
         file.check_plausible()?;
         Ok(file)

@@ -322,3 +322,25 @@ pub(crate) fn with_onsets<T>(
         Err(e) => Err(e),
     }
 }
+
+/// Whether a file can be written at `path` once a run is done, checked before anything moves:
+/// its folder exists and `path` is not itself a folder. `Err` names the path and what is wrong.
+pub fn check_output_path(path: &std::path::Path) -> Result<(), String> {
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent {
+        if !dir.is_dir() {
+            return Err(format!(
+                "{}: the folder {} does not exist",
+                path.display(),
+                dir.display()
+            ));
+        }
+    }
+    if path.is_dir() {
+        return Err(format!("{}: is a folder, not a file", path.display()));
+    }
+    if path.as_os_str().is_empty() {
+        return Err("the path is empty".to_string());
+    }
+    Ok(())
+}

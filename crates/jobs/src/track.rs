@@ -330,26 +330,7 @@ fn drawing(name: &str) -> JobResult<Drawing> {
 
 /// The log's folder must exist before anything moves.
 fn check_log_path(path: &Path) -> JobResult<()> {
-    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
-    if let Some(dir) = parent {
-        if !dir.is_dir() {
-            return Err(JobError::bad(
-                "log",
-                format!(
-                    "{}: the folder {} does not exist",
-                    path.display(),
-                    dir.display()
-                ),
-            ));
-        }
-    }
-    if path.is_dir() {
-        return Err(JobError::bad(
-            "log",
-            format!("{}: is a folder, not a file", path.display()),
-        ));
-    }
-    Ok(())
+    crate::check_output_path(path).map_err(|e| JobError::bad("log", e))
 }
 
 fn prepare(options: &TrackOptions) -> JobResult<Prepared> {

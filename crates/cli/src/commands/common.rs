@@ -46,9 +46,10 @@ impl ModelArgs {
             None => Robot::paper(),
         };
         if let Some(mu) = self.mu {
-            if !mu.is_finite() || mu < 0.0 {
+            let max = smarod_cosserat::MAX_FRICTION_MU;
+            if !mu.is_finite() || !(0.0..=max).contains(&mu) {
                 return Err(CliError::BadInput(format!(
-                    "--mu {} is out of range: the friction coefficient must be finite and >= 0",
+                    "--mu {} is out of range: the friction coefficient must be within 0..={max}",
                     num(mu)
                 )));
             }

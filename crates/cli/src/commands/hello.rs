@@ -10,7 +10,7 @@ use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Serial port of the Arduino (e.g. /dev/ttyACM0; `smarod ports` lists them).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::parse_port)]
     pub port: String,
     /// How long to wait for the firmware in all, milliseconds (1–10000). Opening the port
     /// resets an Uno, whose bootloader takes about 1.5 s before the firmware answers.

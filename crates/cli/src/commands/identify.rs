@@ -123,6 +123,9 @@ fn identify_error(path: &std::path::Path, e: IdentifyError) -> CliError {
 
 /// Runs `smarod identify`.
 pub fn run(args: Args) -> CliResult {
+    if let Some(path) = &args.write {
+        crate::args::check_output("--write", path)?;
+    }
     for (name, v) in [
         ("--tip-noise-mm", args.tip_noise_mm),
         ("--tension-noise-n", args.tension_noise_n),

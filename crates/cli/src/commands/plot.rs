@@ -33,6 +33,11 @@ const SPRINGS: [RGBColor; 3] = [
 
 /// Runs `smarod plot`.
 pub fn run(args: Args) -> CliResult {
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| args.log.with_extension("svg"));
+    crate::args::check_output("-o", &output)?;
     let data = read_log(&args.log).map_err(|e| CliError::BadInput(e.to_string()))?;
     warn_if_cut(&args.log, &data);
     if data.reference.is_empty() {
@@ -41,10 +46,6 @@ pub fn run(args: Args) -> CliResult {
             args.log.display()
         )));
     }
-    let output = args
-        .output
-        .clone()
-        .unwrap_or_else(|| args.log.with_extension("svg"));
     draw(&data, &output)
         .map_err(|e| CliError::Runtime(format!("cannot draw '{}': {e}", output.display())))?;
     if args.json {

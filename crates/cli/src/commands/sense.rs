@@ -8,7 +8,6 @@ use super::common::say;
 use smarod_controller::fault::{MonitorConfig, Supervised};
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::common::{ModelArgs, mm, print_json};
@@ -38,7 +37,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE", conflicts_with = "port")]
     pub replay: Option<PathBuf>,
     /// Read the robot at this serial port instead of the simulator.
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_parser = crate::args::parse_port, value_name = "PATH")]
     pub port: Option<String>,
     /// Constant duties of springs 1, 2, 3 in [0, 1] (simulator or robot). Default: a script
     /// that heats each spring in turn, one turn every --period-s.
@@ -90,6 +89,9 @@ struct Reading {
 
 /// Runs `smarod sense`.
 pub fn run(args: Args) -> CliResult {
+    if let (Some(out), false) = (&args.out, args.no_log) {
+        crate::args::check_output("--out", out)?;
+    }
     let robot = args.model.robot()?;
     let gravity = args.model.gravity()?;
     let load_kg = args.model.load_kg()?;
@@ -135,13 +137,7 @@ pub fn run(args: Args) -> CliResult {
     }
     let sensor = Sensor::new(&robot, config).map_err(|e| CliError::BadInput(e.to_string()))?;
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
-            eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
-        }
-    }
+    let stop = super::stop_on_ctrl_c();
     let out = if args.no_log {
         None
     } else {
@@ -223,9 +219,14 @@ pub fn run(args: Args) -> CliResult {
     }
     outcome?;
     if args.json {
-        return print_json(&summary);
+        print_json(&summary)?;
+    } else {
+        print_table(&summary)?;
     }
-    print_table(&summary)?;
+    // Ctrl-C: the summary of what ran, then "stopped" and exit 130, as every command.
+    if stop.load(Ordering::SeqCst) {
+        return Err(CliError::Stopped);
+    }
     Ok(())
 }
 

@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long, default_value_t = ShakedownConfig::default().cool_s, allow_hyphen_values = true)]
     pub cool_s: f64,
     /// Serial port of the real robot (default: the simulated plant).
-    #[arg(long, conflicts_with = "plant_config")]
+    #[arg(long, value_parser = crate::args::parse_port, conflicts_with = "plant_config")]
     pub port: Option<String>,
     #[command(flatten)]
     pub plant: PlantArgs,

@@ -118,7 +118,7 @@ pub struct Args {
     #[arg(long, conflicts_with = "log")]
     pub no_log: bool,
     /// Run on the robot at this serial port instead of the simulator.
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_parser = crate::args::parse_port, value_name = "PATH")]
     pub port: Option<String>,
     /// Without --port: `sim` steps the simulated plant directly, `twin` runs the firmware in
     /// the emulator on it and the whole run goes through the --port path on the twin's pty.

@@ -8,8 +8,7 @@
 use super::common::say;
 use std::io::{BufRead, Write};
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -191,13 +190,7 @@ pub fn run(args: Args) -> CliResult {
     let mut pty = twin.pty();
     let _ = std::io::stdout().flush();
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        if let Err(e) = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)) {
-            eprintln!("warning: Ctrl-C will not stop the twin cleanly: {e}");
-        }
-    }
+    let stop = super::stop_on_ctrl_c();
     // Commands on stdin: `hangup` (pull the link), `status`, `quit`. End of input is not a
     // stop (the twin may run in the background with stdin closed).
     let (tx, rx) = mpsc::channel::<String>();

@@ -66,7 +66,7 @@ pub struct Args {
     #[arg(long, value_name = "S")]
     pub twin_hangup_at_s: Option<f64>,
     /// Serial port of the real robot (runs the routine there; the operator places the masses).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::args::parse_port)]
     pub port: Option<String>,
     /// With `--backend twin`: the twin's operator needs S seconds of wall time per placement
     /// (0..=600); the host waits at the prompt meanwhile, as with the robot, and the load
@@ -192,6 +192,9 @@ const MAX_OPERATOR_S: f64 = 600.0;
 
 /// Runs `smarod weigh`.
 pub fn run(args: Args) -> CliResult {
+    if let Some(path) = &args.scale_file {
+        crate::args::check_output("--scale-file", path)?;
+    }
     let mut options = args.options()?;
     let twin_backend = args.port.is_none() && args.backend == super::twin::Backend::Twin;
     if !(args.operator_s.is_finite() && (0.0..=MAX_OPERATOR_S).contains(&args.operator_s)) {
