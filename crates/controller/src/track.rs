@@ -20,17 +20,21 @@
 //!
 //! # One cycle (at `rate_hz`, default 50 Hz)
 //!
-//! 1. Read the measurement (tensions, and the tracked tip when there is a tracker).
-//! 2. The reference: the trajectory's XY at the plant time (held at the first point for
+//! First the measurement is read (tensions, and the tracked tip when there is a tracker); then
+//! the stages, numbered as their structs are:
+//!
+//! 1. [`Reference`]: the trajectory's XY at the plant time (held at the first point for
 //!    `lead_in_s`, which the metrics leave out) and its tip on the workspace surface.
-//! 3. Inverse kinematics of the reference XY (plus the outer correction, if on), warm-started
-//!    from the previous cycle, with the load estimate → desired tensions.
-//! 4. A tension controller per spring → duties → hardware.
-//! 5. Forward kinematics of the measured tensions, warm-started → estimated backbone and tip.
-//! 6. Outer correction (optional): the IK target moves by `gain · error · dt` toward removing
-//!    the tip error (estimated or tracked tip), bounded by `max_m`.
-//! 7. Metrics (tip error in % of the rod length, overall and per letter, for the estimated
-//!    tip and, when there is a tracker, the true tip), log, progress, stop flag.
+//! 2. [`IkStage`]: inverse kinematics of the reference XY (plus the outer correction, if on),
+//!    warm-started from the previous cycle, with the load estimate → effective tensions.
+//! 3. [`FrictionFeedForward`]: the load-cell tensions to ask for, friction undone by the
+//!    direction each tendon moves.
+//! 4. A tension controller per spring → duties → hardware (`drive_all`).
+//! 5. [`ShapeSensing`]: the estimator on the measured tensions → estimated backbone and tip.
+//! 6. [`OuterCorrection`] (optional): the IK target moves by `gain · error · dt` toward
+//!    removing the tip error (estimated or tracked tip), bounded by `max_m`.
+//! 7. [`Metrics`]: tip error in % of the rod length, overall and per letter, for the estimated
+//!    tip and, when there is a tracker, the true tip; then log, progress, stop flag.
 //!
 //! ```no_run
 //! # use smarod_controller::track::{FnController, TrackConfig, Tracker};
@@ -564,7 +568,9 @@ impl<'a> Tracker<'a> {
                 status = RunStatus::Fault;
                 break;
             };
+            // Stage 4 is `drive_all` above; stages 5-7 in their order.
             let estimated_tip_m = sensing.update(t, m.tensions_n);
+            correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             metrics.add(
                 t,
                 &r,
@@ -573,7 +579,6 @@ impl<'a> Tracker<'a> {
                 desired_n,
                 m.tensions_n,
             );
-            correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             if r.scored {
                 if let Some(p) = m.tracked_tip_m {
                     sensing.score(p);

@@ -435,6 +435,11 @@ fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
     })
 }
 
+/// The lead-in after a calibration or a shakedown, s: their last pose or spring leaves a
+/// spring hot, and close to three of the springs' cooling time constants (11 s in the
+/// shakedown's cooling curves) bring it back to the first point's tension.
+const COOL_DOWN_LEAD_IN_S: f64 = 30.0;
+
 /// Refuses a run whose plant time, cycles or log would pass the [`limits`].
 fn check_bounds(
     trajectory: &Trajectory,
@@ -442,9 +447,9 @@ fn check_bounds(
     options: &TrackOptions,
     logged: bool,
 ) -> JobResult<()> {
-    // Calibration (when it runs) lengthens the lead-in to 30 s.
-    let lead_in_s = if options.calibrate {
-        config.lead_in_s.max(30.0)
+    // A calibration or a shakedown (when either may run) lengthens the lead-in.
+    let lead_in_s = if options.calibrate || options.shakedown != ShakedownChoice::Off {
+        config.lead_in_s.max(COOL_DOWN_LEAD_IN_S)
     } else {
         config.lead_in_s
     };
@@ -758,7 +763,7 @@ fn run_identified<H: Hardware>(
         config.pretension_n = pretension_n;
         calibration = Some(id.calibration);
         // The last pose leaves springs hot: give them time to cool to the first point.
-        config.lead_in_s = config.lead_in_s.max(30.0);
+        config.lead_in_s = config.lead_in_s.max(COOL_DOWN_LEAD_IN_S);
     }
     let mut run_config = run_config.clone();
     if let Some(id) = &identified_rest {
@@ -784,7 +789,7 @@ fn run_identified<H: Hardware>(
             config.pretension_n = pretension_n;
         }
         // Its last spring is still warm: the same time to cool as after a calibration.
-        config.lead_in_s = config.lead_in_s.max(30.0);
+        config.lead_in_s = config.lead_in_s.max(COOL_DOWN_LEAD_IN_S);
         run_config["shakedown"] = s.json();
     }
     let run_config = &run_config;
