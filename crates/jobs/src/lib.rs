@@ -26,15 +26,17 @@ use smarod_controller::fault::{MonitorConfig, Supervised, SupervisedError};
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement};
 
 mod plant;
+mod task;
 mod track;
 mod weigh;
 
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
+pub use task::{TaskOutcome, pick_and_track_simulated};
 pub use track::{
     AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, LogChoice, ShakedownChoice,
-    TaskOutcome, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json,
-    pick_and_track_simulated, track_on_hardware, track_simulated,
+    TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json, track_on_hardware,
+    track_simulated,
 };
 pub use weigh::{
     LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,

@@ -289,14 +289,14 @@ impl std::fmt::Debug for TrackHooks<'_> {
 }
 
 /// Checked inputs of a run, before anything moves.
-struct Prepared {
+pub(crate) struct Prepared {
     robot: Robot,
     load_kg: f64,
-    believed_kg: f64,
+    pub(crate) believed_kg: f64,
     trajectory: Trajectory,
-    projection: ProjectionOptions,
-    config: TrackConfig,
-    log: Option<PathBuf>,
+    pub(crate) projection: ProjectionOptions,
+    pub(crate) config: TrackConfig,
+    pub(crate) log: Option<PathBuf>,
 }
 
 fn trajectory_error(name: &str, e: impl std::fmt::Display) -> JobError {
@@ -333,7 +333,7 @@ fn check_log_path(path: &Path) -> JobResult<()> {
     crate::check_output_path(path).map_err(|e| JobError::bad("log", e))
 }
 
-fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
+pub(crate) fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
     let max_g = smarod_cosserat::MAX_LOAD_KG * 1e3;
     let load_kg = in_range("load_g", options.load_g, 0.0, max_g, "g")? * 1e-3;
     let believed_kg = match options.assume_load_g {
@@ -489,7 +489,7 @@ fn check_bounds(
     }
 }
 
-fn controllers(kind: ControllerKind) -> JobResult<[Box<dyn TensionController>; 3]> {
+pub(crate) fn controllers(kind: ControllerKind) -> JobResult<[Box<dyn TensionController>; 3]> {
     let one = || -> JobResult<Box<dyn TensionController>> {
         Ok(match kind {
             ControllerKind::Rbf => Box::new(
@@ -505,7 +505,7 @@ fn controllers(kind: ControllerKind) -> JobResult<[Box<dyn TensionController>; 3
 }
 
 /// The run's configuration as the log records it.
-fn run_config(
+pub(crate) fn run_config(
     options: &TrackOptions,
     p: &Prepared,
     weighing: Option<&Weighing>,
@@ -625,7 +625,11 @@ fn run<H: Hardware>(
 /// weighing) still leaves the run log: created then, with the faults on `/faults`, finished
 /// with status `fault`. The job's error is returned as it was (a log that cannot be written
 /// is said in it).
-fn logged_fault(log: Option<&Path>, run_config: &serde_json::Value, e: JobError) -> JobError {
+pub(crate) fn logged_fault(
+    log: Option<&Path>,
+    run_config: &serde_json::Value,
+    e: JobError,
+) -> JobError {
     let (JobError::Fault(end), Some(path)) = (&e, log) else {
         return e;
     };
@@ -647,7 +651,7 @@ fn logged_fault(log: Option<&Path>, run_config: &serde_json::Value, e: JobError)
 }
 
 /// The shakedown with its defaults, its errors as the job's.
-fn shake<H: Hardware>(hw: &mut Guarded<'_, H>) -> JobResult<Shakedown> {
+pub(crate) fn shake<H: Hardware>(hw: &mut Guarded<'_, H>) -> JobResult<Shakedown> {
     run_shakedown(hw, &ShakedownConfig::default()).map_err(|e| match e {
         ShakedownError::BadConfig { .. } => JobError::BadInput(e.to_string()),
         other => stopped_or(hw, format!("shakedown: {other}")),
@@ -656,7 +660,7 @@ fn shake<H: Hardware>(hw: &mut Guarded<'_, H>) -> JobResult<Shakedown> {
 
 /// What the pre-run calibration found: the fitted robot, the calibration, the pretension to
 /// run with.
-struct Identified {
+pub(crate) struct Identified {
     robot: Robot,
     calibration: Calibration,
     pretension_n: f64,
@@ -671,7 +675,7 @@ fn stopped_or<H: Hardware>(hw: &Guarded<'_, H>, e: String) -> JobError {
 /// The calibration before a run, on the drawing's own poses (on the uncalibrated model),
 /// approached from below and above; the ring when the drawing needs no bend. `None` when the
 /// hardware has no tip tracker.
-fn pre_run_calibration<H: Hardware>(
+pub(crate) fn pre_run_calibration<H: Hardware>(
     options: &TrackOptions,
     p: &Prepared,
     hw: &mut Guarded<'_, H>,
@@ -739,7 +743,7 @@ fn pre_run_calibration<H: Hardware>(
 
 /// The tracking run itself, with the robot of `identified` when there is one.
 #[allow(clippy::too_many_arguments)]
-fn run_identified<H: Hardware>(
+pub(crate) fn run_identified<H: Hardware>(
     options: &TrackOptions,
     p: Prepared,
     identified: Option<Identified>,
@@ -866,175 +870,6 @@ fn check_reach(s: &Shakedown, tensions_n: &[[f64; 3]]) -> JobResult<()> {
         }
     }
     Ok(())
-}
-
-/// What [`pick_and_track_simulated`] did and found.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TaskOutcome {
-    /// The tracking run, carrying the object (its `weighing` is the pick's; its `calibration`
-    /// the identification run unloaded first, `None` when the robot was given).
-    pub track: TrackOutcome,
-    /// The object the pump gripped, g (on the plant only; the controller never sees it).
-    pub object_g: f64,
-    /// What the tensions-only weighing found, g, and its 1σ.
-    pub weighed_g: f64,
-    /// 1σ of `weighed_g`, g.
-    pub weighed_sigma_g: f64,
-}
-
-/// The paper's workflow as one task (its Figures 10 and 11A), on a fresh simulated plant with
-/// `seed`: the robot identified once, unloaded (the pre-run calibration with the simulator's
-/// tip tracker, on the drawing's poses) unless `identified` gives it (a robot file from
-/// `smarod identify --write`); then, from the tensions alone, the scale calibration with known
-/// masses, a pick: the suction pump grips `object_g` (the plant's `pump_object_kg`, hidden from
-/// the controller), the weighing, the model told the weighed load, the drawing tracked carrying
-/// the object, and the object released at the end. `options` gives the drawing and the loop's
-/// settings; its load, `assume_load_g`, `adapt` and `calibrate` are the task's to set and must
-/// be left at their defaults.
-pub fn pick_and_track_simulated(
-    options: &TrackOptions,
-    identified: Option<Robot>,
-    object_g: f64,
-    plant: &PlantSpec,
-    seed: u64,
-    hooks: &mut TrackHooks<'_>,
-) -> JobResult<TaskOutcome> {
-    let out = pick_and_track_run(options, identified, object_g, plant, seed, hooks);
-    with_onsets(out, &plant.config.faults, |o| &mut o.track.faults)
-}
-
-fn pick_and_track_run(
-    options: &TrackOptions,
-    identified: Option<Robot>,
-    object_g: f64,
-    plant: &PlantSpec,
-    seed: u64,
-    hooks: &mut TrackHooks<'_>,
-) -> JobResult<TaskOutcome> {
-    let object_g = in_range("object_g", object_g, 0.0, 200.0, "g")?;
-    if options.load_g != 0.0 || options.assume_load_g.is_some() || options.adapt {
-        return Err(JobError::bad(
-            "load_g",
-            "the task weighs the object it picks: leave load_g, assume_load_g and adapt unset",
-        ));
-    }
-    // The tracking run's options: no calibration of its own (the identification is the
-    // task's), the model told the weighed load below.
-    let run_options = TrackOptions {
-        calibrate: false,
-        robot: identified.unwrap_or(options.robot),
-        ..options.clone()
-    };
-    let mut prepared = prepare(&run_options)?;
-    let mut sim = plant.plant(seed)?;
-    sim.set_pump_object_kg(object_g * 1e-3)
-        .map_err(plant_error)?;
-    let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
-    let mut ctl = controllers(options.controller)?;
-    // The run's configuration before the weighing, for a log of a fault before the tracking.
-    let before = run_config(
-        &run_options,
-        &prepared,
-        None,
-        Some(seed),
-        plant.source.as_deref(),
-        None,
-    );
-    let log_path = prepared.log.clone();
-    let logged = |e| logged_fault(log_path.as_deref(), &before, e);
-    // 1. Identify the robot unloaded (only when no robot was given).
-    let identification = if identified.is_none() {
-        let id = pre_run_calibration(options, &prepared, &mut hw, &mut ctl)
-            .map_err(logged)?
-            .ok_or_else(|| {
-                JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
-            })?;
-        Some(id)
-    } else {
-        None
-    };
-    // What the springs can do today, unloaded (the identification measured their floors on
-    // its own poses).
-    let shakedown = if options.shakedown.runs(identification.is_some()) {
-        Some(shake(&mut hw).map_err(logged)?)
-    } else {
-        None
-    };
-    // 2. Pick and weigh, from the tensions alone.
-    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw).map_err(logged)?;
-    prepared.believed_kg = estimate_kg;
-    prepared.config.load_kg = estimate_kg;
-    prepared.projection.load_kg = estimate_kg;
-    let config = run_config(
-        &run_options,
-        &prepared,
-        Some(&weighing),
-        Some(seed),
-        plant.source.as_deref(),
-        None,
-    );
-    let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
-    // 3. Track carrying it.
-    let mut track = run_identified(
-        &run_options,
-        prepared,
-        identification,
-        shakedown,
-        &mut hw,
-        &mut ctl,
-        &config,
-        Some(weighing),
-        hooks,
-    )?;
-    // 4. Release it (a fault already let go: every output is off).
-    if track.report.status != RunStatus::Fault {
-        hw.set_pump(false)
-            .map_err(|e| JobError::Runtime(format!("releasing the object: {e}")))?;
-    }
-    track.true_load_g = object_g;
-    track.plant_rod = Some(PlantRod::of(hw.inner()));
-    Ok(TaskOutcome {
-        track,
-        object_g,
-        weighed_g,
-        weighed_sigma_g,
-    })
-}
-
-impl TaskOutcome {
-    /// The one JSON object of `smarod task pick-and-track --json` (and of Python's
-    /// `smarod.pick_and_track(...).to_dict()`): the weighing, the true and estimated tip
-    /// errors (% of L), the identification when the task made one.
-    pub fn json(&self, seed: u64) -> serde_json::Value {
-        let o = self;
-        let identified_here = o.track.calibration.is_some();
-        let r = &o.track.report;
-        let identification = o.track.calibration.as_ref().map(calibration_json);
-        let mut v = json!({
-            "status": smarod_controller::track::status_str(r.status),
-            "trajectory": r.trajectory,
-            "seed": seed,
-            "identified_here": identified_here,
-            "identification": identification,
-            "object_g": o.object_g,
-            "weighed_g": o.weighed_g,
-            "weighed_sigma_g": o.weighed_sigma_g,
-            "weighing_error_g": o.weighed_g - o.object_g,
-            "pretension_n": o.track.pretension_n,
-            "shakedown": o.track.shakedown.as_ref().map(Shakedown::json),
-            "max_error_pct": r.tracked.map(|s| s.max_pct),
-            "mean_error_pct": r.tracked.map(|s| s.mean_pct),
-            "max_error_est_pct": r.estimated.max_pct,
-            "mean_error_est_pct": r.estimated.mean_pct,
-            "plant_time_s": r.plant_time_s,
-            "log": r.log.as_ref().map(|p| p.display().to_string()),
-        });
-        if let (Some(obj), serde_json::Value::Object(f)) = (v.as_object_mut(), o.track.fault_json())
-        {
-            obj.extend(f);
-        }
-        v
-    }
 }
 
 /// A calibration as the JSON objects of `smarod track`, `task` and `plant-compare` give it
