@@ -287,3 +287,67 @@ fn a_friction_coefficient_past_its_limit_is_refused() {
     let p = path.to_str().unwrap();
     refused(&["fk", "--tensions", "0,1,0", "--robot", p], &[p, "mu"]);
 }
+
+/// A log with a flipped bit is reported as damaged, with how much of it was read, by every
+/// command that reads logs (it used to be replayed without a word).
+#[test]
+fn a_damaged_log_is_reported_as_damaged_with_what_was_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("run.mcap");
+    let l = log.to_str().unwrap();
+    let out = smarod(&["sense", "--duration-s", "20", "--out", l, "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let mut bytes = std::fs::read(&log).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x10;
+    std::fs::write(&log, &bytes).unwrap();
+    let svg = dir.path().join("run.svg");
+    for args in [
+        vec!["sense", "--replay", l, "--no-log", "--json"],
+        vec!["plot", l, "-o", svg.to_str().unwrap()],
+    ] {
+        let out = smarod(&args);
+        let err = stderr(&out);
+        assert!(
+            err.contains("is damaged (unreadable after") && err.contains("cycles before it"),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+/// A plant whose load cells could not exist is refused when loaded, naming the key and the
+/// range (noise of 1e12 counts gave negative forces; a 1 GHz cell never finished).
+#[test]
+fn a_plant_config_past_a_load_cells_limits_is_refused_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let default = smarod(&["plant-config"]);
+    let toml = String::from_utf8(default.stdout).unwrap();
+    for (from, to, key) in [
+        (
+            "noise_counts_rms = 2000.0",
+            "noise_counts_rms = 1e12",
+            "load_cell.noise_counts_rms",
+        ),
+        (
+            "sample_rate_hz = 80.0",
+            "sample_rate_hz = 1e9",
+            "load_cell.sample_rate_hz",
+        ),
+    ] {
+        assert!(toml.contains(from));
+        let path = dir.path().join("plant.toml");
+        std::fs::write(&path, toml.replace(from, to)).unwrap();
+        let p = path.to_str().unwrap();
+        refused(
+            &[
+                "sense",
+                "--plant-config",
+                p,
+                "--duration-s",
+                "1",
+                "--no-log",
+            ],
+            &[p, key, "must lie in"],
+        );
+    }
+}

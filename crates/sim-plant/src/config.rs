@@ -687,6 +687,11 @@ fn one_line(e: &toml::de::Error, text: &str) -> String {
     }
 }
 
+/// The largest load-cell noise a plant may have, counts rms: 1 % of the HX711's 2^23 counts.
+pub const MAX_NOISE_COUNTS_RMS: f64 = 83_886.0;
+/// The highest load-cell conversion rate a plant may have, Hz.
+pub const MAX_SAMPLE_RATE_HZ: f64 = 1000.0;
+
 fn in_range(
     name: &'static str,
     value: f64,
@@ -886,8 +891,22 @@ impl PlantConfig {
         let l = &self.load_cell;
         positive("load_cell.counts_per_n", l.counts_per_n)?;
         positive("load_cell.host_counts_per_n", l.host_counts_per_n)?;
-        non_negative("load_cell.noise_counts_rms", l.noise_counts_rms)?;
-        positive("load_cell.sample_rate_hz", l.sample_rate_hz)?;
+        // An HX711 reads ±2^23 counts: noise past 1 % of that range is no load cell any more.
+        in_range(
+            "load_cell.noise_counts_rms",
+            l.noise_counts_rms,
+            0.0,
+            MAX_NOISE_COUNTS_RMS,
+            " counts",
+        )?;
+        // The HX711 converts at 10 or 80 Hz; past 1 kHz a run of minutes takes hours to simulate.
+        in_range(
+            "load_cell.sample_rate_hz",
+            l.sample_rate_hz,
+            1.0,
+            MAX_SAMPLE_RATE_HZ,
+            " Hz",
+        )?;
         if l.tare_samples == 0 {
             return Err(PlantError::BadConfig {
                 key: "load_cell.tare_samples",

@@ -156,9 +156,16 @@ pub fn nums(v: &[f64]) -> String {
     v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(",")
 }
 
-/// Warns on stderr that a run log is cut short (no MCAP footer): what it holds is used.
+/// Warns on stderr that a run log is damaged (a record that cannot be read: where, and how
+/// much was read) or cut short (no MCAP footer): what it holds before that is used.
 pub fn warn_if_cut(path: &std::path::Path, log: &smarod_controller::log::LogData) {
-    if !log.complete {
+    if let Some(damage) = &log.damage {
+        eprintln!(
+            "warning: {} is damaged ({damage}): using the {} cycles before it",
+            path.display(),
+            log.measured.len()
+        );
+    } else if !log.complete {
         eprintln!(
             "warning: {} is cut short (the run did not finish its log): using the {} cycles it holds",
             path.display(),

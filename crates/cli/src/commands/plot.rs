@@ -55,6 +55,7 @@ pub fn run(args: Args) -> CliResult {
             "tracking_from_s": tracking_start_s(&data),
             "plant_time_s": data.reference.last().map_or(0.0, |m| m.time_s),
             "complete": data.complete,
+            "damage": data.damage,
         });
         emit(&v.to_string())?;
     } else {
@@ -63,7 +64,13 @@ pub fn run(args: Args) -> CliResult {
             output.display(),
             data.reference.len(),
             data.reference.last().map_or(0.0, |m| m.time_s),
-            if data.complete { "" } else { ", log cut short" }
+            if data.damage.is_some() {
+                ", log damaged"
+            } else if data.complete {
+                ""
+            } else {
+                ", log cut short"
+            }
         );
     }
     Ok(())

@@ -429,6 +429,7 @@ fn replay(
 ) -> CliResult {
     let data = read_log(path)
         .map_err(|e| CliError::BadInput(format!("--replay {}: {e}", path.display())))?;
+    super::common::warn_if_cut(path, &data);
     if data.measured.is_empty() {
         return Err(CliError::BadInput(format!(
             "--replay {}: the log has no measured tensions",

@@ -11,6 +11,9 @@ pub struct LogData {
     /// True when the file ends with its summary and footer (finished, by `finish` or `Drop`);
     /// false for a file cut short (SIGKILL), of which every chunk up to the cut was read.
     pub complete: bool,
+    /// Where reading stopped on a record that could not be read (a corrupted chunk: a flipped
+    /// bit, a bad CRC), and why; `None` when every record read. What came before it is kept.
+    pub damage: Option<String>,
     /// Metadata records by name (`run`, `outcome`).
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
     /// Messages per topic (every topic, including the Foxglove ones).
@@ -80,9 +83,17 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
             path: path.to_path_buf(),
             source,
         })?;
-    for message in stream {
-        let Ok(message) = message else {
-            break; // a chunk cut short: everything before it has been read
+    for (read, message) in stream.enumerate() {
+        let message = match message {
+            Ok(m) => m,
+            Err(e) => {
+                // A chunk cut short (a file that did not finish: `complete` says so) or
+                // damaged: everything before it has been read.
+                if data.complete {
+                    data.damage = Some(format!("unreadable after {read} messages: {e}"));
+                }
+                break;
+            }
         };
         let topic = message.channel.topic.clone();
         *data.counts.entry(topic.clone()).or_insert(0) += 1;
