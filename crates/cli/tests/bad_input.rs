@@ -351,3 +351,32 @@ fn a_plant_config_past_a_load_cells_limits_is_refused_naming_the_key() {
         );
     }
 }
+
+/// A scale file with a value no robot measures is bad input naming the grasp and the key (a
+/// mass of 1e308 g was blamed on the calibration's repeats; a noise of 1e308 N was used).
+#[test]
+fn a_scale_file_with_impossible_values_is_refused_naming_the_grasp_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("scale.json");
+    let f = file.to_str().unwrap();
+    let out = smarod(&["weigh", "--load-g", "20", "--scale-file", f, "--json"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let good: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let mut mass = good.clone();
+    mass["grasps"][3]["mass_g"] = serde_json::json!(1e308);
+    let mut noise = good.clone();
+    noise["tension_noise_of_mean_n"] = serde_json::json!(1e308);
+    for (bad, needles) in [
+        (mass, ["grasp 4: mass_g = 1e308", "0..=200 g"]),
+        (noise, ["tension_noise_of_mean_n = 1e308", "0..=1 N"]),
+    ] {
+        std::fs::write(&file, bad.to_string()).unwrap();
+        let mut all = vec![f];
+        all.extend(needles);
+        refused(
+            &["weigh", "--load-g", "20", "--scale-file", f, "--json"],
+            &all,
+        );
+    }
+}

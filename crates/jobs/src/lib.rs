@@ -257,6 +257,16 @@ impl<H: Hardware> Hardware for Guarded<'_, H> {
     }
 }
 
+/// A number as a message shows it: as typed for everyday sizes, in exponent form for huge or
+/// tiny ones (1e308, not 309 digits).
+pub(crate) fn num(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Checks a finite value against a closed range; `unit` and the range go in the message.
 pub(crate) fn in_range(
     option: &'static str,
@@ -270,7 +280,10 @@ pub(crate) fn in_range(
     } else {
         Err(JobError::bad(
             option,
-            format!("{value} is out of range: must be within {lo}..={hi} {unit}"),
+            format!(
+                "{} is out of range: must be within {lo}..={hi} {unit}",
+                num(value)
+            ),
         ))
     }
 }
@@ -287,7 +300,10 @@ pub(crate) fn positive_up_to(
     } else {
         Err(JobError::bad(
             option,
-            format!("{value} is out of range: must be within 0 (exclusive) ..={hi} {unit}"),
+            format!(
+                "{} is out of range: must be within 0 (exclusive) ..={hi} {unit}",
+                num(value)
+            ),
         ))
     }
 }

@@ -143,7 +143,47 @@ impl ScaleRecord {
                 ),
             ));
         }
+        r.check_plausible()
+            .map_err(|e| JobError::bad("scale_file", format!("{}: {e}", path.display())))?;
         Ok(r)
+    }
+
+    /// Refuses values no robot measures (a damaged or hand-edited file): masses outside
+    /// 0..=200 g, tensions outside what the springs give, a tip that moved more than the
+    /// robot is long, a noise past 1 N. Names the grasp (1-based) and the key.
+    fn check_plausible(&self) -> Result<(), String> {
+        let max_n = smarod_cosserat::MAX_TENSION_N;
+        let within = |key: String, v: f64, lo: f64, hi: f64, unit: &str| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!(
+                    "{key} = {} is outside {lo}..={hi} {unit}",
+                    crate::num(v)
+                ))
+            }
+        };
+        within(
+            "tension_noise_of_mean_n".into(),
+            self.tension_noise_of_mean_n,
+            0.0,
+            1.0,
+            "N",
+        )?;
+        for (i, g) in self.grasps.iter().enumerate() {
+            let at = |key: &str| format!("grasp {}: {key}", i + 1);
+            within(at("mass_g"), g.mass_g, 0.0, 200.0, "g")?;
+            for v in g.tension_change_n {
+                within(at("tension_change_n"), v, -max_n, max_n, "N")?;
+            }
+            for v in g.tensions_before_n {
+                within(at("tensions_before_n"), v, -max_n, max_n, "N")?;
+            }
+            for v in g.tip_motion_m.into_iter().flatten() {
+                within(at("tip_motion_m"), v, -0.2, 0.2, "m")?;
+            }
+        }
+        Ok(())
     }
 
     /// Writes the record as JSON.
