@@ -65,7 +65,9 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
         complete: mcap::read::footer(bytes).is_ok() && bytes.ends_with(mcap::MAGIC),
         ..LogData::default()
     };
-    let options = enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic);
+    // Chunk CRCs checked: a flipped bit in a chunk is damage, not a message that decodes to
+    // something else.
+    let options = mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs;
     // Metadata records sit between chunks; a cut file ends the scan with an error.
     if let Ok(reader) = mcap::read::LinearReader::new_with_options(bytes, options) {
         for record in reader {
@@ -96,43 +98,37 @@ pub fn read_log_bytes(path: &Path, bytes: &[u8]) -> Result<LogData, LogError> {
             }
         };
         let topic = message.channel.topic.clone();
-        *data.counts.entry(topic.clone()).or_insert(0) += 1;
-        let json_err = |source| LogError::Json {
-            path: path.to_path_buf(),
-            topic: topic.clone(),
-            source,
-        };
-        let raw: &[u8] = &message.data;
-        match topic.as_str() {
-            topics::DESIRED_TENSIONS => data
-                .desired
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::MEASURED_TENSIONS => data
-                .measured
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::DUTIES => data
-                .duties
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::REFERENCE_TIP => data
-                .reference
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::ESTIMATED_TIP => data
-                .estimated
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::TRUE_TIP => data
-                .true_tip
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::LOAD => data
-                .load
-                .push(serde_json::from_slice(raw).map_err(json_err)?),
-            topics::BACKBONE => {
-                let v: Value = serde_json::from_slice(raw).map_err(json_err)?;
-                data.last_backbone_points = v["entities"][0]["lines"][0]["points"]
-                    .as_array()
-                    .map_or(0, Vec::len);
-            }
-            _ => {}
+        // A message that does not parse is damage too (chunk CRCs are checked only at the
+        // chunk's end, after its messages): what came before it is kept.
+        if let Err(e) = add_message(&mut data, &topic, &message.data) {
+            data.damage = Some(format!(
+                "unreadable after {read} messages: message {} on {topic} does not parse: {e}",
+                read + 1
+            ));
+            break;
         }
+        *data.counts.entry(topic).or_insert(0) += 1;
     }
     Ok(data)
+}
+
+/// Files one message of `topic` in `data`.
+fn add_message(data: &mut LogData, topic: &str, raw: &[u8]) -> Result<(), serde_json::Error> {
+    match topic {
+        topics::DESIRED_TENSIONS => data.desired.push(serde_json::from_slice(raw)?),
+        topics::MEASURED_TENSIONS => data.measured.push(serde_json::from_slice(raw)?),
+        topics::DUTIES => data.duties.push(serde_json::from_slice(raw)?),
+        topics::REFERENCE_TIP => data.reference.push(serde_json::from_slice(raw)?),
+        topics::ESTIMATED_TIP => data.estimated.push(serde_json::from_slice(raw)?),
+        topics::TRUE_TIP => data.true_tip.push(serde_json::from_slice(raw)?),
+        topics::LOAD => data.load.push(serde_json::from_slice(raw)?),
+        topics::BACKBONE => {
+            let v: Value = serde_json::from_slice(raw)?;
+            data.last_backbone_points = v["entities"][0]["lines"][0]["points"]
+                .as_array()
+                .map_or(0, Vec::len);
+        }
+        _ => {}
+    }
+    Ok(())
 }
