@@ -257,10 +257,11 @@ impl<H: Hardware> Hardware for Guarded<'_, H> {
     }
 }
 
-/// A number as a message shows it: as typed for everyday sizes, in exponent form for huge or
-/// tiny ones (1e308, not 309 digits).
-pub(crate) fn num(v: f64) -> String {
-    if v.is_finite() && v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+/// A number for a message: plain when it reads well, in exponent form when it is very large
+/// or very small (`1e308`, not 309 digits), `NaN` and `inf` as such. The CLI's messages use it
+/// too.
+pub fn num(v: f64) -> String {
+    if v.is_finite() && v != 0.0 && !(1e-4..1e9).contains(&v.abs()) {
         format!("{v:e}")
     } else {
         format!("{v}")

@@ -140,16 +140,8 @@ macro_rules! say {
 }
 pub(crate) use say;
 
-/// A number for a message: plain when it reads well, in exponent form when it is very large
-/// or very small (`1e308`, not 309 digits), `NaN` and `inf` as such.
-pub fn num(v: f64) -> String {
-    let a = v.abs();
-    if v.is_finite() && a != 0.0 && !(1e-4..1e9).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
+/// A number for a message (the jobs' formatting, one for every message).
+pub use smarod_jobs::num;
 
 /// Numbers for a message, comma-separated as they are typed (`1e308,0`).
 pub fn nums(v: &[f64]) -> String {
