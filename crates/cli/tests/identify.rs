@@ -174,6 +174,7 @@ fn identify_reads_a_run_log() {
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
             backbone_m: &[[0.0; 3]; 2],
+            sigma: None,
         })
         .unwrap();
     }
@@ -289,6 +290,7 @@ fn a_cut_log_is_read_with_a_warning() {
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
             backbone_m: &[[0.0; 3]; 2],
+            sigma: None,
         })
         .unwrap();
     }

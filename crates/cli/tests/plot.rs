@@ -26,6 +26,7 @@ fn write_log(path: &std::path::Path, cycles: usize) {
             true_tip_m: Some([reference[0], reference[1] + 0.001, 0.115]),
             load_kg: 0.0,
             backbone_m: &bb,
+            sigma: None,
         })
         .unwrap();
     }

@@ -57,7 +57,7 @@
 //! # Ok(()) }
 //! ```
 
-use crate::log::{CycleRecord, RunLog, RunStatus};
+use crate::log::{CycleRecord, RunLog, RunStatus, TipSigma};
 use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
 use crate::tension::{DriveError, drive_all};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
@@ -111,6 +111,16 @@ pub struct TrackConfig {
     pub pretension_n: f64,
     /// Outer position correction, off by default.
     pub correction: Option<Correction>,
+    /// When set, the lead-in lasts past [`TrackConfig::lead_in_s`] until the springs have
+    /// settled at the first point: every spring's tension error, averaged over the last
+    /// second, within this many newtons (a spring still cooling from a calibration or a
+    /// shakedown reads above its tension; how long it takes is the spring's, not a constant).
+    pub settle_n: Option<f64>,
+    /// Longest lead-in when [`TrackConfig::settle_n`] is set, s; the drawing starts then,
+    /// settled or not (the report's `lead_in_s` and `settled` say which).
+    pub max_lead_in_s: f64,
+    /// When set, the drawing slows down while a spring cannot follow ([`ReferenceClock`]).
+    pub slow_down: Option<SlowDown>,
 }
 
 /// The defaults are what `smarod track` runs: 50 Hz, 10 s lead-in, 0.5 N pretension (every
@@ -126,6 +136,9 @@ impl Default for TrackConfig {
             gravity: Gravity::HANGING.unit(),
             pretension_n: 0.5,
             correction: None,
+            settle_n: None,
+            max_lead_in_s: 120.0,
+            slow_down: None,
         }
     }
 }
@@ -295,6 +308,16 @@ pub struct TrackReport {
     pub cycles: u64,
     /// Plant time of the run, s (lead-in included).
     pub plant_time_s: f64,
+    /// The lead-in the run held, s (longer than configured when it waited for the springs).
+    pub lead_in_s: f64,
+    /// False when the lead-in ended at [`TrackConfig::max_lead_in_s`] with a spring still
+    /// off its first tension by more than [`TrackConfig::settle_n`].
+    pub settled: bool,
+    /// Time the drawing lost waiting for springs that could not follow
+    /// ([`TrackConfig::slow_down`]), s.
+    pub slowed_down_s: f64,
+    /// The slowest rate the drawing ran at against the plant's time (1: never slowed).
+    pub slowest_rate: f64,
     /// Error of the estimated tip (shape sensing + tracking), whole trajectory.
     pub estimated: ErrorStats,
     /// Error of the tracked (true) tip, whole trajectory, when there is a tracker.
@@ -384,6 +407,41 @@ impl<'a> Tracker<'a> {
             config.lead_in_s >= 0.0,
             "must be >= 0 s",
         )?;
+        if let Some(n) = config.settle_n {
+            check("settle (N)", n, n > 0.0, "must be > 0 N")?;
+            check(
+                "longest lead-in (s)",
+                config.max_lead_in_s,
+                config.max_lead_in_s >= config.lead_in_s,
+                "must be >= the lead-in",
+            )?;
+        }
+        if let Some(sd) = config.slow_down {
+            check(
+                "slow-down lag (N)",
+                sd.lag_n,
+                sd.lag_n >= 0.0,
+                "must be >= 0 N",
+            )?;
+            check(
+                "slow-down band (N)",
+                sd.band_n,
+                sd.band_n > 0.0,
+                "must be > 0 N",
+            )?;
+            check(
+                "slow-down slowest rate",
+                sd.min_rate,
+                sd.min_rate > 0.0 && sd.min_rate <= 1.0,
+                "must be in (0, 1]",
+            )?;
+            check(
+                "slow-down most time lost (fraction)",
+                sd.max_lost_fraction,
+                sd.max_lost_fraction >= 0.0,
+                "must be >= 0",
+            )?;
+        }
         check(
             "tail (s)",
             config.tail_s,
@@ -467,14 +525,23 @@ impl<'a> Tracker<'a> {
         self
     }
 
-    /// Plant time of the whole run, s.
+    /// Plant time of the whole run, s (with the configured lead-in; a lead-in that waits for
+    /// the springs, [`TrackConfig::settle_n`], adds to it).
     pub fn duration_s(&self) -> f64 {
-        self.config.lead_in_s + self.trajectory.trajectory.duration_s() + self.config.tail_s
+        self.duration_with_lead_in_s(self.config.lead_in_s)
     }
 
-    /// Number of control cycles of the whole run.
+    fn duration_with_lead_in_s(&self, lead_in_s: f64) -> f64 {
+        lead_in_s + self.trajectory.trajectory.duration_s() + self.config.tail_s
+    }
+
+    /// Number of control cycles of the whole run (with the configured lead-in).
     pub fn cycles(&self) -> u64 {
-        (self.duration_s() * self.config.rate_hz + 1e-9).floor() as u64 + 1
+        self.cycles_with_lead_in(self.config.lead_in_s)
+    }
+
+    fn cycles_with_lead_in(&self, lead_in_s: f64) -> u64 {
+        (self.duration_with_lead_in_s(lead_in_s) * self.config.rate_hz + 1e-9).floor() as u64 + 1
     }
 
     /// Runs the loop to the end of the trajectory or the stop flag. Outputs are off and the
@@ -519,13 +586,14 @@ impl<'a> Tracker<'a> {
         let robot = self.robot;
         let traj = &self.trajectory.trajectory;
         let dt = 1.0 / cfg.rate_hz;
-        let cycles = self.cycles();
-        let duration_s = self.duration_s();
+        let mut cycles = self.cycles();
+        let mut duration_s = self.duration_s();
         if let Some(log) = log.as_deref_mut() {
             log.write_reference_path(&self.trajectory.tips_m)?;
         }
 
-        let reference = Reference::new(self.trajectory, cfg.lead_in_s);
+        let mut clock = ReferenceClock::new(&cfg, traj.duration_s());
+        let mut reference = Reference::new(self.trajectory, clock.delay_s());
         let mut ik = IkStage::new(&cfg, self.gravity);
         let sensor = match self.sensor.take() {
             Some(s) => s,
@@ -540,7 +608,8 @@ impl<'a> Tracker<'a> {
         let mut plant_time_s = 0.0;
 
         let t0 = hw.now_s();
-        for k in 0..cycles {
+        let mut k = 0;
+        while k < cycles {
             if self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst)) {
                 status = RunStatus::Stopped;
                 break;
@@ -579,10 +648,12 @@ impl<'a> Tracker<'a> {
                 desired_n,
                 m.tensions_n,
             );
-            if r.scored {
-                if let Some(p) = m.tracked_tip_m {
+            if let Some(p) = m.tracked_tip_m {
+                if r.scored {
                     sensing.score(p);
                 }
+                // After the score: the bound's check acts on the next estimates only.
+                sensing.check_bound(p);
             }
             let record = CycleRecord {
                 time_s: t,
@@ -597,6 +668,10 @@ impl<'a> Tracker<'a> {
                 true_tip_m: m.tracked_tip_m,
                 load_kg: cfg.load_kg,
                 backbone_m: sensing.backbone_m(),
+                sigma: sensing.sigma_m().map(|(sigma_m, bound_scale)| TipSigma {
+                    sigma_m,
+                    bound_scale,
+                }),
             };
             if let Some(log) = log.as_deref_mut() {
                 log.write_cycle(&record)?;
@@ -605,14 +680,21 @@ impl<'a> Tracker<'a> {
                 observer(&record);
             }
             plant_time_s = t;
+            if clock.advance(t, t - clock.delay_s(), desired_n, m.tensions_n, duties) {
+                reference = Reference::new(self.trajectory, clock.delay_s());
+                cycles = self.cycles_with_lead_in(clock.delay_s());
+                duration_s = self.duration_with_lead_in_s(clock.delay_s());
+            }
             if let Some(progress) = self.progress.as_mut() {
                 progress(&metrics.progress(cycles, t, duration_s));
             }
+            k += 1;
         }
         Ok(metrics.report(
             status,
             traj,
             plant_time_s,
+            &clock,
             sensing.failures(),
             sensing.stats(),
         ))
@@ -672,6 +754,169 @@ pub struct ReferencePoint {
     pub label: Option<usize>,
     /// False during the lead-in (left out of the metrics).
     pub scored: bool,
+}
+
+/// The reference's clock: how far the drawing lags the plant's time. It holds the first point
+/// for [`TrackConfig::lead_in_s`], or longer while a spring has not settled there
+/// ([`TrackConfig::settle_n`], one cycle at a time up to [`TrackConfig::max_lead_in_s`]); then,
+/// with [`TrackConfig::slow_down`], it runs slower while a spring cannot follow its tension
+/// (path-velocity control, Dahl & Nielsen, "Torque-limited path following by on-line
+/// trajectory time scaling", IEEE Trans. Robotics and Automation 6(5), 1990): a spring whose
+/// duty is 0 and still reads above its tension cannot cool faster, one at full duty and below
+/// it cannot heat faster; the drawing's time then advances at
+/// `1 − (lag − lag_n)/band_n` of the plant's (never below `min_rate`), so the reference waits
+/// for the spring instead of running away from it.
+#[derive(Debug, Clone)]
+pub struct ReferenceClock {
+    lead_in_s: f64,
+    configured_s: f64,
+    dt_s: f64,
+    settle_n: Option<f64>,
+    max_lead_in_s: f64,
+    slow_down: Option<SlowDown>,
+    /// Largest time the drawing may lose to the slow-down, s.
+    max_lost_s: f64,
+    /// The last second's tension errors (desired − measured), N, oldest first.
+    window: std::collections::VecDeque<[f64; 3]>,
+    window_len: usize,
+    extended: u64,
+    settled: bool,
+    decided: bool,
+    lost_s: f64,
+    slowest_rate: f64,
+}
+
+/// The slow-down of the reference while a spring cannot follow ([`ReferenceClock`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SlowDown {
+    /// Lag of a saturated spring behind its tension at which the drawing starts to slow, N.
+    pub lag_n: f64,
+    /// Further lag over which the drawing's rate falls from 1 to `min_rate`, N.
+    pub band_n: f64,
+    /// Slowest rate of the drawing's time against the plant's.
+    pub min_rate: f64,
+    /// Most time the drawing may lose, as a fraction of its own duration (then it runs at
+    /// full rate whatever the springs do, and the report says so).
+    pub max_lost_fraction: f64,
+}
+
+/// Duty at or below which a spring counts as not heated, and at or above which (`1 −` this)
+/// as fully heated.
+const SATURATED_DUTY: f64 = 0.005;
+
+impl ReferenceClock {
+    /// The clock of a run with `cfg` on a drawing of `drawing_s` seconds.
+    pub fn new(cfg: &TrackConfig, drawing_s: f64) -> Self {
+        let window_len = (cfg.rate_hz.round() as usize).max(1);
+        Self {
+            lead_in_s: cfg.lead_in_s,
+            configured_s: cfg.lead_in_s,
+            dt_s: 1.0 / cfg.rate_hz,
+            settle_n: cfg.settle_n,
+            max_lead_in_s: cfg.max_lead_in_s,
+            slow_down: cfg.slow_down,
+            max_lost_s: cfg
+                .slow_down
+                .map_or(0.0, |s| s.max_lost_fraction * drawing_s),
+            window: std::collections::VecDeque::with_capacity(window_len + 1),
+            window_len,
+            extended: 0,
+            settled: true,
+            decided: cfg.settle_n.is_none(),
+            lost_s: 0.0,
+            slowest_rate: 1.0,
+        }
+    }
+
+    /// How far the drawing's time lags the plant's, s (the lead-in and what it lost since).
+    pub fn delay_s(&self) -> f64 {
+        self.lead_in_s + self.lost_s
+    }
+
+    /// The lead-in held, s.
+    pub fn lead_in_s(&self) -> f64 {
+        self.lead_in_s
+    }
+
+    /// False when the lead-in ended at its longest with a spring unsettled.
+    pub fn settled(&self) -> bool {
+        self.settled
+    }
+
+    /// Time the drawing lost to the slow-down, s, and the slowest rate it ran at.
+    pub fn slowed(&self) -> (f64, f64) {
+        (self.lost_s, self.slowest_rate)
+    }
+
+    /// Takes this cycle (plant time `t_s`, the drawing's time `drawing_t_s`) and moves the
+    /// clock for the next one; true when the delay changed.
+    pub fn advance(
+        &mut self,
+        t_s: f64,
+        drawing_t_s: f64,
+        desired_n: [f64; 3],
+        measured_n: [f64; 3],
+        duties: [f64; 3],
+    ) -> bool {
+        if drawing_t_s < 0.0 || !self.decided {
+            return self.hold(t_s + self.dt_s, desired_n, measured_n);
+        }
+        let Some(slow) = self.slow_down else {
+            return false;
+        };
+        if self.lost_s >= self.max_lost_s {
+            return false;
+        }
+        let lag_n = (0..3)
+            .map(|i| {
+                if duties[i] <= SATURATED_DUTY {
+                    measured_n[i] - desired_n[i]
+                } else if duties[i] >= 1.0 - SATURATED_DUTY {
+                    desired_n[i] - measured_n[i]
+                } else {
+                    0.0
+                }
+            })
+            .fold(0.0, f64::max);
+        if lag_n <= slow.lag_n {
+            return false;
+        }
+        let rate = (1.0 - (lag_n - slow.lag_n) / slow.band_n).clamp(slow.min_rate, 1.0);
+        self.slowest_rate = self.slowest_rate.min(rate);
+        self.lost_s = (self.lost_s + (1.0 - rate) * self.dt_s).min(self.max_lost_s);
+        true
+    }
+
+    /// The lead-in: one cycle longer when the next cycle, at `next_t_s`, would start the
+    /// drawing with a spring unsettled.
+    fn hold(&mut self, next_t_s: f64, desired_n: [f64; 3], measured_n: [f64; 3]) -> bool {
+        if self.decided {
+            return false;
+        }
+        let Some(tol_n) = self.settle_n else {
+            return false;
+        };
+        self.window
+            .push_back([0, 1, 2].map(|i| desired_n[i] - measured_n[i]));
+        if self.window.len() > self.window_len {
+            self.window.pop_front();
+        }
+        if next_t_s < self.lead_in_s - 1e-9 {
+            return false;
+        }
+        let n = self.window.len() as f64;
+        let settled = self.window.len() == self.window_len
+            && (0..3).all(|i| (self.window.iter().map(|e| e[i]).sum::<f64>() / n).abs() <= tol_n);
+        let next_s = self.configured_s + (self.extended + 1) as f64 * self.dt_s;
+        if settled || next_s > self.max_lead_in_s + 1e-9 {
+            self.decided = true;
+            self.settled = settled;
+            return false;
+        }
+        self.extended += 1;
+        self.lead_in_s = next_s;
+        true
+    }
 }
 
 /// Stage 1, the reference: the trajectory's XY at the plant time (held at the first point
@@ -860,6 +1105,16 @@ impl ShapeSensing {
         self.sensor.score(true_tip_m);
     }
 
+    /// Checks the last estimate's 2σ bound against the tracked tip ([`Sensor::check_bound`]).
+    pub fn check_bound(&mut self, tracked_tip_m: [f64; 3]) {
+        self.sensor.check_bound(tracked_tip_m);
+    }
+
+    /// The last estimate's 1σ, m, and the scale the tracker's check put on it.
+    pub fn sigma_m(&self) -> Option<(f64, f64)> {
+        self.sensor.last().map(|e| (e.tip_sigma_m, e.bound_scale))
+    }
+
     /// The estimate against the tracked tip so far (None before any scored cycle).
     pub fn stats(&self) -> Option<SenseStats> {
         self.sensor.stats()
@@ -1030,6 +1285,7 @@ impl Metrics {
         status: RunStatus,
         trajectory: &Trajectory,
         plant_time_s: f64,
+        clock: &ReferenceClock,
         fk_failures: u64,
         sensing: Option<SenseStats>,
     ) -> TrackReport {
@@ -1051,6 +1307,10 @@ impl Metrics {
             points: trajectory.drawing_points(),
             cycles: self.cycles,
             plant_time_s,
+            lead_in_s: clock.lead_in_s(),
+            settled: clock.settled(),
+            slowed_down_s: clock.slowed().0,
+            slowest_rate: clock.slowed().1,
             estimated: self.overall_est.stats(length_m),
             tracked: has_tracker.then(|| self.overall_trk.stats(length_m)),
             labels,

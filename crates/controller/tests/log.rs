@@ -33,6 +33,7 @@ fn write_cycles(log: &mut RunLog, cycles: usize, with_true_tip: bool) {
             true_tip_m: with_true_tip.then_some([tip[0] + 1e-4, tip[1], tip[2]]),
             load_kg: 0.01,
             backbone_m: &bb,
+            sigma: None,
         })
         .unwrap();
     }

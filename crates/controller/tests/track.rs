@@ -6,7 +6,8 @@
 
 use smarod_controller::log::{LogOptions, RunLog, RunStatus, read_log, topics};
 use smarod_controller::track::{
-    Correction, CorrectionSource, FnController, TensionLoop, TrackConfig, TrackError, Tracker,
+    Correction, CorrectionSource, FnController, SlowDown, TensionLoop, TrackConfig, TrackError,
+    Tracker,
 };
 use smarod_controller::trajectory::{
     Drawing, ProjectedTrajectory, ProjectionError, ProjectionOptions, Timing, project,
@@ -31,6 +32,8 @@ struct FirstOrderPlant {
     tensions_n: [f64; 3],
     duties: [f64; 3],
     tau_s: f64,
+    /// Time constant while a tension falls (a spring cooling), s; `tau_s` when `None`.
+    cool_tau_s: Option<f64>,
     gain_n: f64,
     true_robot: Option<Robot>,
     guess: Guess,
@@ -47,6 +50,7 @@ impl FirstOrderPlant {
             tensions_n: [0.0; 3],
             duties: [0.0; 3],
             tau_s: 0.4,
+            cool_tau_s: None,
             gain_n: 6.0,
             true_robot: Some(true_robot),
             guess: Guess::default(),
@@ -104,9 +108,13 @@ impl Hardware for FirstOrderPlant {
     fn wait_until(&mut self, time_s: f64) -> Result<(), PlantError> {
         let dt = time_s - self.time_s;
         if dt > 0.0 {
-            let decay = (-dt / self.tau_s).exp();
             for i in 0..3 {
                 let target = self.gain_n * self.duties[i];
+                let tau_s = match self.cool_tau_s {
+                    Some(c) if target < self.tensions_n[i] => c,
+                    _ => self.tau_s,
+                };
+                let decay = (-dt / tau_s).exp();
                 self.tensions_n[i] = target + (self.tensions_n[i] - target) * decay;
             }
             self.time_s = time_s;
@@ -535,4 +543,106 @@ fn friction_feed_forward_turns_with_the_tendons_path_length_not_with_a_setting()
     let mu_phi = home.friction_mu * home.friction_angle_rad;
     let paying_out = home.effective_tensions_n[i] * (-mu_phi).exp();
     assert!((d[i] - paying_out).abs() <= 1e-9 + 0.01 * paying_out);
+}
+
+#[test]
+fn a_lead_in_that_waits_for_the_springs_holds_until_they_have_cooled_to_the_first_point() {
+    let robot = Robot::paper();
+    let traj = short_line();
+    let run = |settle_n| {
+        // Springs hot from an earlier pose (3 N), cooling with a 2 s time constant.
+        let mut plant = FirstOrderPlant::new();
+        plant.tensions_n = [3.0; 3];
+        plant.cool_tau_s = Some(2.0);
+        let cfg = TrackConfig {
+            settle_n,
+            max_lead_in_s: 30.0,
+            ..config(1.0)
+        };
+        Tracker::new(&robot, &traj, cfg)
+            .unwrap()
+            .run(&mut plant, &mut controllers())
+            .unwrap()
+    };
+    let fixed = run(None);
+    assert!((fixed.lead_in_s - 1.0).abs() < 1e-12, "{}", fixed.lead_in_s);
+    let waited = run(Some(0.05));
+    // 3 N down to ~0.5 N with τ = 2 s takes several seconds, not the configured 1 s.
+    assert!(
+        waited.lead_in_s > 3.0 && waited.lead_in_s < 30.0,
+        "lead-in {} s",
+        waited.lead_in_s
+    );
+    assert!(waited.settled);
+    assert!(waited.plant_time_s > fixed.plant_time_s + 2.0);
+    // The drawing starts on springs at their tensions, not on springs still cooling.
+    assert!(
+        waited.max_tension_error_n < 0.5 * fixed.max_tension_error_n,
+        "waited {} N, fixed {} N",
+        waited.max_tension_error_n,
+        fixed.max_tension_error_n
+    );
+    // Never settling (a tolerance no loop meets) ends at the longest lead-in, reported.
+    let mut plant = FirstOrderPlant::new();
+    plant.tensions_n = [3.0; 3];
+    let cfg = TrackConfig {
+        settle_n: Some(1e-9),
+        max_lead_in_s: 4.0,
+        ..config(1.0)
+    };
+    let capped = Tracker::new(&robot, &traj, cfg)
+        .unwrap()
+        .run(&mut plant, &mut controllers())
+        .unwrap();
+    assert!(!capped.settled);
+    assert!(
+        (capped.lead_in_s - 4.0).abs() < 0.021,
+        "{}",
+        capped.lead_in_s
+    );
+}
+
+#[test]
+fn the_drawing_slows_down_while_a_spring_cannot_cool_fast_enough_and_tracks_better() {
+    let robot = Robot::paper();
+    let traj = projected(&Drawing::builtin("circle").unwrap(), 4e-3);
+    let run = |slow_down| {
+        // Springs that cool slowly: at 4 mm/s a tension lags whenever it must fall.
+        let mut plant = FirstOrderPlant::new();
+        plant.cool_tau_s = Some(15.0);
+        let cfg = TrackConfig {
+            slow_down,
+            ..config(5.0)
+        };
+        Tracker::new(&robot, &traj, cfg)
+            .unwrap()
+            .run(&mut plant, &mut controllers())
+            .unwrap()
+    };
+    let plain = run(None);
+    assert_eq!(plain.slowed_down_s, 0.0);
+    assert_eq!(plain.slowest_rate, 1.0);
+    let slow = SlowDown {
+        lag_n: 0.08,
+        band_n: 0.05,
+        min_rate: 0.2,
+        max_lost_fraction: 0.5,
+    };
+    let slowed = run(Some(slow));
+    let drawing_s = traj.trajectory.duration_s();
+    assert!(
+        slowed.slowed_down_s > 0.05 * drawing_s && slowed.slowed_down_s <= 0.5 * drawing_s + 1e-9,
+        "lost {} s of a {drawing_s} s drawing",
+        slowed.slowed_down_s
+    );
+    assert!(slowed.slowest_rate >= 0.2 && slowed.slowest_rate < 1.0);
+    assert!(
+        (slowed.plant_time_s - plain.plant_time_s - slowed.slowed_down_s).abs() < 0.05,
+        "plant time {} vs {} + {}",
+        slowed.plant_time_s,
+        plain.plant_time_s,
+        slowed.slowed_down_s
+    );
+    let (a, b) = (plain.tracked.unwrap(), slowed.tracked.unwrap());
+    assert!(b.mean_pct < 0.8 * a.mean_pct, "slowed {b:?}, plain {a:?}");
 }

@@ -38,6 +38,7 @@ fn a_logged_run_with_true_tips_identifies_the_robot() {
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
             backbone_m: &[[0.0; 3]; 2],
+            sigma: None,
         })
         .unwrap();
     }
@@ -81,6 +82,7 @@ fn a_log_without_tracked_tips_is_refused() {
         true_tip_m: None,
         load_kg: 0.0,
         backbone_m: &[[0.0; 3]; 2],
+        sigma: None,
     })
     .unwrap();
     log.finish(RunStatus::Completed, &serde_json::json!({}))

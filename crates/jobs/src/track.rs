@@ -12,7 +12,7 @@ use smarod_controller::log::{LogOptions, RunLog, RunStatus};
 use smarod_controller::sense::{SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
-    Correction, CorrectionSource, Progress, TrackConfig, TrackError, TrackReport, Tracker,
+    Correction, CorrectionSource, Progress, SlowDown, TrackConfig, TrackError, TrackReport, Tracker,
 };
 use smarod_controller::trajectory::{
     BUILTIN_NAMES, Drawing, ProjectionOptions, Timing, Trajectory, project,
@@ -413,6 +413,7 @@ pub(crate) fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
             CorrectionKind::Estimated => correction(CorrectionSource::Estimated),
             CorrectionKind::Tracked => correction(CorrectionSource::Tracked),
         },
+        slow_down: Some(SLOW_DOWN),
         ..TrackConfig::default()
     };
     check_bounds(&trajectory, &config, options, log.is_some())?;
@@ -435,10 +436,39 @@ pub(crate) fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
     })
 }
 
+/// The drawing waits for a spring that cannot follow its tension (its duty at 0 and still
+/// above it, or at full duty and below): from a lag of 0.08 N (above the 0.02-0.06 N the tension
+/// loop swings by when it holds a point, measured on the default plant) down to a fifth of the
+/// plant's rate at 0.13 N; at most half the drawing's own duration is lost to it.
+pub const SLOW_DOWN: SlowDown = SlowDown {
+    lag_n: 0.08,
+    band_n: 0.05,
+    min_rate: 0.2,
+    max_lost_fraction: 0.5,
+};
+
 /// The lead-in after a calibration or a shakedown, s: their last pose or spring leaves a
 /// spring hot, and close to three of the springs' cooling time constants (11 s in the
 /// shakedown's cooling curves) bring it back to the first point's tension.
 const COOL_DOWN_LEAD_IN_S: f64 = 30.0;
+
+/// After a calibration or a shakedown the lead-in also waits until every spring is within
+/// this of its first tension (averaged over a second), N: holding a point, the tension loop's
+/// error swings by 0.02-0.06 N within a second on the default plant, so 0.05 N on the mean is
+/// a spring that has arrived; a spring that cools slower than three of the default's time
+/// constants in 30 s still reads above it then (0.16 N with springs 30 % slower to cool).
+const SETTLE_N: f64 = 0.05;
+
+/// The longest lead-in that waits for the springs, s (three times [`COOL_DOWN_LEAD_IN_S`]).
+const MAX_COOL_DOWN_LEAD_IN_S: f64 = 3.0 * COOL_DOWN_LEAD_IN_S;
+
+/// The lead-in after a calibration or a shakedown: [`COOL_DOWN_LEAD_IN_S`], and longer while
+/// a spring has not settled at the first point (up to [`MAX_COOL_DOWN_LEAD_IN_S`]).
+fn cool_down_lead_in(config: &mut TrackConfig) {
+    config.lead_in_s = config.lead_in_s.max(COOL_DOWN_LEAD_IN_S);
+    config.settle_n = Some(SETTLE_N);
+    config.max_lead_in_s = config.lead_in_s.max(MAX_COOL_DOWN_LEAD_IN_S);
+}
 
 /// Refuses a run whose plant time, cycles or log would pass the [`limits`].
 fn check_bounds(
@@ -449,11 +479,13 @@ fn check_bounds(
 ) -> JobResult<()> {
     // A calibration or a shakedown (when either may run) lengthens the lead-in.
     let lead_in_s = if options.calibrate || options.shakedown != ShakedownChoice::Off {
-        config.lead_in_s.max(COOL_DOWN_LEAD_IN_S)
+        config.lead_in_s.max(MAX_COOL_DOWN_LEAD_IN_S)
     } else {
         config.lead_in_s
     };
-    let plant_time_s = trajectory.duration_s() + lead_in_s + config.tail_s;
+    let drawing_s =
+        trajectory.duration_s() * (1.0 + config.slow_down.map_or(0.0, |s| s.max_lost_fraction));
+    let plant_time_s = drawing_s + lead_in_s + config.tail_s;
     let why = if plant_time_s > limits::MAX_PLANT_TIME_S {
         Some(format!(
             "{plant_time_s:.3e} s of plant time (limit {} s)",
@@ -767,7 +799,7 @@ pub(crate) fn run_identified<H: Hardware>(
         config.pretension_n = pretension_n;
         calibration = Some(id.calibration);
         // The last pose leaves springs hot: give them time to cool to the first point.
-        config.lead_in_s = config.lead_in_s.max(COOL_DOWN_LEAD_IN_S);
+        cool_down_lead_in(&mut config);
     }
     let mut run_config = run_config.clone();
     if let Some(id) = &identified_rest {
@@ -793,7 +825,7 @@ pub(crate) fn run_identified<H: Hardware>(
             config.pretension_n = pretension_n;
         }
         // Its last spring is still warm: the same time to cool as after a calibration.
-        config.lead_in_s = config.lead_in_s.max(COOL_DOWN_LEAD_IN_S);
+        cool_down_lead_in(&mut config);
         run_config["shakedown"] = s.json();
     }
     let run_config = &run_config;

@@ -64,6 +64,8 @@ pub struct Frame<'a> {
     pub estimated_tip_m: [f64; 3],
     /// 1σ of the estimated tip, m, when known.
     pub sigma_m: Option<f64>,
+    /// The scale a tracker's check put on σ, when known (1: unchecked).
+    pub bound_scale: Option<f64>,
     /// True tip, m, when tracked.
     pub true_tip_m: Option<[f64; 3]>,
     /// Reference tip, m, when there is one.
@@ -209,7 +211,11 @@ impl LiveServer {
             self.send(topics::REFERENCE_TIP, t, &tip(p));
         }
         if let Some(s) = f.sigma_m {
-            self.send(topics::TIP_SIGMA, t, &json!({"time_s": t, "sigma_m": s}));
+            self.send(
+                topics::TIP_SIGMA,
+                t,
+                &json!({"time_s": t, "sigma_m": s, "bound_scale": f.bound_scale.unwrap_or(1.0)}),
+            );
         }
         self.send(
             topics::MEASURED_TENSIONS,

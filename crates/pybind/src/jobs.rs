@@ -182,6 +182,19 @@ impl PyTrackReport {
         d.set_item("sense_max_error_mm", sensing.map(|s| s.max_error_m * 1e3))?;
         d.set_item("sense_mean_error_mm", sensing.map(|s| s.mean_error_m * 1e3))?;
         d.set_item("mean_sigma_mm", sensing.map(|s| s.mean_sigma_m * 1e3))?;
+        d.set_item(
+            "coverage_2sigma_unchecked",
+            sensing.map(|s| s.coverage_2sigma_unchecked),
+        )?;
+        let bound = sensing.map(|s| -> PyResult<_> {
+            let b = PyDict::new(py);
+            b.set_item("final", s.bound_scale[0])?;
+            b.set_item("min", s.bound_scale[1])?;
+            b.set_item("max", s.bound_scale[2])?;
+            b.set_item("checks", s.bound_checks)?;
+            Ok(b)
+        });
+        d.set_item("sense_bound_scale", bound.transpose()?)?;
         let letters = PyList::empty(py);
         for l in &r.labels {
             let ld = PyDict::new(py);

@@ -63,14 +63,15 @@ fn serve(_port: u16, _announce: bool) -> CliResult<Live> {
 }
 
 impl Live {
-    /// Publishes one cycle's record (and the estimate's 1σ when known).
+    /// Publishes one cycle's record (with the estimate's 1σ when it has one).
     #[cfg(feature = "live")]
-    pub fn publish(&mut self, r: &CycleRecord<'_>, sigma_m: Option<f64>) {
+    pub fn publish(&mut self, r: &CycleRecord<'_>) {
         self.server.publish(&smarod_live::Frame {
             time_s: r.time_s,
             backbone_m: r.backbone_m,
             estimated_tip_m: r.estimated_tip_m,
-            sigma_m,
+            sigma_m: r.sigma.map(|s| s.sigma_m),
+            bound_scale: r.sigma.map(|s| s.bound_scale),
             true_tip_m: r.true_tip_m,
             reference_tip_m: Some(r.reference_tip_m),
             measured_n: r.measured_n,
@@ -84,7 +85,7 @@ impl Live {
 impl Live {
     /// Without the live view there is no `Live` to publish to ([`start`] refuses `--live`).
     #[cfg(not(feature = "live"))]
-    pub fn publish(&mut self, _r: &CycleRecord<'_>, _sigma_m: Option<f64>) {}
+    pub fn publish(&mut self, _r: &CycleRecord<'_>) {}
 }
 
 /// Sleeps until run time `t_s` is due on the wall clock at `speed` times real time.

@@ -17,7 +17,7 @@ use crate::error::{CliError, CliResult};
 use serde_json::json;
 use smarod_controller::Hardware;
 use smarod_controller::StatusFlags;
-use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus, read_log};
+use smarod_controller::log::{CycleRecord, LogOptions, RunLog, RunStatus, TipSigma, read_log};
 use smarod_controller::sense::{SenseConfig, Sensor, ShapeEstimate};
 
 /// Highest reading rate, Hz: the load cells convert at 80 Hz, so a faster rate repeats
@@ -268,6 +268,8 @@ impl Session {
         let Some(e) = &self.last else { return Ok(()) };
         if let Some(p) = r.true_tip_m {
             self.sensor.score(p);
+            // After the score: the check acts on the next estimates only.
+            self.sensor.check_bound(p);
         }
         if let Some(logged) = r.logged_estimate_m {
             let d = dist3(logged, e.tip_m);
@@ -287,13 +289,17 @@ impl Session {
             true_tip_m: r.true_tip_m,
             load_kg: self.sensor.config().load_kg,
             backbone_m: &e.backbone_m,
+            sigma: Some(TipSigma {
+                sigma_m: e.tip_sigma_m,
+                bound_scale: e.bound_scale,
+            }),
         };
         if let Some(log) = log {
             log.write_cycle(&record)
                 .map_err(|err| CliError::Runtime(err.to_string()))?;
         }
         if let Some(live) = self.live.as_mut() {
-            live.publish(&record, Some(e.tip_sigma_m));
+            live.publish(&record);
         }
         if !self.quiet && r.time_s - self.last_print_s >= 0.5 {
             self.last_print_s = r.time_s;
@@ -325,7 +331,9 @@ impl Session {
             "sigma_mm": last.map(|e| e.tip_sigma_m * 1e3),
             "noise_n": last.map(|e| e.noise_n),
             "friction_state": last.map(|e| e.friction_state),
+            "bound_scale": last.map(|e| e.bound_scale),
             "coverage_2sigma": stats.map(|s| s.coverage_2sigma),
+            "coverage_2sigma_unchecked": stats.map(|s| s.coverage_2sigma_unchecked),
             "max_error_mm": stats.map(|s| s.max_error_m * 1e3),
             "mean_error_mm": stats.map(|s| s.mean_error_m * 1e3),
             "mean_sigma_mm": stats.map(|s| s.mean_sigma_m * 1e3),
@@ -351,7 +359,9 @@ fn print_table(s: &serde_json::Value) -> CliResult {
     }
     say!("bend (deg)          {}", num("bend_deg"));
     say!("1 sigma (mm)        {}", num("sigma_mm"));
+    say!("bound scale         {}", num("bound_scale"));
     say!("2 sigma coverage    {}", num("coverage_2sigma"));
+    say!("  unchecked bound   {}", num("coverage_2sigma_unchecked"));
     say!("max error (mm)      {}", num("max_error_mm"));
     say!("mean error (mm)     {}", num("mean_error_mm"));
     say!("diff from log (mm)  {}", num("max_diff_from_log_mm"));

@@ -203,7 +203,7 @@ pub fn run(args: Args) -> CliResult {
             if pace {
                 super::live::pace(wall0, r.time_s, speed);
             }
-            live.publish(r, None);
+            live.publish(r);
         }));
     }
     if let Some(bar) = bar.clone() {
@@ -340,6 +340,17 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
         );
     }
     super::common::emit_text(&table(&outcome.report))?;
+    if let Some(s) = outcome.report.sensing {
+        say!(
+            "estimate's 2σ  held the tracked tip on {:.1} % of the cycles; the tracker's check \
+             scaled its bound ×{:.2} at the end (×{:.2}..×{:.2}; unchecked it held {:.1} %)",
+            s.coverage_2sigma * 100.0,
+            s.bound_scale[0],
+            s.bound_scale[1],
+            s.bound_scale[2],
+            s.coverage_2sigma_unchecked * 100.0
+        );
+    }
     if let Some(p) = &outcome.report.log {
         say!("log: {}", p.display());
     }
@@ -386,6 +397,15 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         "sense_max_error_mm": r.sensing.map(|s| s.max_error_m * 1e3),
         "sense_mean_error_mm": r.sensing.map(|s| s.mean_error_m * 1e3),
         "mean_sigma_mm": r.sensing.map(|s| s.mean_sigma_m * 1e3),
+        "lead_in_s": r.lead_in_s,
+        "settled": r.settled,
+        "slowed_down_s": r.slowed_down_s,
+        "slowest_rate": r.slowest_rate,
+        "coverage_2sigma_unchecked": r.sensing.map(|s| s.coverage_2sigma_unchecked),
+        "sense_bound_scale": r.sensing.map(|s| serde_json::json!({
+            "final": s.bound_scale[0], "min": s.bound_scale[1], "max": s.bound_scale[2],
+            "checks": s.bound_checks,
+        })),
         "letters": letters,
         "log": r.log.as_ref().map(|p| p.display().to_string()),
         "calibration": calibration_json(outcome.calibration.as_ref()),

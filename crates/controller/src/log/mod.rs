@@ -70,7 +70,8 @@ pub mod topics {
     pub const REFERENCE_PATH: &str = "/reference/path";
     /// The base frame's pose in the world.
     pub const TF: &str = "/tf";
-    /// 1σ of the estimated tip (the live view's; the log keeps it in the report).
+    /// 1σ of the estimated tip and the scale a tracker's check put on it. Its channel is
+    /// created with the first cycle that has one.
     pub const TIP_SIGMA: &str = "/tip/sigma";
     /// Faults (a firmware flag acted on, a broken part seen): one message each. Its channel is
     /// created with the first fault, so a fault-free log is what it was before faults existed.
@@ -222,6 +223,26 @@ pub struct LoadMsg {
     pub load_kg: f64,
 }
 
+/// One `/tip/sigma` message.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TipSigmaMsg {
+    /// Plant time since the start of the run, s.
+    pub time_s: f64,
+    /// 1σ of the estimated tip, m (with the scale).
+    pub sigma_m: f64,
+    /// The scale `k` a tracker's check put on σ (1: unchecked or unchanged).
+    pub bound_scale: f64,
+}
+
+/// The estimate's uncertainty in one cycle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TipSigma {
+    /// 1σ of the estimated tip, m (with the scale).
+    pub sigma_m: f64,
+    /// The scale a tracker's check put on it.
+    pub bound_scale: f64,
+}
+
 /// Everything the loop logs in one cycle.
 #[derive(Debug, Clone, Copy)]
 pub struct CycleRecord<'a> {
@@ -249,6 +270,8 @@ pub struct CycleRecord<'a> {
     pub load_kg: f64,
     /// Estimated backbone, base to tip, m.
     pub backbone_m: &'a [[f64; 3]],
+    /// The estimate's 1σ, when the estimator has one.
+    pub sigma: Option<TipSigma>,
 }
 
 /// How a run ended, for the `outcome` metadata record.

@@ -102,7 +102,8 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
             "smarod.TipSigma",
             object(
                 "smarod.TipSigma",
-                json!({"time_s": time_s, "sigma_m": {"type": "number", "description": "1σ of the estimated tip, m"}}),
+                json!({"time_s": time_s, "sigma_m": {"type": "number", "description": "1σ of the estimated tip, m (with the scale)"},
+                       "bound_scale": {"type": "number", "description": "scale a tracker's check put on σ (1: unchecked)"}}),
                 &["time_s", "sigma_m"],
             ),
         ),

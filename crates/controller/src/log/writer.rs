@@ -3,7 +3,7 @@
 use super::schemas::schema;
 use super::{
     BASE_FRAME, CycleRecord, DutiesMsg, LoadMsg, LogError, LogOptions, MeasuredMsg, RunStatus,
-    TensionsMsg, TipMsg, WORLD_FRAME, topics,
+    TensionsMsg, TipMsg, TipSigmaMsg, WORLD_FRAME, topics,
 };
 use serde::Serialize;
 use serde_json::{Value, json};
@@ -180,6 +180,18 @@ impl RunLog {
                     error_m: Some(dist3(true_tip, c.reference_tip_m)),
                     label: None,
                     lead_in: false,
+                },
+            )?;
+        }
+        if let Some(s) = c.sigma {
+            self.ensure_channel(topics::TIP_SIGMA)?;
+            self.write_json(
+                topics::TIP_SIGMA,
+                t,
+                &TipSigmaMsg {
+                    time_s: t,
+                    sigma_m: s.sigma_m,
+                    bound_scale: s.bound_scale,
                 },
             )?;
         }

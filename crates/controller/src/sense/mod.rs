@@ -38,6 +38,20 @@
 //! `√trace Σ_tip` (the rms radial error); "inside the 2σ bound" means a tip error at most
 //! twice that.
 //!
+//! **The bound checked where there is evidence.** The model term comes from poses the
+//! calibration fitted, at rest; while the robot moves, on a plant unlike the one the defaults
+//! were chosen on, the error can be larger (or smaller) than that. When a tracker is there,
+//! [`Sensor::check_bound`] compares each estimate with the tracked tip and scales the whole
+//! covariance by `k²`: an adaptive conformal update (Gibbs & Candès, *Adaptive conformal
+//! inference under distribution shift*, NeurIPS 2021) on `ln k`,
+//! `ln k ← ln k + γ·(miss − α)`, with a miss the tracked tip outside `2kσ`, the aimed-for
+//! miss rate `α` = 1 − [`BoundCheck::coverage`] and `γ` = [`BoundCheck::gain`]. Whatever the
+//! errors' distribution or how they correlate in time, the fraction of misses over `n` checks
+//! stays within `(ln k_max − ln k_min + γ)/(γ·n)` of `α`. The estimate itself does not move;
+//! [`ShapeEstimate::bound_scale`] says by how much the bound was widened (`k > 1`) or
+//! narrowed, and [`SenseStats`] keeps the coverage the unchecked bound would have had.
+//! Without a tracker `k` stays 1.
+//!
 //! ```
 //! use smarod_controller::sense::{SenseConfig, Sensor};
 //! let robot = smarod_cosserat::Robot::paper();
@@ -87,6 +101,33 @@ pub struct SenseConfig {
     pub load_kg: f64,
     /// Gravity direction in the base frame (unit vector).
     pub gravity: [f64; 3],
+    /// How the bound is checked against a tracker ([`Sensor::check_bound`]).
+    pub bound_check: BoundCheck,
+}
+
+/// The online check of the 2σ bound against a tracker (see the module's documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundCheck {
+    /// Fraction of tracked tips the 2σ bound aims to hold.
+    pub coverage: f64,
+    /// Step of `ln k` per check (a miss widens the bound by `exp(γ·(1 − α))`, a hit narrows it
+    /// by `exp(−γ·α)`).
+    pub gain: f64,
+    /// Smallest and largest scale `k` of the stated σ.
+    pub scale_range: [f64; 2],
+}
+
+impl Default for BoundCheck {
+    fn default() -> Self {
+        // 0.95: the middle of what a 2σ bound of a roughly Gaussian error holds in 2-D (0.86)
+        // and 3-D (0.99). γ = 0.05: a miss widens by 4.9 %, 19 hits narrow by the same; over a
+        // 60 s drawing at 50 Hz the miss rate is within 0.013 of α.
+        Self {
+            coverage: 0.95,
+            gain: 0.05,
+            scale_range: [0.2, 10.0],
+        }
+    }
 }
 
 impl Default for SenseConfig {
@@ -103,6 +144,7 @@ impl Default for SenseConfig {
             jacobian_every: 5,
             load_kg: 0.0,
             gravity: Gravity::HANGING.unit(),
+            bound_check: BoundCheck::default(),
         }
     }
 }
@@ -164,8 +206,10 @@ pub struct ShapeEstimate {
     pub bend_angle_rad: f64,
     /// Tip covariance, m².
     pub tip_covariance_m2: [[f64; 3]; 3],
-    /// 1σ tip uncertainty, `√trace Σ_tip`, m.
+    /// 1σ tip uncertainty, `√trace Σ_tip`, m (with the bound's scale).
     pub tip_sigma_m: f64,
+    /// The scale `k` the tracker's check has put on σ (1: unchecked or unchanged).
+    pub bound_scale: f64,
 }
 
 /// How well the estimate did against a true tip (the simulator's tracker).
@@ -181,6 +225,13 @@ pub struct SenseStats {
     pub mean_error_m: f64,
     /// Mean 1σ, m.
     pub mean_sigma_m: f64,
+    /// Fraction whose true tip lay within 2σ of the bound before the tracker's check (k = 1):
+    /// what the tension-only bound alone would have held.
+    pub coverage_2sigma_unchecked: f64,
+    /// The bound's scale `k` at the end, and the smallest and largest it took.
+    pub bound_scale: [f64; 3],
+    /// Estimates checked against a tracker ([`Sensor::check_bound`]).
+    pub bound_checks: u64,
 }
 
 /// The shape estimator.
@@ -201,6 +252,10 @@ pub struct Sensor {
     last: Option<ShapeEstimate>,
     scored: u64,
     inside: u64,
+    inside_unchecked: u64,
+    bound_scale: f64,
+    bound_scale_range: [f64; 2],
+    bound_checks: u64,
     max_error_m: f64,
     sum_error_m: f64,
     sum_sigma_m: f64,
@@ -302,6 +357,26 @@ impl Sensor {
             config.model_sigma_m >= 0.0,
             "must be >= 0 m",
         )?;
+        let b = config.bound_check;
+        check(
+            "bound coverage",
+            b.coverage,
+            b.coverage > 0.0 && b.coverage < 1.0,
+            "must be in (0, 1)",
+        )?;
+        check("bound gain", b.gain, b.gain >= 0.0, "must be >= 0")?;
+        check(
+            "bound smallest scale",
+            b.scale_range[0],
+            b.scale_range[0] > 0.0 && b.scale_range[0] <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
+            "bound largest scale",
+            b.scale_range[1],
+            b.scale_range[1] >= 1.0,
+            "must be >= 1",
+        )?;
         check(
             "jacobian every",
             f64::from(config.jacobian_every),
@@ -345,6 +420,10 @@ impl Sensor {
             last: None,
             scored: 0,
             inside: 0,
+            inside_unchecked: 0,
+            bound_scale: 1.0,
+            bound_scale_range: [1.0, 1.0],
+            bound_checks: 0,
             max_error_m: 0.0,
             sum_error_m: 0.0,
             sum_sigma_m: 0.0,
@@ -468,6 +547,12 @@ impl Sensor {
         for (a, row) in cov.iter_mut().enumerate() {
             row[a] += model;
         }
+        let k2 = self.bound_scale * self.bound_scale;
+        for row in &mut cov {
+            for v in row.iter_mut() {
+                *v *= k2;
+            }
+        }
         let trace = cov[0][0] + cov[1][1] + cov[2][2];
         let estimate = ShapeEstimate {
             time_s,
@@ -480,6 +565,7 @@ impl Sensor {
             bend_angle_rad: fk.bend_angle_rad,
             tip_covariance_m2: cov,
             tip_sigma_m: trace.max(0.0).sqrt(),
+            bound_scale: self.bound_scale,
         };
         self.last = Some(estimate.clone());
         Ok(estimate)
@@ -492,6 +578,9 @@ impl Sensor {
         self.scored += 1;
         if e <= 2.0 * est.tip_sigma_m {
             self.inside += 1;
+        }
+        if e <= 2.0 * est.tip_sigma_m / est.bound_scale {
+            self.inside_unchecked += 1;
         }
         self.max_error_m = self.max_error_m.max(e);
         self.sum_error_m += e;
@@ -508,8 +597,35 @@ impl Sensor {
                 max_error_m: self.max_error_m,
                 mean_error_m: self.sum_error_m / n,
                 mean_sigma_m: self.sum_sigma_m / n,
+                coverage_2sigma_unchecked: self.inside_unchecked as f64 / n,
+                bound_scale: [
+                    self.bound_scale,
+                    self.bound_scale_range[0],
+                    self.bound_scale_range[1],
+                ],
+                bound_checks: self.bound_checks,
             }
         })
+    }
+
+    /// Checks the last estimate's 2σ bound against a tracked tip and updates its scale `k`
+    /// for the next estimates (the module's documentation says how). Call it after
+    /// [`Sensor::score`] for the same tip, so that a score never sees its own check.
+    pub fn check_bound(&mut self, tracked_tip_m: [f64; 3]) {
+        let Some(est) = &self.last else { return };
+        let b = self.config.bound_check;
+        let e = dist3(est.tip_m, tracked_tip_m);
+        if !e.is_finite() || !est.tip_sigma_m.is_finite() {
+            return;
+        }
+        let miss = if e > 2.0 * est.tip_sigma_m { 1.0 } else { 0.0 };
+        let ln_k = self.bound_scale.ln() + b.gain * (miss - (1.0 - b.coverage));
+        self.bound_scale = ln_k.exp().clamp(b.scale_range[0], b.scale_range[1]);
+        self.bound_scale_range = [
+            self.bound_scale_range[0].min(self.bound_scale),
+            self.bound_scale_range[1].max(self.bound_scale),
+        ];
+        self.bound_checks += 1;
     }
 
     fn input(&self, effective_n: [f64; 3]) -> FkInput {

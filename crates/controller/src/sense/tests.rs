@@ -249,3 +249,66 @@ fn a_robot_the_model_cannot_solve_gives_errors_or_finite_shapes_never_a_panic() 
         }
     }
 }
+
+/// The tracker's check of the bound: whatever σ the model states, the fraction of tracked
+/// tips outside 2σ converges on 1 − coverage, within the adaptive-conformal bound.
+#[test]
+fn the_bound_check_widens_a_bound_that_is_too_tight_and_narrows_one_too_loose() {
+    let robot = Robot::paper();
+    for (model_sigma_m, widens) in [(3e-4, true), (2e-3, false)] {
+        let config = SenseConfig {
+            noise_n: Some(0.005),
+            model_sigma_m,
+            ..SenseConfig::default()
+        };
+        let mut sensor = Sensor::new(&robot, config).expect("config");
+        let mut noise = Noise(11);
+        let n = 2000;
+        for k in 0..n {
+            let z = [1.2, 0.6, 0.4].map(|t| t + 0.005 * noise.normal());
+            let e = sensor.update(k as f64 / 50.0, z).expect("fk");
+            // A "tracker" 1 mm rms per axis off the estimate: the model's σ is 0.3 mm (too
+            // tight) or 2 mm (too loose), both within the scale's range of a true σ.
+            let tracked = [0, 1, 2].map(|a| e.tip_m[a] + 1e-3 * noise.normal());
+            sensor.score(tracked);
+            sensor.check_bound(tracked);
+        }
+        let s = sensor.stats().expect("scored");
+        let b = SenseConfig::default().bound_check;
+        let (lo, hi) = (b.scale_range[0], b.scale_range[1]);
+        let slack = ((hi / lo).ln() + b.gain) / (b.gain * n as f64);
+        assert!(
+            (s.coverage_2sigma - b.coverage).abs() <= slack,
+            "coverage {} vs {} ± {slack}",
+            s.coverage_2sigma,
+            b.coverage
+        );
+        assert_eq!(s.bound_checks, n);
+        if widens {
+            assert!(s.bound_scale[0] > 2.0, "{:?}", s.bound_scale);
+            assert!(
+                s.coverage_2sigma_unchecked < 0.5,
+                "{}",
+                s.coverage_2sigma_unchecked
+            );
+        } else {
+            assert!(s.bound_scale[0] < 0.8, "{:?}", s.bound_scale);
+            assert!(
+                s.coverage_2sigma_unchecked > 0.99,
+                "{}",
+                s.coverage_2sigma_unchecked
+            );
+        }
+    }
+}
+
+#[test]
+fn without_a_tracker_the_bound_keeps_its_scale() {
+    let robot = Robot::paper();
+    let mut sensor = Sensor::new(&robot, SenseConfig::default()).expect("config");
+    let mut last = None;
+    for k in 0..50 {
+        last = Some(sensor.update(k as f64 / 50.0, [1.0, 0.5, 0.5]).expect("fk"));
+    }
+    assert_eq!(last.expect("estimate").bound_scale, 1.0);
+}
