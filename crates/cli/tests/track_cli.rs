@@ -41,20 +41,29 @@ fn track_json_has_the_documented_keys_and_leaves_a_log_that_plots() {
         "points",
         "plant_time_s",
         "log",
+        "lead_in_s",
+        "settled",
+        "slowed_down_s",
+        "slowest_rate",
+        "coverage_2sigma_unchecked",
+        "sense_bound_scale",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
     assert_eq!(v["status"], "completed");
     // The simulator has a tracker: the true-tip error is reported, and it is a real error
     // (the plant is not the controller's model). At 4 mm/s, five times the default speed, the
-    // springs cannot follow: docs/results.md gives 14.99 / 6.05 % of L (seed 0), held here at
-    // + 10 %.
+    // springs cannot follow: the drawing slows down for them as much as it may (half its own
+    // 32.6 s), and docs/results.md gives 10.91 / 3.40 % of L (seed 0), held here at + 10 %.
     let (max_true, mean_true) = (
         v["max_error_pct"].as_f64().unwrap(),
         v["mean_error_pct"].as_f64().unwrap(),
     );
-    assert!(max_true > 0.1 && max_true <= 14.99 * 1.1, "{max_true}");
-    assert!(mean_true <= 6.05 * 1.1, "{mean_true}");
+    assert!(max_true > 0.1 && max_true <= 10.91 * 1.1, "{max_true}");
+    assert!(mean_true <= 3.40 * 1.1, "{mean_true}");
+    let slowed = v["slowed_down_s"].as_f64().unwrap();
+    assert!(slowed > 10.0 && slowed <= 16.4, "slowed down {slowed} s");
+    assert!(v["slowest_rate"].as_f64().unwrap() < 1.0);
     // The simulator has a tracker, so the run calibrated the model first, on the drawing's
     // own poses: the fit explains the tracked tips better than the nominal model (measured
     // 0.53 -> 0.39 mm), and finds friction. Its μ is the continuous model's compromise for a
