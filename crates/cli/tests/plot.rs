@@ -19,6 +19,7 @@ fn write_log(path: &std::path::Path, cycles: usize) {
             measured_n: [1.0 + (a - 0.1).sin(), 0.5, 0.25],
             status: StatusFlags(0),
             duties: [0.3, 0.1, 0.0],
+            fan_duty: None,
             reference_tip_m: reference,
             reference_label: None,
             lead_in: t < 0.5,

@@ -1018,6 +1018,16 @@ impl<H: Hardware> Hardware for Supervised<H> {
         Ok(())
     }
 
+    fn has_fan(&self) -> bool {
+        self.hw.has_fan()
+    }
+
+    fn set_fan(&mut self, duty: f64) -> Result<(), Self::Error> {
+        self.latched()?;
+        let r = self.hw.set_fan(duty);
+        self.pass(r)
+    }
+
     fn tare(&mut self) -> Result<(), Self::Error> {
         self.latched()?;
         let r = self.hw.tare();

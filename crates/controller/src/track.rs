@@ -59,7 +59,7 @@
 
 use crate::log::{CycleRecord, RunLog, RunStatus, TipSigma};
 use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
-use crate::tension::{DriveError, drive_all};
+use crate::tension::{DriveError, FanLoop, drive_cycle_fanned};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
 use smarod_cosserat::{
@@ -121,6 +121,9 @@ pub struct TrackConfig {
     pub max_lead_in_s: f64,
     /// When set, the drawing slows down while a spring cannot follow ([`ReferenceClock`]).
     pub slow_down: Option<SlowDown>,
+    /// The robot's fan on the springs' falling side, when it has one and the run uses it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fan: Option<FanLoop>,
 }
 
 /// The defaults are what `smarod track` runs: 50 Hz, 10 s lead-in, 0.5 N pretension (every
@@ -139,6 +142,7 @@ impl Default for TrackConfig {
             settle_n: None,
             max_lead_in_s: 120.0,
             slow_down: None,
+            fan: None,
         }
     }
 }
@@ -318,6 +322,8 @@ pub struct TrackReport {
     pub slowed_down_s: f64,
     /// The slowest rate the drawing ran at against the plant's time (1: never slowed).
     pub slowest_rate: f64,
+    /// The fan's mean duty over the run, when the run used one ([`TrackConfig::fan`]).
+    pub mean_fan_duty: Option<f64>,
     /// Error of the estimated tip (shape sensing + tracking), whole trajectory.
     pub estimated: ErrorStats,
     /// Error of the tracked (true) tip, whole trajectory, when there is a tracker.
@@ -606,6 +612,7 @@ impl<'a> Tracker<'a> {
         let mut metrics = Metrics::new(traj.labels.len(), robot.rod.length_m);
         let mut status = RunStatus::Completed;
         let mut plant_time_s = 0.0;
+        let (mut fan_sum, mut fan_cycles) = (0.0, 0u64);
 
         let t0 = hw.now_s();
         let mut k = 0;
@@ -631,13 +638,24 @@ impl<'a> Tracker<'a> {
             let r = reference.at(t);
             let solution = ik.solve(robot, correction.target(r.xy_m), t)?;
             let desired_n = friction.desired_n(&solution);
-            let driven = drive_all(hw, controllers, desired_n, m.tensions_n, dt)
-                .map_err(|e| drive_error(e, t));
-            let Some(duties) = ended_by_fault(driven, log.as_deref_mut())? else {
+            let driven = drive_cycle_fanned(
+                hw,
+                controllers.each_mut().map(Some),
+                desired_n,
+                m.tensions_n,
+                dt,
+                cfg.fan.as_ref(),
+            )
+            .map_err(|e| drive_error(e, t));
+            let Some((duties, fan_duty)) = ended_by_fault(driven, log.as_deref_mut())? else {
                 status = RunStatus::Fault;
                 break;
             };
-            // Stage 4 is `drive_all` above; stages 5-7 in their order.
+            if let Some(f) = fan_duty {
+                fan_sum += f;
+                fan_cycles += 1;
+            }
+            // Stage 4 is the drive cycle above; stages 5-7 in their order.
             let estimated_tip_m = sensing.update(t, m.tensions_n);
             correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             metrics.add(
@@ -661,6 +679,7 @@ impl<'a> Tracker<'a> {
                 measured_n: m.tensions_n,
                 status: m.status,
                 duties,
+                fan_duty,
                 reference_tip_m: r.tip_m,
                 reference_label: r.label.and_then(|l| traj.labels.get(l)).map(String::as_str),
                 lead_in: !r.scored,
@@ -690,14 +709,16 @@ impl<'a> Tracker<'a> {
             }
             k += 1;
         }
-        Ok(metrics.report(
+        let mut report = metrics.report(
             status,
             traj,
             plant_time_s,
             &clock,
             sensing.failures(),
             sensing.stats(),
-        ))
+        );
+        report.mean_fan_duty = (fan_cycles > 0).then(|| fan_sum / fan_cycles as f64);
+        Ok(report)
     }
 }
 
@@ -1311,6 +1332,7 @@ impl Metrics {
             settled: clock.settled(),
             slowed_down_s: clock.slowed().0,
             slowest_rate: clock.slowed().1,
+            mean_fan_duty: None,
             estimated: self.overall_est.stats(length_m),
             tracked: has_tracker.then(|| self.overall_trk.stats(length_m)),
             labels,

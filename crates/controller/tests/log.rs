@@ -26,6 +26,7 @@ fn write_cycles(log: &mut RunLog, cycles: usize, with_true_tip: bool) {
             measured_n: [0.9, 0.5, 0.25],
             status: StatusFlags(0),
             duties: [0.3, 0.1, 0.0],
+            fan_duty: None,
             reference_tip_m: [0.01, 0.0, 0.119],
             reference_label: Some("W"),
             lead_in: t < 0.5,

@@ -137,9 +137,27 @@ pub trait Hardware {
     /// the simulation in the simulator). A time in the past returns at once.
     fn wait_until(&mut self, time_s: f64) -> Result<(), Self::Error>;
 
-    /// Switches every output off: zero duty on all springs, pump off.
+    /// True when the robot has a fan that cools the springs ([`Hardware::set_fan`]). Default:
+    /// none.
+    fn has_fan(&self) -> bool {
+        false
+    }
+
+    /// Sets the fan's PWM duty in [0, 1] (out of range or NaN: an [`ErrorKind::OutOfRange`]
+    /// error). Only for a robot with [`Hardware::has_fan`]; the default, for a robot without
+    /// one, accepts 0 (off, which it is) and does nothing, so callers ask `has_fan` first.
+    fn set_fan(&mut self, duty: f64) -> Result<(), Self::Error> {
+        let _ = duty;
+        Ok(())
+    }
+
+    /// Switches every output off: zero duty on all springs, pump off, the fan (if any) off
+    /// (it only speeds up cooling: nothing gets hotter without it).
     fn outputs_off(&mut self) -> Result<(), Self::Error> {
         self.set_duties([0.0; 3])?;
+        if self.has_fan() {
+            self.set_fan(0.0)?;
+        }
         self.set_pump(false)
     }
 
@@ -194,6 +212,14 @@ impl<H: Hardware + ?Sized> Hardware for &mut H {
 
     fn tare(&mut self) -> Result<(), Self::Error> {
         (**self).tare()
+    }
+
+    fn has_fan(&self) -> bool {
+        (**self).has_fan()
+    }
+
+    fn set_fan(&mut self, duty: f64) -> Result<(), Self::Error> {
+        (**self).set_fan(duty)
     }
 
     fn now_s(&self) -> f64 {

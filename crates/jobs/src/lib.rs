@@ -34,9 +34,9 @@ pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use task::{TaskOutcome, pick_and_track_simulated};
 pub use track::{
-    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, LogChoice, ShakedownChoice,
-    TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json, track_on_hardware,
-    track_simulated,
+    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, FanChoice, LogChoice,
+    ShakedownChoice, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json,
+    track_on_hardware, track_simulated,
 };
 pub use weigh::{
     LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,
@@ -241,6 +241,14 @@ impl<H: Hardware> Hardware for Guarded<'_, H> {
 
     fn tare(&mut self) -> Result<(), Self::Error> {
         self.sup.tare().map_err(GuardError::Hardware)
+    }
+
+    fn has_fan(&self) -> bool {
+        self.sup.has_fan()
+    }
+
+    fn set_fan(&mut self, duty: f64) -> Result<(), Self::Error> {
+        self.sup.set_fan(duty).map_err(GuardError::Hardware)
     }
 
     fn now_s(&self) -> f64 {

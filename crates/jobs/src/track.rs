@@ -121,6 +121,36 @@ pub struct TrackOptions {
     pub shakedown: ShakedownChoice,
     /// The run log (MCAP).
     pub log: LogChoice,
+    /// Whether the loop uses the robot's fan on the springs' falling side.
+    pub fan: FanChoice,
+}
+
+/// Whether a run uses the robot's fan ([`smarod_controller::tension::FanLoop`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FanChoice {
+    /// When the robot reports one ([`Hardware::has_fan`]).
+    #[default]
+    Auto,
+    /// Always: a robot without a fan is refused.
+    On,
+    /// Never.
+    Off,
+}
+
+impl FanChoice {
+    /// The fan loop for a robot that has a fan (`has_fan`) or not; `On` without one is bad
+    /// input.
+    pub fn resolve(self, has_fan: bool) -> JobResult<Option<smarod_controller::tension::FanLoop>> {
+        match (self, has_fan) {
+            (FanChoice::Off, _) | (FanChoice::Auto, false) => Ok(None),
+            (FanChoice::On, false) => Err(JobError::bad(
+                "fan",
+                "on: the robot has no fan (on the simulator: [fan] present = true in the plant \
+                 config)",
+            )),
+            (_, true) => Ok(Some(smarod_controller::tension::FanLoop::default())),
+        }
+    }
 }
 
 impl Default for TrackOptions {
@@ -144,6 +174,7 @@ impl Default for TrackOptions {
             calibrate: true,
             shakedown: ShakedownChoice::Auto,
             log: LogChoice::Default,
+            fan: FanChoice::Auto,
         }
     }
 }
@@ -788,6 +819,7 @@ pub(crate) fn run_identified<H: Hardware>(
 ) -> JobResult<TrackOutcome> {
     let mut robot = p.robot;
     let mut config = p.config;
+    config.fan = options.fan.resolve(hw.has_fan())?;
     let mut calibration = None;
     let mut projection = p.projection;
     let mut pretension_n = options.pretension_n;

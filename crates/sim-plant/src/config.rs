@@ -155,6 +155,20 @@ step_s = 0.02
 rod_tolerance_n = 2e-4
 rod_max_iterations = 6
 
+# A fan blowing on the springs (absent by default; the robot has none unless one is added).
+# Its air speed at full duty gives each blown spring a forced-convection conductance on top of
+# still air's: Hilpert's correlation for a cylinder (the 0.6 mm wire) in cross-flow against
+# Churchill-Chu's natural convection at 50 K (Incropera, Fundamentals of Heat and Mass Transfer,
+# 6th ed., eqs. 7.52 and 9.34, air at 325 K); at 1.5 m/s a spring at 50 K cools 5.6 times
+# faster than in still air (published for SMA actuators with airflow or heat sinks: 3.6-5.8).
+# The fan's speed follows its duty with the spin-up time constant. For example:
+# [fan]
+# present = true
+# springs = [1, 2, 3]
+# air_speed_m_s = 1.5
+# wire_diameter_m = 0.0006
+# spin_up_s = 0.5
+
 # Injected faults (none by default). Each [[faults]] entry breaks one part of spring 1, 2 or 3
 # from plant time at_s (s) on: "cell-stall" (the converter repeats its last counts exactly),
 # "cell-unplugged" (the cell stops answering; after 0.2 s the firmware's SENSOR_FAULT),
@@ -165,6 +179,78 @@ rod_max_iterations = 6
 # spring = 2
 # at_s = 30.0
 "#;
+
+/// A fan that blows on some of the springs, driven by a PWM duty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Fan {
+    /// Whether the robot has the fan.
+    pub present: bool,
+    /// The springs it blows on, 1-based.
+    pub springs: Vec<usize>,
+    /// Air speed over the springs at full duty, m/s.
+    pub air_speed_m_s: f64,
+    /// Diameter of the spring wire the correlation is taken for, m.
+    pub wire_diameter_m: f64,
+    /// Time constant of the fan's speed after a change of duty, s.
+    pub spin_up_s: f64,
+}
+
+impl Default for Fan {
+    fn default() -> Self {
+        Self {
+            present: false,
+            springs: vec![1, 2, 3],
+            air_speed_m_s: 1.5,
+            wire_diameter_m: 0.6e-3,
+            spin_up_s: 0.5,
+        }
+    }
+}
+
+/// Air at 325 K (Incropera, Table A.4, between 300 and 350 K): kinematic viscosity, m²/s.
+const AIR_NU_M2_PER_S: f64 = 18.4e-6;
+/// Prandtl number of air at 325 K.
+const AIR_PR: f64 = 0.703;
+/// Thermal diffusivity of air at 325 K, m²/s.
+const AIR_ALPHA_M2_PER_S: f64 = 26.2e-6;
+
+impl Fan {
+    /// True when there is no fan (what an unchanged configuration says).
+    pub fn is_absent(&self) -> bool {
+        *self == Fan::default()
+    }
+
+    /// Whether spring `i` (0-based) is blown on.
+    pub fn blows_on(&self, i: usize) -> bool {
+        self.present && self.springs.contains(&(i + 1))
+    }
+
+    /// Forced-convection coefficient over natural convection at 50 K, at `speed_m_s` of air:
+    /// Hilpert's `Nu = C·Re^m·Pr^(1/3)` for a cylinder in cross-flow against Churchill–Chu's
+    /// horizontal cylinder at 50 K (both for [`Fan::wire_diameter_m`], air at 325 K).
+    pub fn forced_over_natural(&self, speed_m_s: f64) -> f64 {
+        let d = self.wire_diameter_m;
+        let re = speed_m_s.max(0.0) * d / AIR_NU_M2_PER_S;
+        if re <= 0.0 {
+            return 0.0;
+        }
+        let (c, m) = match re {
+            r if r < 4.0 => (0.989, 0.330),
+            r if r < 40.0 => (0.911, 0.385),
+            r if r < 4000.0 => (0.683, 0.466),
+            r if r < 40_000.0 => (0.193, 0.618),
+            _ => (0.027, 0.805),
+        };
+        let nu_forced = c * re.powf(m) * AIR_PR.cbrt();
+        // Churchill–Chu at 50 K over ambient (film 325 K, β = 1/T_film).
+        let ra = 9.81 / 325.0 * 50.0 * d.powi(3) / (AIR_NU_M2_PER_S * AIR_ALPHA_M2_PER_S);
+        let denom = (1.0 + (0.559 / AIR_PR).powf(9.0 / 16.0)).powf(8.0 / 27.0);
+        let nu_natural = (0.60 + 0.387 * ra.powf(1.0 / 6.0) / denom).powi(2);
+        // The same wire in the same air: h = Nu·k/d, so k and d cancel.
+        nu_forced / nu_natural
+    }
+}
 
 /// Electrical drive of the springs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -394,6 +480,10 @@ pub struct PlantConfig {
     pub tracker: Tracker,
     /// Numerics.
     pub solver: Solver,
+    /// A fan on the springs (absent by default, and then left out when the config is
+    /// written, so a run without one logs what it did before fans existed).
+    #[serde(skip_serializing_if = "Fan::is_absent")]
+    pub fan: Fan,
     /// Faults injected at given plant times (`[[faults]]` entries; none by default, and then
     /// left out when the config is written, so a fault-free run's log is what it was).
     #[serde(skip_serializing_if = "Vec::is_empty")]
@@ -750,6 +840,28 @@ impl PlantConfig {
 
     /// Checks every number for range; the error names the key and the limit.
     pub fn validate(&self) -> Result<(), PlantError> {
+        let fan = &self.fan;
+        if let Some(&s) = fan.springs.iter().find(|s| !(1..=3).contains(*s)) {
+            return Err(PlantError::BadConfig {
+                key: "fan.springs",
+                reason: format!("{s} must be 1, 2 or 3"),
+            });
+        }
+        positive("fan.air_speed_m_s", fan.air_speed_m_s)?;
+        if fan.air_speed_m_s > 20.0 {
+            return Err(PlantError::BadConfig {
+                key: "fan.air_speed_m_s",
+                reason: format!("{} m/s must be at most 20 m/s", fan.air_speed_m_s),
+            });
+        }
+        positive("fan.wire_diameter_m", fan.wire_diameter_m)?;
+        if fan.wire_diameter_m > 5e-3 {
+            return Err(PlantError::BadConfig {
+                key: "fan.wire_diameter_m",
+                reason: format!("{} m must be at most 0.005 m", fan.wire_diameter_m),
+            });
+        }
+        non_negative("fan.spin_up_s", fan.spin_up_s)?;
         for f in &self.faults {
             if !(1..=3).contains(&f.spring) {
                 return Err(PlantError::BadConfig {
@@ -1054,6 +1166,26 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn the_fan_cools_a_spring_several_times_faster_than_still_air() {
+        let fan = Fan::default();
+        assert!(fan.is_absent());
+        assert!(!fan.blows_on(0));
+        let at_full = 1.0 + fan.forced_over_natural(fan.air_speed_m_s);
+        // DEFAULT_TOML's comment: 5.6 times at 1.5 m/s (published: 3.6-5.8).
+        assert!((at_full - 5.6).abs() < 0.05, "{at_full}");
+        assert_eq!(fan.forced_over_natural(0.0), 0.0);
+        assert!(fan.forced_over_natural(3.0) > fan.forced_over_natural(1.5));
+        let c = PlantConfig::from_toml("[fan]\npresent = true\nsprings = [2]\n").unwrap();
+        assert!(c.fan.blows_on(1) && !c.fan.blows_on(0));
+        assert!(c.to_toml().unwrap().contains("[fan]"));
+        assert!(!PlantConfig::default().to_toml().unwrap().contains("fan"));
+        let e = PlantConfig::from_toml("[fan]\nsprings = [4]\n").unwrap_err();
+        assert!(e.to_string().contains("fan.springs"), "{e}");
+        let e = PlantConfig::from_toml("[fan]\nair_speed_m_s = 30.0\n").unwrap_err();
+        assert!(e.to_string().contains("20 m/s"), "{e}");
+    }
 
     #[test]
     fn default_toml_equals_default_config() {

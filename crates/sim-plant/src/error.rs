@@ -14,6 +14,18 @@ pub enum PlantError {
         /// The refused duty.
         duty: f64,
     },
+    /// A fan duty outside [0, 1] or not a number was requested.
+    #[error("fan duty {duty} is outside [0, 1]")]
+    FanDutyOutOfRange {
+        /// The refused duty.
+        duty: f64,
+    },
+    /// A fan duty was sent to a plant without a fan.
+    #[error("fan duty {duty} for a plant without a fan (its config has no [fan] present = true)")]
+    NoFan {
+        /// The refused duty.
+        duty: f64,
+    },
     /// A time, load or other input is not finite or out of its range.
     #[error("{name} = {value} is out of range: {limit}")]
     InputOutOfRange {
@@ -72,9 +84,10 @@ pub enum PlantError {
 impl HardwareError for PlantError {
     fn kind(&self) -> ErrorKind {
         match self {
-            PlantError::DutyOutOfRange { .. } | PlantError::InputOutOfRange { .. } => {
-                ErrorKind::OutOfRange
-            }
+            PlantError::DutyOutOfRange { .. }
+            | PlantError::FanDutyOutOfRange { .. }
+            | PlantError::NoFan { .. }
+            | PlantError::InputOutOfRange { .. } => ErrorKind::OutOfRange,
             PlantError::CellNotAnswering { .. } => ErrorKind::SensorFault,
             _ => ErrorKind::Other,
         }

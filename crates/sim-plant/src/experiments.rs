@@ -170,7 +170,7 @@ pub fn hanging_extensions_m(
     for &m in masses_kg {
         let force = m * crate::GRAVITY_M_PER_S2;
         for _ in 0..steps {
-            spring.heat(power, dt, 0.0);
+            spring.heat(power, dt, 0.0, 0.0);
             let s = spring.solve_at_force(force);
             spring.commit(&s);
         }
@@ -212,7 +212,7 @@ pub fn bench_run(
         let t = k as f64 * dt;
         let d = duty(t);
         check_duty(d)?;
-        spring.heat(d * power_full, dt, 0.0);
+        spring.heat(d * power_full, dt, 0.0, 0.0);
         let s = spring.solve_at_stretch(stretch_m);
         spring.commit(&s);
         out.push(BenchSample {

@@ -120,6 +120,9 @@ pub struct SimPlant {
     thermal_rng: Rng,
     tracker_rng: Rng,
     drafts: [f64; 3],
+    /// The fan's commanded duty and its speed (a fraction of full, lagging the duty).
+    fan_duty: f64,
+    fan_speed: f64,
     time_s: f64,
     duties: [f64; 3],
     duty_capped: bool,
@@ -197,6 +200,8 @@ impl SimPlant {
             thermal_rng: Rng::new(seed, 2),
             tracker_rng: Rng::new(seed, 3),
             drafts: [0.0; 3],
+            fan_duty: 0.0,
+            fan_speed: 0.0,
             time_s: 0.0,
             duties: [0.0; 3],
             duty_capped: false,
@@ -468,7 +473,24 @@ impl SimPlant {
             } else {
                 self.duties[i] * power_full * self.config.springs.heating_scale[i]
             };
-            self.springs[i].heat(power, dt_s, draft);
+            let forced = if self.config.fan.blows_on(i) {
+                self.config
+                    .fan
+                    .forced_over_natural(self.fan_speed * self.config.fan.air_speed_m_s)
+            } else {
+                0.0
+            };
+            self.springs[i].heat(power, dt_s, draft, forced);
+        }
+        if self.config.fan.present {
+            // The fan's speed (a fraction of full) follows its duty over the step.
+            let tau = self.config.fan.spin_up_s;
+            let k = if tau > 0.0 {
+                1.0 - (-dt_s / tau).exp()
+            } else {
+                1.0
+            };
+            self.fan_speed += (self.fan_duty - self.fan_speed) * k;
         }
         if !self.config.faults.is_empty() {
             self.active_faults = self.faults_at(self.time_s + dt_s);
@@ -554,6 +576,22 @@ impl Hardware for SimPlant {
 
     fn set_pump(&mut self, on: bool) -> Result<(), PlantError> {
         self.pump_on = on;
+        Ok(())
+    }
+
+    fn has_fan(&self) -> bool {
+        self.config.fan.present
+    }
+
+    fn set_fan(&mut self, duty: f64) -> Result<(), PlantError> {
+        if !(duty.is_finite() && (0.0..=1.0).contains(&duty)) {
+            return Err(PlantError::FanDutyOutOfRange { duty });
+        }
+        if !self.config.fan.present && duty > 0.0 {
+            return Err(PlantError::NoFan { duty });
+        }
+        let levels = f64::from(self.config.electrical.pwm_levels);
+        self.fan_duty = (duty * levels).round() / levels;
         Ok(())
     }
 

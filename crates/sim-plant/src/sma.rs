@@ -140,12 +140,16 @@ impl SmaSpring {
     }
 
     /// Advances the temperature by `dt_s` with `power_w` of Joule heating, the ambient of the
-    /// configuration and a relative convection change `draft` (0 = still air).
-    pub fn heat(&mut self, power_w: f64, dt_s: f64, draft: f64) {
+    /// configuration and a relative convection change `draft` (0 = still air); `forced` adds a
+    /// fan's forced convection, as a multiple of still air's conductance at 50 K (0: no fan).
+    pub fn heat(&mut self, power_w: f64, dt_s: f64, draft: f64, forced: f64) {
         let t = &self.thermal;
         let dtemp = self.temperature_c - t.ambient_c;
         let shape = (dtemp.abs() / CONVECTION_REFERENCE_K).powf(t.convection_exponent);
-        let ha = t.heat_capacity_j_per_k / t.convection_tau_s * shape * (1.0 + draft);
+        let mut ha = t.heat_capacity_j_per_k / t.convection_tau_s * shape * (1.0 + draft);
+        if forced > 0.0 {
+            ha += t.heat_capacity_j_per_k / t.convection_tau_s * forced;
+        }
         let rate = (power_w - ha * dtemp) / t.heat_capacity_j_per_k;
         // Keep the step from overshooting ambient when the conductance is large.
         let mut next = self.temperature_c + rate * dt_s;

@@ -201,3 +201,36 @@ pub fn fault_exit<H: smarod_controller::Hardware>(
     }
     Some(CliError::Fault(end.line()))
 }
+
+/// `--fan`: whether the run uses the robot's fan on the springs' falling side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum FanArg {
+    /// When the robot reports one (the simulator with `[fan] present = true`).
+    #[default]
+    Auto,
+    /// Always: a robot without a fan is refused (exit 2).
+    On,
+    /// Never: heating and still air only.
+    Off,
+}
+
+impl FanArg {
+    /// The job's choice.
+    pub fn choice(self) -> smarod_jobs::FanChoice {
+        match self {
+            FanArg::Auto => smarod_jobs::FanChoice::Auto,
+            FanArg::On => smarod_jobs::FanChoice::On,
+            FanArg::Off => smarod_jobs::FanChoice::Off,
+        }
+    }
+
+    /// The fan loop to run with, for a robot that has a fan (`has_fan`) or not.
+    pub fn resolve(
+        self,
+        has_fan: bool,
+    ) -> crate::error::CliResult<Option<smarod_controller::tension::FanLoop>> {
+        self.choice()
+            .resolve(has_fan)
+            .map_err(|e| crate::error::CliError::BadInput(format!("--{e}")))
+    }
+}

@@ -281,6 +281,7 @@ impl Session {
             measured_n: r.tensions_n,
             status: r.status,
             duties: r.duties,
+            fan_duty: None,
             // No reference without control: the estimate stands in for it.
             reference_tip_m: e.tip_m,
             reference_label: None,

@@ -43,6 +43,9 @@ pub struct PickArgs {
     /// itself (that identification measures the springs' floors), `on` always, `off` never.
     #[arg(long, value_enum, default_value_t = super::track::ShakedownArg::Auto)]
     pub shakedown: super::track::ShakedownArg,
+    /// The robot's fan on the springs' falling side: `auto` when it has one.
+    #[arg(long, value_enum, default_value_t = super::common::FanArg::Auto)]
+    pub fan: super::common::FanArg,
     /// Run log (MCAP) of the tracking. Default: track-NAME.mcap in the current folder.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
@@ -81,6 +84,7 @@ fn pick_and_track(args: PickArgs) -> CliResult {
         trajectory: args.trajectory.clone(),
         log,
         shakedown: args.shakedown.choice(),
+        fan: args.fan.choice(),
         ..TrackOptions::default()
     };
     let plant = PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;

@@ -77,6 +77,9 @@ pub struct Args {
     /// Reference during the warm-up: the running sine, or held at 1.5 N.
     #[arg(long, value_enum, default_value_t = WarmupArg::Sine)]
     pub warmup: WarmupArg,
+    /// The robot's fan on the spring's falling side: `auto` when it has one.
+    #[arg(long, value_enum, default_value_t = super::common::FanArg::Auto)]
+    pub fan: super::common::FanArg,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Print one JSON object instead of a table.
@@ -109,10 +112,13 @@ pub fn run(args: Args) -> CliResult {
         ..TensionTrackConfig::default()
     };
     let mut plant = args.plant.plant()?;
+    let mut config = config;
+    config.fan = args
+        .fan
+        .resolve(smarod_controller::Hardware::has_fan(&plant))?;
     let injected = plant.config().faults.clone();
     let mut sup = Supervised::new(&mut plant, MonitorConfig::default());
     let plant = &mut sup;
-    let mut config = config;
     let shakedown = match args.offset_n {
         Offset::Fixed(offset_n) => {
             config.offset_n = offset_n;
@@ -165,6 +171,7 @@ pub fn run(args: Args) -> CliResult {
             "rms_error_n": r.rms_error_n,
             "clamped_low_fraction": r.clamped_low_fraction,
             "clamped_high_fraction": r.clamped_high_fraction,
+            "fan": config.fan.map(|_| json!({"mean_duty": r.mean_fan_duty})),
             "faults": plant.faults(),
             "fault_counters": plant.counters(),
         });

@@ -108,6 +108,9 @@ pub struct Args {
     /// cools back only above it): `auto` when no calibration runs, `on` always, `off` never.
     #[arg(long, value_enum, default_value_t = ShakedownArg::Auto)]
     pub shakedown: ShakedownArg,
+    /// The robot's fan on the springs' falling side: `auto` when it has one.
+    #[arg(long, value_enum, default_value_t = super::common::FanArg::Auto)]
+    pub fan: super::common::FanArg,
     /// Integral gain of the outer correction, 1/s.
     #[arg(long, default_value_t = defaults().correction_gain_per_s, allow_hyphen_values = true)]
     pub correction_gain_per_s: f64,
@@ -165,6 +168,7 @@ impl Args {
             correction_gain_per_s: self.correction_gain_per_s,
             calibrate: self.calibrate == CalibrateArg::Auto,
             shakedown: self.shakedown.choice(),
+            fan: self.fan.choice(),
             log: match (&self.log, self.no_log) {
                 (_, true) => LogChoice::Off,
                 (Some(p), false) => LogChoice::File(p.clone()),
@@ -381,7 +385,7 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
             "observation": w.observation,
         }),
     };
-    json!({
+    let mut out = json!({
         "status": smarod_controller::track::status_str(r.status),
         "trajectory": r.trajectory,
         "max_error_pct": r.tracked.map(|s| s.max_pct),
@@ -417,7 +421,12 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
         "faults": outcome.faults,
         "fault_counters": outcome.fault_counters,
         "plant_rod": outcome.plant_rod,
-    })
+    });
+    // Only a run with a fan says so: a run without one prints what it did before fans.
+    if let Some(f) = r.mean_fan_duty {
+        out["fan"] = json!({"mean_duty": f});
+    }
+    out
 }
 
 fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {

@@ -189,6 +189,9 @@ pub struct DutiesMsg {
     pub time_s: f64,
     /// Duties of springs 1, 2, 3, in [0, 1].
     pub duty: [f64; 3],
+    /// The fan's duty, in [0, 1], on a robot that has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fan: Option<f64>,
 }
 
 /// `/tip/reference`, `/tip/estimated`, `/tip/true`: a tip position.
@@ -256,6 +259,8 @@ pub struct CycleRecord<'a> {
     pub status: StatusFlags,
     /// Duties applied, [0, 1].
     pub duties: [f64; 3],
+    /// The fan's duty, [0, 1], when the run drives one.
+    pub fan_duty: Option<f64>,
     /// Reference tip, m.
     pub reference_tip_m: [f64; 3],
     /// Letter of the reference, if any.

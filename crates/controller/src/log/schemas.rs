@@ -83,7 +83,8 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
             "smarod.Duties",
             object(
                 "smarod.Duties",
-                json!({"time_s": time_s, "duty": vec3("PWM duties of springs 1, 2, 3, in [0, 1]")}),
+                json!({"time_s": time_s, "duty": vec3("PWM duties of springs 1, 2, 3, in [0, 1]"),
+                       "fan": {"type": "number", "description": "PWM duty of the fan, in [0, 1] (only with a fan)"}}),
                 &["time_s", "duty"],
             ),
         ),

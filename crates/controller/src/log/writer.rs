@@ -146,6 +146,7 @@ impl RunLog {
             &DutiesMsg {
                 time_s: t,
                 duty: c.duties,
+                fan: c.fan_duty,
             },
         )?;
         self.write_json(

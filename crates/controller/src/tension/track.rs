@@ -10,7 +10,7 @@
 
 use smarod_hal::Hardware;
 
-use super::drive::{DriveError, TensionLoop, TensionLoopError, drive_cycle};
+use super::drive::{DriveError, FanLoop, TensionLoop, TensionLoopError, drive_cycle_fanned};
 use super::{Clamp, DutyCommand, TensionController, TensionError};
 
 /// The spring's controller as a [`TensionLoop`] that keeps its last [`DutyCommand`], so the
@@ -63,6 +63,10 @@ pub struct TensionTrackConfig {
     pub settle_s: f64,
     /// Reference during the warm-up.
     pub warmup: Warmup,
+    /// The fan, when the robot has one and the run uses it ([`FanLoop`]); `None`: heating and
+    /// still air only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fan: Option<FanLoop>,
 }
 
 impl Default for TensionTrackConfig {
@@ -76,6 +80,7 @@ impl Default for TensionTrackConfig {
             rate_hz: 50.0,
             settle_s: 30.0,
             warmup: Warmup::Sine,
+            fan: None,
         }
     }
 }
@@ -93,6 +98,8 @@ pub struct TensionTrackSample {
     pub duty: f64,
     /// Which duty limit the controller hit.
     pub clamp: Clamp,
+    /// The fan's duty (0 without one).
+    pub fan_duty: f64,
 }
 
 /// The outcome of a run.
@@ -112,6 +119,8 @@ pub struct TensionTrackResult {
     pub clamped_low_fraction: f64,
     /// Share of scored cycles with the duty clamped at `duty_max`.
     pub clamped_high_fraction: f64,
+    /// The fan's mean duty over the scored window (0 without one).
+    pub mean_fan_duty: f64,
     /// Every cycle, settling included.
     pub samples: Vec<TensionTrackSample>,
 }
@@ -249,7 +258,15 @@ fn run_inner<H: Hardware>(
         };
         let mut springs: [Option<&mut Recorder<'_>>; 3] = [None, None, None];
         springs[i] = Some(&mut recorder);
-        drive_cycle(hw, springs, desired_n, m.tensions_n, dt).map_err(|e| match e {
+        let driven = drive_cycle_fanned(
+            hw,
+            springs,
+            desired_n,
+            m.tensions_n,
+            dt,
+            config.fan.as_ref(),
+        )
+        .map_err(|e| match e {
             DriveError::Hardware(e) => TensionTrackError::Hardware(e),
             DriveError::Controller { source, .. } => match source.downcast::<TensionError>() {
                 Ok(e) => TensionTrackError::Controller(*e),
@@ -267,6 +284,7 @@ fn run_inner<H: Hardware>(
             measured_n: measured,
             duty: cmd.duty,
             clamp: cmd.clamp,
+            fan_duty: driven.1.unwrap_or(0.0),
         });
     }
     let scored: Vec<&TensionTrackSample> = samples.iter().filter(|s| s.time_s >= 0.0).collect();
@@ -285,6 +303,7 @@ fn run_inner<H: Hardware>(
         rms_error_n,
         clamped_low_fraction: low,
         clamped_high_fraction: high,
+        mean_fan_duty: scored.iter().map(|s| s.fan_duty).sum::<f64>() / n,
         samples,
     })
 }

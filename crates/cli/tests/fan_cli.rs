@@ -1,0 +1,120 @@
+//! Issue #24 on the simulated plant: a fan that cools the springs on command (`[fan]` in the
+//! plant config), used on the falling side by `tension-track` and `track` (`--fan auto|on|off`).
+#![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+
+use std::process::{Command, Output};
+
+fn smarod(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// The default plant with the documented `[fan]` example switched on.
+fn fan_plant(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = String::from_utf8(smarod(&["plant-config"]).stdout).unwrap();
+    let mut out = String::new();
+    let mut in_fan = false;
+    for line in text.lines() {
+        if line == "# [fan]" {
+            in_fan = true;
+        }
+        if in_fan && line.starts_with("# ") && (line.contains('=') || line == "# [fan]") {
+            out.push_str(&line[2..]);
+        } else {
+            in_fan = in_fan && line.starts_with("# ");
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    assert!(out.contains("\n[fan]\npresent = true\n"), "{out}");
+    let path = dir.join("fan.toml");
+    std::fs::write(&path, out).unwrap();
+    path
+}
+
+fn tension_track(period_s: f64, plant: &std::path::Path, fan: &str) -> serde_json::Value {
+    let f = format!("{}", 1.0 / period_s);
+    json(&smarod(&[
+        "tension-track",
+        "--freq-hz",
+        &f,
+        "--json",
+        "--plant-config",
+        plant.to_str().unwrap(),
+        "--fan",
+        fan,
+    ]))
+}
+
+/// docs/plant-and-tension.md (seed 0): with the fan, the 13.8 s sine 0.691 / 0.235 N (the
+/// paper's 27.6 s errors are 0.75 / 0.36 N); the 27.6 s sine 0.219 / 0.041 N against
+/// 0.657 / 0.231 N without it. Bars of issue #24: 13.8 s within the paper's 27.6 s errors,
+/// 27.6 s at least 1.5 × better (max and mean).
+#[test]
+fn the_fan_doubles_the_springs_bandwidth_in_tension_tracking() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fan_plant(dir.path());
+    let fast = tension_track(13.8, &plant, "on");
+    let (max, mean) = (
+        fast["max_error_n"].as_f64().unwrap(),
+        fast["mean_error_n"].as_f64().unwrap(),
+    );
+    assert!(
+        max <= 0.75 && mean <= 0.36,
+        "13.8 s with the fan: {max} / {mean} N"
+    );
+    assert!(
+        fast["fan"]["mean_duty"].as_f64().unwrap() > 0.0,
+        "{}",
+        fast["fan"]
+    );
+    assert_eq!(
+        fast["faults"].as_array().unwrap().len(),
+        0,
+        "{}",
+        fast["faults"]
+    );
+    let with = tension_track(27.6, &plant, "auto");
+    let without = tension_track(27.6, &plant, "off");
+    assert!(without["fan"].is_null());
+    for key in ["max_error_n", "mean_error_n"] {
+        let (a, b) = (with[key].as_f64().unwrap(), without[key].as_f64().unwrap());
+        assert!(
+            1.5 * a <= b,
+            "27.6 s {key}: {a} N with the fan, {b} N without"
+        );
+    }
+}
+
+#[test]
+fn fan_on_without_a_fan_is_refused_and_auto_without_one_changes_nothing() {
+    let out = smarod(&["tension-track", "--freq-hz", "0.036", "--fan", "on"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--fan on") && err.contains("no fan"), "{err}");
+    // The default plant has no fan: `auto` and `off` run the same loop, byte for byte.
+    let auto = smarod(&["track", "--trajectory", "T", "--no-log", "--json"]);
+    let off = smarod(&[
+        "track",
+        "--trajectory",
+        "T",
+        "--no-log",
+        "--json",
+        "--fan",
+        "off",
+    ]);
+    assert!(auto.status.success() && off.status.success());
+    assert_eq!(auto.stdout, off.stdout);
+    assert!(json(&auto).get("fan").is_none());
+}
