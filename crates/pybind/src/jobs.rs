@@ -195,6 +195,15 @@ impl PyTrackReport {
             Ok(b)
         });
         d.set_item("sense_bound_scale", bound.transpose()?)?;
+        d.set_item("lead_in_s", r.lead_in_s)?;
+        d.set_item("settled", r.settled)?;
+        d.set_item("slowed_down_s", r.slowed_down_s)?;
+        d.set_item("slowest_rate", r.slowest_rate)?;
+        if let Some(f) = r.mean_fan_duty {
+            let fan = PyDict::new(py);
+            fan.set_item("mean_duty", f)?;
+            d.set_item("fan", fan)?;
+        }
         let letters = PyList::empty(py);
         for l in &r.labels {
             let ld = PyDict::new(py);
