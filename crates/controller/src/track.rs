@@ -59,7 +59,7 @@
 
 use crate::log::{CycleRecord, RunLog, RunStatus, TipSigma};
 use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
-use crate::tension::{DriveError, FanLoop, drive_cycle_fanned};
+use crate::tension::{DriveError, FanLoop, NO_HEAT_DUTY, drive_cycle_fanned};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
 use smarod_cosserat::{
@@ -534,20 +534,21 @@ impl<'a> Tracker<'a> {
     /// Plant time of the whole run, s (with the configured lead-in; a lead-in that waits for
     /// the springs, [`TrackConfig::settle_n`], adds to it).
     pub fn duration_s(&self) -> f64 {
-        self.duration_with_lead_in_s(self.config.lead_in_s)
+        self.duration_with_delay_s(self.config.lead_in_s)
     }
 
-    fn duration_with_lead_in_s(&self, lead_in_s: f64) -> f64 {
-        lead_in_s + self.trajectory.trajectory.duration_s() + self.config.tail_s
+    /// With the drawing `delay_s` behind the plant (the lead-in and any slow-down).
+    fn duration_with_delay_s(&self, delay_s: f64) -> f64 {
+        delay_s + self.trajectory.trajectory.duration_s() + self.config.tail_s
     }
 
     /// Number of control cycles of the whole run (with the configured lead-in).
     pub fn cycles(&self) -> u64 {
-        self.cycles_with_lead_in(self.config.lead_in_s)
+        self.cycles_with_delay(self.config.lead_in_s)
     }
 
-    fn cycles_with_lead_in(&self, lead_in_s: f64) -> u64 {
-        (self.duration_with_lead_in_s(lead_in_s) * self.config.rate_hz + 1e-9).floor() as u64 + 1
+    fn cycles_with_delay(&self, delay_s: f64) -> u64 {
+        (self.duration_with_delay_s(delay_s) * self.config.rate_hz + 1e-9).floor() as u64 + 1
     }
 
     /// Runs the loop to the end of the trajectory or the stop flag. Outputs are off and the
@@ -701,8 +702,8 @@ impl<'a> Tracker<'a> {
             plant_time_s = t;
             if clock.advance(t, t - clock.delay_s(), desired_n, m.tensions_n, duties) {
                 reference = Reference::new(self.trajectory, clock.delay_s());
-                cycles = self.cycles_with_lead_in(clock.delay_s());
-                duration_s = self.duration_with_lead_in_s(clock.delay_s());
+                cycles = self.cycles_with_delay(clock.delay_s());
+                duration_s = self.duration_with_delay_s(clock.delay_s());
             }
             if let Some(progress) = self.progress.as_mut() {
                 progress(&metrics.progress(cycles, t, duration_s));
@@ -821,10 +822,6 @@ pub struct SlowDown {
     pub max_lost_fraction: f64,
 }
 
-/// Duty at or below which a spring counts as not heated, and at or above which (`1 −` this)
-/// as fully heated.
-const SATURATED_DUTY: f64 = 0.005;
-
 impl ReferenceClock {
     /// The clock of a run with `cfg` on a drawing of `drawing_s` seconds.
     pub fn new(cfg: &TrackConfig, drawing_s: f64) -> Self {
@@ -890,9 +887,9 @@ impl ReferenceClock {
         }
         let lag_n = (0..3)
             .map(|i| {
-                if duties[i] <= SATURATED_DUTY {
+                if duties[i] <= NO_HEAT_DUTY {
                     measured_n[i] - desired_n[i]
-                } else if duties[i] >= 1.0 - SATURATED_DUTY {
+                } else if duties[i] >= 1.0 - NO_HEAT_DUTY {
                     desired_n[i] - measured_n[i]
                 } else {
                     0.0

@@ -120,8 +120,8 @@ pub struct BoundCheck {
 impl Default for BoundCheck {
     fn default() -> Self {
         // 0.95: the middle of what a 2σ bound of a roughly Gaussian error holds in 2-D (0.86)
-        // and 3-D (0.99). γ = 0.05: a miss widens by 4.9 %, 19 hits narrow by the same; over a
-        // 60 s drawing at 50 Hz the miss rate is within 0.013 of α.
+        // and 3-D (0.99). γ = 0.05: a miss widens by 4.9 %, 19 hits narrow by the same; over
+        // the heart's 9,882 checks the miss rate is within (ln 50 + γ)/(γ n) = 0.008 of α.
         Self {
             coverage: 0.95,
             gain: 0.05,

@@ -152,8 +152,9 @@ impl Default for FanLoop {
     }
 }
 
-/// A controller's duty at or below this is "no heat" for the fan.
-const NO_HEAT_DUTY: f64 = 0.005;
+/// A duty at or below this is "no heat" (the fan's cue, and the slow-down's for a spring that
+/// cannot cool faster); at or above `1 −` this, full heat.
+pub const NO_HEAT_DUTY: f64 = 0.005;
 
 impl FanLoop {
     /// The fan's duty for this cycle: `driven[i]` when spring i has a controller.

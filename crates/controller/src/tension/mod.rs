@@ -22,8 +22,8 @@ pub mod shakedown;
 pub mod track;
 
 pub use drive::{
-    DriveError, FanLoop, FnController, TensionLoop, TensionLoopError, clamp_duty, drive_all,
-    drive_cycle, drive_cycle_fanned,
+    DriveError, FanLoop, FnController, NO_HEAT_DUTY, TensionLoop, TensionLoopError, clamp_duty,
+    drive_all, drive_cycle, drive_cycle_fanned,
 };
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
