@@ -12,6 +12,9 @@
  * Control: one command per line on stdin, one answer line on stdout.
  *   hx CH COUNTS     HX711 CH (0..2) delivers COUNTS (24-bit signed) from its next conversion
  *   hxstall CH 0|1   HX711 CH stops (1) or resumes (0) converting: a sensor fault
+ *   hxnoise CH RMS SEED  HX711 CH adds white noise of RMS counts (Gaussian, its own stream
+ *                    from SEED) to each conversion, as the real converter's every reading has
+ *                    its own noise; 0 (the start) delivers the set value exactly ("ok")
  *   pwm              "pwm D0 D1 D2 PUMP WINDOW_US": duty of each spring pin and of the pump
  *                    pin since the previous pwm command (or the start), then a new window
  *   step C0 C1 C2    the twin's tick in one line: the three HX711s deliver C0 C1 C2 from
@@ -31,6 +34,7 @@
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <pty.h>
 #include <signal.h>
 #include <stdint.h>
@@ -70,7 +74,10 @@ static unsigned long rx_bytes, tx_bytes, resets;
 
 /* HX711 emulation */
 typedef struct {
-    int32_t value;
+    int32_t value;   /* what the test set: delivered from the next conversion */
+    int32_t latched; /* the conversion being read out: value + this conversion's noise */
+    double noise_rms; /* counts */
+    uint64_t rng;     /* xorshift64* state of this converter's noise */
     int stall;
     int bit;        /* rising edges seen in this readout */
     int ready;      /* DOUT low, waiting for SCK */
@@ -130,12 +137,39 @@ static void hx_dout(hx711_t *h, int level, int force) {
     h->dout_level = level;
 }
 
+/* Uniform in (0, 1] from the converter's own xorshift64* stream. */
+static double hx_uniform(hx711_t *h) {
+    h->rng ^= h->rng >> 12;
+    h->rng ^= h->rng << 25;
+    h->rng ^= h->rng >> 27;
+    uint64_t r = h->rng * 2685821657736338717ULL;
+    return ((double)(r >> 11) + 1.0) / 9007199254740992.0;
+}
+
+/* One conversion's result: the set value plus its own noise (Box-Muller), within 24 bits. */
+static int32_t hx_convert(hx711_t *h) {
+    double v = (double)h->value;
+    if (h->noise_rms > 0.0) {
+        double u1 = hx_uniform(h), u2 = hx_uniform(h);
+        v += h->noise_rms * sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+    }
+    v = v < 0 ? v - 0.5 : v + 0.5;
+    if (v > 8388607.0) {
+        return 8388607;
+    }
+    if (v < -8388608.0) {
+        return -8388608;
+    }
+    return (int32_t)v;
+}
+
 static avr_cycle_count_t hx_conversion_done(avr_t *a, avr_cycle_count_t when, void *param) {
     (void)a;
     (void)when;
     hx711_t *h = (hx711_t *)param;
     h->converting = 0;
     if (!h->stall) {
+        h->latched = hx_convert(h);
         h->ready = 1;
         h->bit = 0;
         hx_dout(h, 0, 0); /* DOUT low: data ready */
@@ -178,7 +212,7 @@ static void hx_sck_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
         return;
     }
     if (h->bit < 24) {
-        uint32_t v = (uint32_t)h->value & 0xFFFFFFu;
+        uint32_t v = (uint32_t)h->latched & 0xFFFFFFu;
         hx_dout(h, (v >> (23 - h->bit)) & 1u, 0);
         h->bit++;
     } else {
@@ -274,6 +308,8 @@ static int handle_command(char *line) {
     int ch;
     long v;
     long c3[3];
+    double rms;
+    unsigned long long seed;
     if (sscanf(line, "step %ld %ld %ld", &c3[0], &c3[1], &c3[2]) == 3) {
         for (int i = 0; i < 3; i++) {
             hx[i].value = (int32_t)c3[i];
@@ -281,6 +317,15 @@ static int handle_command(char *line) {
         meters_report("step", 1);
     } else if (sscanf(line, "hx %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3) {
         hx[ch].value = (int32_t)v;
+        fprintf(ctl, "ok\n");
+    } else if (sscanf(line, "hxnoise %d %lf %llu", &ch, &rms, &seed) == 3 && ch >= 0 && ch < 3 &&
+               rms >= 0.0 && rms < 1e6) {
+        hx[ch].noise_rms = rms;
+        /* xorshift needs a non-zero state; splitmix the seed so nearby seeds differ. */
+        uint64_t z = (uint64_t)seed + 0x9E3779B97F4A7C15ULL * (uint64_t)(ch + 1);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+        hx[ch].rng = (z ^ (z >> 31)) | 1u;
         fprintf(ctl, "ok\n");
     } else if (sscanf(line, "hxstall %d %ld", &ch, &v) == 2 && ch >= 0 && ch < 3) {
         hx[ch].stall = v != 0;
@@ -301,7 +346,7 @@ static int handle_command(char *line) {
         h->converting = 0;
         h->ready = 1;
         h->bit = (int)v;
-        uint32_t word = (uint32_t)h->value & 0xFFFFFFu;
+        uint32_t word = (uint32_t)h->latched & 0xFFFFFFu;
         hx_dout(h, v == 0 ? 0 : (int)((word >> (24 - v)) & 1u), 0);
         do_reset();
         fprintf(ctl, "ok\n");
@@ -437,6 +482,9 @@ int main(int argc, char **argv) {
 
     for (int i = 0; i < 3; i++) {
         hx[i].value = 0;
+        hx[i].latched = 0;
+        hx[i].noise_rms = 0.0;
+        hx[i].rng = 0x853C49E6748FEA9BULL + (uint64_t)i;
         hx[i].dout = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 5 + i);
         avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), 2 + i),
                                 hx_sck_hook, &hx[i]);

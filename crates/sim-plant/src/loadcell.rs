@@ -38,6 +38,18 @@ pub const COUNTS_MIN: i32 = -(1 << 23);
 /// `kSensorTimeoutMs`, firmware/smarod/src/app.h), s.
 pub const SENSOR_TIMEOUT_S: f64 = 0.2;
 
+/// Counts rounded into the converter's 24-bit range, and whether they hit it.
+fn in_range(raw: f64) -> (i32, bool) {
+    let rounded = raw.round();
+    if rounded > f64::from(COUNTS_MAX) {
+        (COUNTS_MAX, true)
+    } else if rounded < f64::from(COUNTS_MIN) {
+        (COUNTS_MIN, true)
+    } else {
+        (rounded as i32, false)
+    }
+}
+
 /// Three amplifiers with their host-side calibration.
 #[derive(Debug, Clone)]
 pub struct LoadCells {
@@ -45,6 +57,8 @@ pub struct LoadCells {
     rng: Rng,
     drift_rng: Rng,
     latest_counts: [i32; 3],
+    /// The latest counts without their white noise (drift, creep and the range included).
+    latest_noiseless_counts: [i32; 3],
     host_offset_counts: [f64; 3],
     saturated: [bool; 3],
     next_sample_s: f64,
@@ -80,6 +94,7 @@ impl LoadCells {
             rng,
             drift_rng,
             latest_counts: config.offset_counts,
+            latest_noiseless_counts: config.offset_counts,
             host_offset_counts: config.host_offset_counts.map(f64::from),
             saturated: [false; 3],
             next_sample_s: 0.0,
@@ -125,18 +140,14 @@ impl LoadCells {
         creep + self.zero_tempco_n_per_k[cell] * self.room_offset_k
     }
 
-    fn convert(&mut self, force_n: f64, cell: usize) -> (i32, bool) {
-        let raw = f64::from(self.config.offset_counts[cell])
-            + self.config.counts_per_n * (force_n + self.drift_n(cell))
-            + self.config.noise_counts_rms * self.rng.normal();
-        let rounded = raw.round();
-        if rounded > f64::from(COUNTS_MAX) {
-            (COUNTS_MAX, true)
-        } else if rounded < f64::from(COUNTS_MIN) {
-            (COUNTS_MIN, true)
-        } else {
-            (rounded as i32, false)
-        }
+    /// One conversion of `force_n` on `cell`: (counts, counts without the white noise,
+    /// saturated).
+    fn convert(&mut self, force_n: f64, cell: usize) -> (i32, i32, bool) {
+        let clean = f64::from(self.config.offset_counts[cell])
+            + self.config.counts_per_n * (force_n + self.drift_n(cell));
+        let (counts, saturated) =
+            in_range(clean + self.config.noise_counts_rms * self.rng.normal());
+        (counts, in_range(clean).0, saturated)
     }
 
     /// Advances creep and the room's temperature by one sample period at `forces_n`.
@@ -165,7 +176,7 @@ impl LoadCells {
             self.advance_drift(period, forces_n);
             for (cell, &force) in forces_n.iter().enumerate() {
                 // The noise is drawn for a faulty cell too, so the others' noise stays the same.
-                let (c, sat) = self.convert(force, cell);
+                let (c, clean, sat) = self.convert(force, cell);
                 if at_s >= self.unplug_from_s[cell] {
                     continue;
                 }
@@ -174,6 +185,7 @@ impl LoadCells {
                     continue;
                 }
                 self.latest_counts[cell] = c;
+                self.latest_noiseless_counts[cell] = clean;
                 self.saturated[cell] = sat;
             }
             self.next_sample_s += period;
@@ -183,6 +195,12 @@ impl LoadCells {
     /// The latest raw counts.
     pub fn counts(&self) -> [i32; 3] {
         self.latest_counts
+    }
+
+    /// The latest counts without their white noise, for a converter that adds its own to
+    /// each conversion (the twin's emulated HX711s).
+    pub fn noiseless_counts(&self) -> [i32; 3] {
+        self.latest_noiseless_counts
     }
 
     /// True for a cell whose latest reading hit the converter's range.

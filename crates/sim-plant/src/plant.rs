@@ -134,6 +134,7 @@ pub struct SimPlant {
     consecutive_rod_failures: u32,
     longest_rod_failure_run: u32,
     active_faults: [FaultMask; 3],
+    seed: u64,
 }
 
 impl SimPlant {
@@ -213,6 +214,7 @@ impl SimPlant {
             consecutive_rod_failures: 0,
             longest_rod_failure_run: 0,
             active_faults: [FaultMask::default(); 3],
+            seed,
             config,
         };
         plant.active_faults = plant.faults_at(0.0);
@@ -525,6 +527,17 @@ impl SimPlant {
     /// Raw HX711 counts of the latest samples.
     pub fn raw_counts(&self) -> [i32; 3] {
         self.cells.counts()
+    }
+
+    /// The seed its noise streams come from.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The cells' latest counts without their white noise (`load_cell.noise_counts_rms`):
+    /// what a converter that draws each conversion's own noise starts from (the twin).
+    pub fn noiseless_counts(&self) -> [i32; 3] {
+        self.cells.noiseless_counts()
     }
 }
 

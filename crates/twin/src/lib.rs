@@ -2,7 +2,9 @@
 //!
 //! [`Twin::start`] runs the firmware ELF in the simavr harness (`firmware/harness`), whose UART
 //! is a pseudo-terminal ([`Twin::pty`]). A thread ticks every [`TwinConfig::tick`]: it sends
-//! the plant's latest HX711 counts to the three emulated HX711s and gets back, in one line,
+//! the plant's latest HX711 counts without their white noise to the three emulated HX711s
+//! (each of which draws every conversion's own noise of the plant's `noise_counts_rms`, so a
+//! late tick never repeats a reading the real converter would not) and gets back, in one line,
 //! the duty measured on each spring pin (and the pump pin) since the last tick and the
 //! emulator's clock; the plant then runs that window at those duties up to the emulator's
 //! time. So the plant advances with the emulator's clock, the tensions the firmware samples
@@ -162,7 +164,7 @@ pub struct TwinStatus {
     pub duties: [f64; 3],
     /// Pump pin high over most of the last window.
     pub pump_on: bool,
-    /// HX711 counts delivered at the last tick.
+    /// HX711 counts set at the last tick, without noise (each conversion adds its own).
     pub counts: [i32; 3],
     /// Ticks so far.
     pub ticks: u64,
@@ -381,7 +383,18 @@ impl Twin {
                 answer: first.trim().to_string(),
             });
         };
-        let counts = plant.raw_counts();
+        // Each emulated HX711 draws every conversion's own noise, as the real converter does
+        // (the plant's own noise is drawn per plant sample, and a plant update that comes late
+        // would hand the firmware the same reading several conversions in a row).
+        let noise_rms = plant.config().load_cell.noise_counts_rms;
+        for ch in 0..3 {
+            let command = format!("hxnoise {ch} {noise_rms} {}", plant.seed());
+            let answer = ctl.cmd(&command)?;
+            if answer != "ok" {
+                return Err(TwinError::Harness { command, answer });
+            }
+        }
+        let counts = plant.noiseless_counts();
         let started = Instant::now();
         let answer = ctl.cmd(&format!("step {} {} {}", counts[0], counts[1], counts[2]))?;
         let Some((_, _, t0)) = parse_step(&answer) else {
@@ -642,7 +655,7 @@ fn run_ticks(
 ) -> Result<(), TwinError> {
     let (ctl, plant, status, stop) = (&*sh.ctl, &*sh.plant, &*sh.status, &*sh.stop);
     let mut next = Instant::now() + tick;
-    let mut counts = lock(plant).raw_counts();
+    let mut counts = lock(plant).noiseless_counts();
     let mut ticks = 0u64;
     let mut pending: Vec<FaultSpec> = lock(plant).config().faults.clone();
     // Cells that stalled, with the counts they keep handing out.
@@ -706,7 +719,7 @@ fn run_ticks(
             if t_emu > p.now_s() {
                 p.wait_until(t_emu)?;
             }
-            counts = p.raw_counts();
+            counts = p.noiseless_counts();
             (p.state(), p.now_s())
         };
         // Faults whose onset has come, on the firmware's side of the cells.
@@ -728,6 +741,12 @@ fn run_ticks(
                     }
                 }
                 FaultKind::CellStall => {
+                    // A stalled converter repeats one reading exactly: no noise from now on.
+                    let command = format!("hxnoise {ch} 0 0");
+                    let answer = lock(ctl).cmd(&command)?;
+                    if answer != "ok" {
+                        return Err(TwinError::Harness { command, answer });
+                    }
                     frozen[ch].get_or_insert(counts[ch]);
                 }
                 FaultKind::SpringBreak | FaultKind::HeaterOpen | FaultKind::TendonSnap => {}
