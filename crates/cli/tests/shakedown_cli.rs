@@ -199,14 +199,42 @@ fn track_without_calibration_takes_its_pretension_from_the_shakedown() {
     assert!(a < 0.5 * b, "mean {a} with the shakedown, {b} without");
 }
 
-/// A heater with a quarter of the power (half the supply voltage) gets the springs to about
-/// 0.86 N in the shakedown's 40 s: a drawing that asks more is refused before it runs, with
-/// the numbers, as a runtime failure of the robot (exit 1), not of the input.
+/// A heater at a quarter of its power (half the supply voltage) never pulls more than about
+/// 0.9 N: the shakedown calls it dead at its first heating (4.5 s of full duty without a
+/// margin's rise), exit 1, with its JSON and the fault.
+#[test]
+fn the_shakedown_calls_a_quarter_power_heater_dead_at_its_first_heating() {
+    let dir = tempfile::tempdir().unwrap();
+    let weak = variant(dir.path(), "weak.toml", "supply_v = 5.0", "supply_v = 2.5");
+    let out = smarod(&["shakedown", "--json", "--plant-config", &weak]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let fault = &v["faults"][0];
+    assert_eq!(fault["kind"], "no-heat-response", "{v}");
+    assert_eq!(fault["spring"], 1, "{v}");
+    // Spring 1 heats from 10 s: called within 5 s of its first full heat.
+    let at = fault["detected_at_s"].as_f64().unwrap();
+    assert!((10.0..=15.0).contains(&at), "{v}");
+}
+
+/// A spring half as stiff on a heater at 58 % of its power reaches 3.19 N in the shakedown's
+/// 40 s: a drawing that asks more is refused before it runs, with the numbers, as a runtime
+/// failure of the robot (exit 1), not of the input.
 #[test]
 fn track_refuses_a_drawing_beyond_what_the_springs_reached() {
     let dir = tempfile::tempdir().unwrap();
-    let weak = variant(dir.path(), "weak.toml", "supply_v = 5.0", "supply_v = 2.5");
-    let s = json(&["shakedown", "--json", "--plant-config", &weak]);
+    let toml = String::from_utf8(smarod(&["plant-config"]).stdout).unwrap();
+    let (a, b) = ("supply_v = 5.0", "stiffness_scale = [1.0, 1.0, 1.0]");
+    assert!(toml.contains(a) && toml.contains(b));
+    let weak = dir.path().join("weak.toml");
+    std::fs::write(
+        &weak,
+        toml.replace(a, "supply_v = 3.8")
+            .replace(b, "stiffness_scale = [0.5, 1.0, 1.0]"),
+    )
+    .unwrap();
+    let weak = weak.to_str().unwrap();
+    let s = json(&["shakedown", "--json", "--plant-config", weak]);
     assert_eq!(s["springs"][0]["reached_target"], false, "{s}");
     let out = smarod(&[
         "track",
@@ -214,8 +242,10 @@ fn track_refuses_a_drawing_beyond_what_the_springs_reached() {
         "heart",
         "--calibrate",
         "off",
+        "--pretension-n",
+        "3.0",
         "--plant-config",
-        &weak,
+        weak,
         "--no-log",
     ]);
     assert_eq!(out.status.code(), Some(1));

@@ -27,7 +27,7 @@
 //! | `slack-tendon` | a step down of more than two margins within 0.2 s to below the spring's lowest reading and to about what a tendon pulling nothing reads (within two margins or a quarter of its lowest of it) | stop |
 //! | `no-heat-response` | a spring warming (its duty [`WARMING_DUTY`] above its duty filtered with every one of [`THERMAL_TAUS_S`]: a first-order thermal lag of any time constant in that span) whose tension falls steadily over [`WARMING_FALL_WINDOW_S`] by [`WARMING_FALL_MARGINS`] margins plus [`COUPLING`] of the other springs' mean fall | stop |
 //! | `no-heat-response` | a spring at [`ALL_DUTY`] whose tension falls by one and a half margins over [`FALL_WINDOW_S`] (no healthy spring cools at full heat) | stop |
-//! | `no-heat-response` | a spring commanded at least [`HEAT_DUTY`] for [`HEAT_WINDOW_S`] ([`FIRST_HEAT_WINDOW_S`] before it was first seen pulling above its rest) whose tension stayed within a margin of its lowest | stop |
+//! | `no-heat-response` | a spring commanded at least [`HEAT_DUTY`] for as long as [`FIRST_HEAT_DUTY_S`] of duty takes (the heat a cold spring needs to start pulling) whose tension stayed within a margin of its lowest | stop |
 //! | `no-heat-response` | a spring held at one duty of at least [`STEADY_DUTY`] for [`SETTLE_S`] whose tension falls steadily (a margin in each half of [`STEADY_FALL_WINDOW_S`]) | stop |
 //!
 //! A fault on one spring carries the moments the loop raised that spring's duty before it was
@@ -65,14 +65,18 @@ pub const FALL_WINDOW_S: f64 = 1.5;
 /// At this duty or more no healthy spring can cool, whatever it had before (it is never
 /// hotter than full heat keeps it).
 pub const ALL_DUTY: f64 = 0.98;
-/// How long a spring under full heat must go without answering before it is called broken, s.
-/// A healthy spring at full duty rises by a margin within about a second (the shakedown's
-/// rise speeds are 0.3–0.5 N/s after a lag of well under a second).
-pub const HEAT_WINDOW_S: f64 = 3.0;
-/// The same for a spring not yet seen pulling above its rest in this run (its first heating:
-/// a heater at a quarter of its power needs about this long to bring a cold spring into its
-/// transformation), s.
-pub const FIRST_HEAT_WINDOW_S: f64 = 15.0;
+/// How much heat a spring at its coldest gets before it is called broken, duty-seconds: the
+/// window is as long as this much duty takes (4.5 s at 100 %, 5.6 s at 80 %). A spring at
+/// its lowest tension is below its transformation, perhaps as cold as the room, whatever it
+/// pulled before, so the window is the one a cold spring needs. A healthy spring lifts from
+/// cold by a margin (0.05 N) after 2.0 s at full duty at 22 °C, 2.8 s at 15 °C and 3.3 s at
+/// 10 °C (4.2 s at 80 % and 10 °C); a heater at half its power needs 4.4 s at 22 °C, and can
+/// never pull much more than 3.5 N (60 s at full duty on the default plant); one at a quarter
+/// needs 10.3 s and never pulls more than 0.9 N: it cannot do the robot's work, and is called
+/// dead at its first heating.
+pub const FIRST_HEAT_DUTY_S: f64 = 4.5;
+/// The longest first-heat window [`FIRST_HEAT_DUTY_S`] can take (all of it at [`HEAT_DUTY`]), s.
+const FIRST_HEAT_WINDOW_MAX_S: f64 = FIRST_HEAT_DUTY_S / HEAT_DUTY;
 /// A cell whose noise estimate is below this, N, is taken as noise-free (a simulation
 /// artefact): a repeated reading then says nothing, and the frozen-cell test stays off.
 pub const NOISE_FREE_N: f64 = 1e-4;
@@ -319,6 +323,21 @@ fn keep_since<T>(q: &mut VecDeque<T>, from_s: f64, at: impl Fn(&T) -> f64) {
     }
 }
 
+/// How long the newest [`FIRST_HEAT_DUTY_S`] duty-seconds of `history` ((time s, tension N,
+/// duty) under heat, oldest first) took up to `now_s`, s; infinite while it holds less.
+fn first_heat_window_s(history: &VecDeque<(f64, f64, f64)>, now_s: f64) -> f64 {
+    let mut heat = 0.0;
+    let mut until = now_s;
+    for &(t, _, duty) in history.iter().rev() {
+        heat += duty * (until - t);
+        until = t;
+        if heat >= FIRST_HEAT_DUTY_S - 1e-9 {
+            return now_s - t;
+        }
+    }
+    f64::INFINITY
+}
+
 /// What the supervisor knows of one spring and its cell.
 #[derive(Debug, Clone, Default)]
 struct Channel {
@@ -332,7 +351,6 @@ struct Channel {
     runs: VecDeque<usize>,
     changes: usize,
     heat_since_s: Option<f64>,
-    answered: bool,
     steady_since_s: Option<(f64, f64)>,
     steady_history: VecDeque<(f64, f64)>,
     zero_n: f64,
@@ -798,9 +816,6 @@ impl Watch {
                 );
                 return Err(self.stop(FaultKind::SlackTendon, Some(i + 1), t, d));
             }
-            if now > lowest + 3.0 * margin {
-                ch.answered = true;
-            }
             // Warming (its duty above every temperature proxy) and cooling steadily: the heat
             // does not arrive. The firmware's cuts (a watchdog trip, the heat limit, a capped
             // duty) leave it without the heat that was commanded.
@@ -892,7 +907,7 @@ impl Watch {
             if duty >= HEAT_DUTY && !heat_limited && !capped {
                 let since = *ch.heat_since_s.get_or_insert(t);
                 ch.heat_history.push_back((t, now, duty));
-                keep_since(&mut ch.heat_history, t - FIRST_HEAT_WINDOW_S, |e| e.0);
+                keep_since(&mut ch.heat_history, t - FIRST_HEAT_WINDOW_MAX_S, |e| e.0);
                 // At full heat a healthy spring cannot cool (it is never hotter than full heat
                 // keeps it): a fall over the last FALL_WINDOW_S says the heat does not arrive.
                 let recent: Vec<(f64, f64, f64)> = ch
@@ -910,13 +925,8 @@ impl Watch {
                     .filter(|&start_n| now < start_n - 1.5 * margin);
                 // Under heat for the whole window and still at its coldest.
                 let start_n = ch.heat_history.front().map_or(now, |h| h.1);
-                // A spring never seen pulling above its rest gets the time a weak heater
-                // needs to bring it to its transformation.
-                let window_s = if ch.answered {
-                    HEAT_WINDOW_S
-                } else {
-                    FIRST_HEAT_WINDOW_S
-                };
+                // At its coldest: the time a cold spring's heat takes to start it pulling.
+                let window_s = first_heat_window_s(&ch.heat_history, t);
                 let start_n = ch
                     .heat_history
                     .iter()

@@ -42,6 +42,10 @@ struct Fake {
     coupling: f64,
     /// Every cell hands out its last reading in this window (a stale frame from the link).
     frame_stall: Option<(f64, f64)>,
+    /// Heat a cold spring takes before it pulls (its way to its transformation), duty-s; the
+    /// store drains at 1 per second while the spring's duty is below 0.05.
+    cold_start_duty_s: f64,
+    heat_store: [f64; 3],
 }
 
 impl Fake {
@@ -59,6 +63,8 @@ impl Fake {
             last: [0.2; 3],
             coupling: 0.0,
             frame_stall: None,
+            cold_start_duty_s: 0.0,
+            heat_store: [0.0; 3],
         }
     }
 
@@ -87,7 +93,13 @@ impl Fake {
             } else {
                 self.duties[i]
             };
-            let target = 0.2 + 4.0 * heat;
+            self.heat_store[i] = if heat < 0.05 {
+                (self.heat_store[i] - dt).max(0.0)
+            } else {
+                self.heat_store[i] + heat * dt
+            };
+            let pulling = self.heat_store[i] >= self.cold_start_duty_s;
+            let target = 0.2 + 4.0 * if pulling { heat } else { 0.0 };
             self.tension[i] += (target - self.tension[i]) * dt / 3.0;
         }
         self.t += dt;
@@ -305,6 +317,36 @@ fn an_open_heater_is_caught_within_5_s_of_being_asked_for_heat() {
     let (kind, s, detected, _) = caught(Break::HeaterOpen, 1, 20.0);
     assert_eq!((kind, s), (FaultKind::NoHeatResponse, 2));
     assert!(detected <= 5.0, "{detected}");
+}
+
+/// A cold spring takes `cold_start_duty_s` of heat before it pulls (3.3 s at full duty: the
+/// plant's at 10 °C). Spring 2 pulls 3 N from 5 s to 20 s, and the rod's coupling lifts
+/// spring 1's reading by 0.21 N meanwhile (which once marked spring 1 "seen pulling", and gave
+/// its first heat 3 s); spring 1 is then asked for 3 N from 30 s, cold.
+fn cold_first_heat(heater_open: bool) -> (Supervised<Fake>, Option<f64>) {
+    let mut fake = Fake::new(heater_open.then_some((Break::HeaterOpen, 0, 10.0)));
+    fake.cold_start_duty_s = 3.3;
+    fake.coupling = 0.15;
+    let mut sup = Supervised::new(fake, MonitorConfig::default());
+    let demand = |t: f64, i: usize| match i {
+        0 if t >= 30.0 => 3.0,
+        1 if (5.0..20.0).contains(&t) => 3.0,
+        _ => 0.2,
+    };
+    let ended = run(&mut sup, 60.0, demand);
+    (sup, ended)
+}
+
+#[test]
+fn a_cold_spring_gets_the_heat_it_needs_to_start_pulling_and_an_open_heater_no_more() {
+    let (sup, ended) = cold_first_heat(false);
+    assert_eq!(ended, None, "{:?}", sup.faults());
+    let (sup, ended) = cold_first_heat(true);
+    let f = sup.stopping_fault().expect("fault");
+    assert_eq!((f.kind, f.spring), (FaultKind::NoHeatResponse, Some(1)));
+    // 4.5 s of full duty from the ask (the loop is at full duty from its first cycle).
+    let ended = ended.expect("stopped");
+    assert!((34.4..=35.0).contains(&ended), "{ended}: {}", f.detail);
 }
 
 #[test]
