@@ -13,6 +13,7 @@
 
 pub mod fault;
 pub mod log;
+pub mod plan;
 pub mod sense;
 pub mod tension;
 pub mod track;
