@@ -238,6 +238,24 @@ fn slot_path_keeps_the_margin_and_is_within_1_2x_of_a_dense_grid() {
         min = min.min(c.clearance_m);
     }
     assert_eq!(p.trajectory.points.len(), p.tensions_n.len());
+    // The guard covers the configurations between two checks: the clearance changes by less
+    // than guard_m over a check step of tip motion (the largest rate over the samples).
+    let rate = p
+        .trajectory
+        .points
+        .windows(2)
+        .zip(p.clearance_m.windows(2))
+        .filter_map(|(w, c)| {
+            let d = (w[1].xy_m[0] - w[0].xy_m[0]).hypot(w[1].xy_m[1] - w[0].xy_m[1]);
+            (d > 1e-6).then(|| (c[1] - c[0]).abs() / d)
+        })
+        .fold(0.0, f64::max);
+    println!("largest clearance change per tip travel: {rate:.3} mm/mm");
+    assert!(
+        rate * o.check_step_m < o.guard_m,
+        "{rate} m/m over {} m steps",
+        o.check_step_m
+    );
     assert!(close(min, p.min_clearance.clearance_m, 1e-9));
     // It goes through the slot: some sample crosses x = 0 between the walls.
     let crossing = p
@@ -270,12 +288,15 @@ fn slot_path_keeps_the_margin_and_is_within_1_2x_of_a_dense_grid() {
     let ratio = p.length_m / g.length_m;
     println!(
         "slot: plan {:.2} mm ({} corners), dense grid {:.2} mm, ratio {ratio:.3}; min clearance \
-         {:.2} mm at s = {:.1} mm; planning {planning_s:.3} s, {} of {} nodes, {} segment checks",
+         {:.2} mm over {} samples, at s = {:.1} mm from obstacle {:?}; planning {planning_s:.3} s, \
+         {} of {} nodes, {} segment checks",
         p.length_m * 1e3,
         p.corners_m.len(),
         g.length_m * 1e3,
         min * 1e3,
+        p.trajectory.points.len(),
         p.min_clearance.arc_length_m * 1e3,
+        p.min_clearance.obstacle,
         p.stats.nodes_evaluated,
         p.stats.nodes_in_disc,
         p.stats.segment_checks
