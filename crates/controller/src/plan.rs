@@ -1610,7 +1610,11 @@ fn lerp3(a: [f64; 3], b: [f64; 3], t: f64) -> [f64; 3] {
         a[2] + t * (b[2] - a[2]),
     ]
 }
+/// The point at `t` from `a` to `b`, exactly `b` at `t` = 1 (so a path ends where asked).
 fn lerp2(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
+    if t >= 1.0 {
+        return b;
+    }
     [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
 }
 fn dist2(a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -517,3 +517,101 @@ fn without_obstacles_the_plan_is_the_straight_line() {
     assert!(close(p.length_m, 0.1, 1e-12));
     assert_eq!(p.min_clearance.obstacle, None);
 }
+
+/// A small deterministic generator (no dependency): xorshift64*.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+#[test]
+fn random_scenes_give_a_clear_plan_or_a_typed_refusal() {
+    let robot = Robot::paper();
+    let mut o = options();
+    o.cell_m = 4e-3;
+    let mut rng = Rng(0x5eed_2222);
+    let (mut planned, mut refused, mut detours, mut no_path) = (0, 0, 0, 0);
+    for _ in 0..12 {
+        let mut obstacles = Vec::new();
+        for k in 0..5 {
+            let c = [
+                rng.range(-0.06, 0.06),
+                rng.range(-0.06, 0.06),
+                rng.range(0.07, 0.13),
+            ];
+            let h = [
+                rng.range(0.002, 0.015),
+                rng.range(0.002, 0.015),
+                rng.range(0.005, 0.04),
+            ];
+            obstacles.push(match k % 3 {
+                0 => Obstacle::cuboid(
+                    "box",
+                    [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
+                    [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
+                ),
+                1 => Obstacle::cylinder(
+                    "post",
+                    [c[0], c[1], c[2]],
+                    [c[0] + h[0], c[1] - h[1], c[2] + h[2]],
+                    h[0],
+                ),
+                _ => Obstacle::half_space(
+                    "floor",
+                    [0.0, 0.0, rng.range(0.14, 0.2)],
+                    [rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), -1.0],
+                ),
+            });
+        }
+        // Endpoints drawn until a pair is not refused outright (at most 10 tries).
+        for _ in 0..10 {
+            let mut end = || {
+                let (r, a) = (rng.range(0.0, 0.085), rng.range(0.0, std::f64::consts::TAU));
+                [r * a.cos(), r * a.sin()]
+            };
+            let (start, goal) = (end(), end());
+            match plan(&robot, &obstacles, start, goal, &o) {
+                Ok(p) => {
+                    planned += 1;
+                    detours += usize::from(p.corners_m.len() > 2);
+                    assert_eq!(p.trajectory.points[0].xy_m, start);
+                    assert_eq!(p.trajectory.points.last().unwrap().xy_m, goal);
+                    assert!(p.clearance_m.iter().all(|&c| c >= MARGIN_M));
+                    assert!(p.trajectory.max_speed_m_per_s() <= o.max_speed_m_per_s * (1.0 + 1e-9));
+                    break;
+                }
+                Err(e @ PlanError::NoPath { .. }) => {
+                    no_path += 1;
+                    println!("refused: {e}");
+                    break;
+                }
+                Err(e) => {
+                    refused += 1;
+                    assert!(
+                        matches!(
+                            e,
+                            PlanError::Unreachable { .. } | PlanError::EndpointBlocked { .. }
+                        ),
+                        "{e}"
+                    );
+                    assert!(!e.to_string().is_empty());
+                }
+            }
+        }
+    }
+    println!(
+        "random scenes: {planned} planned ({detours} around an obstacle), {no_path} without a \
+         path, {refused} endpoints refused"
+    );
+    assert!(planned + no_path > 0);
+    // The scenes do exercise the search, not only the straight line.
+    assert!(detours >= 1);
+}
