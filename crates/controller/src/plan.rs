@@ -18,6 +18,23 @@
 //!
 //! Frames and units: base frame (+Z along the undeformed backbone, the hanging robot's tip
 //! below the base), metres in the API (`_m`), millimetres in error messages (`_mm`).
+//!
+//! ```
+//! use smarod_controller::plan::{BodyModel, Obstacle, PlanOptions, plan};
+//! use smarod_cosserat::Robot;
+//!
+//! let robot = Robot::paper();
+//! // A post 12 mm across hangs 10 mm beside the straight rod, from 80 mm below the base.
+//! let post = Obstacle::vertical_cylinder("post", [0.0, -0.010], 0.080, 0.200, 0.006);
+//! // Disks of 10 mm radius, 2 mm of margin.
+//! let mut options = PlanOptions::new(BodyModel::new(0.010, 0.002));
+//! options.max_speed_m_per_s = 2e-3;
+//! let p = plan(&robot, &[post], [-0.040, 0.0], [0.040, 0.0], &options).unwrap();
+//! // The straight line would take the rod through the post: the plan bends around it.
+//! assert!(p.corners_m.len() > 2);
+//! assert!(p.min_clearance.clearance_m >= 0.002);
+//! assert!(p.trajectory.max_speed_m_per_s() <= 2e-3 * (1.0 + 1e-9));
+//! ```
 
 use crate::trajectory::{Trajectory, Waypoint};
 use smarod_cosserat::{
