@@ -348,7 +348,11 @@ struct Channel {
     /// How many times each cell had changed when the present value was first read.
     changes_at_value: [usize; 3],
     run_len: usize,
-    runs: VecDeque<usize>,
+    /// When the present value was first read, s.
+    value_since_s: f64,
+    /// The last runs of equal readings: how many, and the time from the first of them to the
+    /// next value, s.
+    runs: VecDeque<(usize, f64)>,
     changes: usize,
     heat_since_s: Option<f64>,
     steady_since_s: Option<(f64, f64)>,
@@ -751,26 +755,33 @@ impl Watch {
             } else {
                 if ch.last_value.is_some() {
                     ch.changes += 1;
-                    ch.runs.push_back(ch.run_len);
+                    ch.runs.push_back((ch.run_len, t - ch.value_since_s));
                     if ch.runs.len() > 32 {
                         ch.runs.pop_front();
                     }
                 }
                 ch.run_len = 1;
+                ch.value_since_s = t;
                 ch.last_value = Some(x);
                 ch.changes_at_value = changes;
             }
             ch.last_time_s = t;
             let noise = ch.noise_n();
             if ch.changes >= FROZEN_ARM_CHANGES && noise >= NOISE_FREE_N && !ch.runs.is_empty() {
-                let usual = ch.runs.iter().sum::<usize>() as f64 / ch.runs.len() as f64;
+                let n = ch.runs.len() as f64;
+                let usual = ch.runs.iter().map(|r| r.0).sum::<usize>() as f64 / n;
+                let usual_s = ch.runs.iter().map(|r| r.1).sum::<f64>() / n;
                 let limit = (3.0 * usual).ceil().max(3.0) as usize;
+                // Over as long as that many readings usually take: readings that come faster
+                // than the cell converts (a short step at the end of a wait) repeat its last
+                // conversion without saying anything.
+                let long_enough = t - ch.value_since_s >= 0.9 * (limit - 1) as f64 * usual_s;
                 // Another cell went on changing meanwhile (twice at least: a late update of
                 // every cell changes the others once, at its end).
                 let others_changed = (0..3)
                     .filter(|&j| j != i)
                     .any(|j| changes[j] >= ch.changes_at_value[j] + 2);
-                if ch.run_len >= limit && others_changed {
+                if ch.run_len >= limit && long_enough && others_changed {
                     let d = format!(
                         "load cell {} read exactly {x:.4} N {} times in a row (its noise of {:.1} mN changes it every {usual:.1} readings)",
                         i + 1,

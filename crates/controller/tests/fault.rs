@@ -46,6 +46,11 @@ struct Fake {
     /// store drains at 1 per second while the spring's duty is below 0.05.
     cold_start_duty_s: f64,
     heat_store: [f64; 3],
+    /// A `Frozen` cell reads fresh again from this time on (one repeated conversion).
+    freeze_until: f64,
+    /// When `last` was read: in the frozen-cell tests a second read at the same time gives the
+    /// same conversion (the other tests keep the noise streams they were written with).
+    last_t: f64,
 }
 
 impl Fake {
@@ -65,6 +70,8 @@ impl Fake {
             frame_stall: None,
             cold_start_duty_s: 0.0,
             heat_store: [0.0; 3],
+            freeze_until: f64::INFINITY,
+            last_t: f64::NAN,
         }
     }
 
@@ -122,7 +129,13 @@ impl Hardware for Fake {
             });
         }
         let mut out = [0.0; 3];
+        if self.t == self.last_t && self.broken.is_some_and(|b| b.0 == Break::Frozen) {
+            out = self.last;
+        }
         for i in 0..3 {
+            if self.t == self.last_t && self.broken.is_some_and(|b| b.0 == Break::Frozen) {
+                break;
+            }
             let noise = 0.005 * self.normal();
             let others = (0..3)
                 .filter(|&j| j != i)
@@ -136,12 +149,13 @@ impl Hardware for Fake {
             if self.active(Break::Over, i) {
                 v = 9.0 + noise;
             }
-            if self.active(Break::Frozen, i) {
+            if self.active(Break::Frozen, i) && self.t < self.freeze_until {
                 v = *self.frozen_value.get_or_insert(self.last[i]);
             }
             out[i] = v;
         }
         self.last = out;
+        self.last_t = self.t;
         let mut status = self.flags;
         if let Some((Break::SensorFlag, s, at)) = self.broken {
             if self.t >= at {
@@ -275,6 +289,38 @@ fn a_frozen_cell_is_caught_within_100_ms() {
     let (kind, spring, detected, off) = caught(Break::Frozen, 1, 20.0);
     assert_eq!((kind, spring), (FaultKind::CellFrozen, 2));
     assert!(detected <= 0.1 && off <= 0.1, "{detected} {off}");
+}
+
+/// A live cell's conversion can equal the one before it (two normal draws 2,000 counts rms
+/// apart round to the same count about once in 7,000 pairs: a few times in an hour's
+/// weighing), and a read that comes sooner than the cell converts (a short step at the end of
+/// a wait) repeats it once more: three equal readings in 30 ms while the others changed twice.
+/// That is not a frozen cell; one that stays put is, at the next reading.
+#[test]
+fn a_repeated_conversion_read_twice_is_not_a_frozen_cell() {
+    let frozen_alone = |until: f64| {
+        let mut fake = Fake::new(Some((Break::Frozen, 0, 19.995)));
+        fake.freeze_until = until;
+        let mut sup = Supervised::new(fake, MonitorConfig::default());
+        sup.set_duties([0.3; 3]).unwrap();
+        // 50 Hz reads, and one more 10 ms after the one at 20.00 s.
+        let mut times: Vec<f64> = (0..1100).map(|k| k as f64 * 0.02).collect();
+        times.push(20.01);
+        times.sort_by(f64::total_cmp);
+        for t in times {
+            if sup.wait_until(t).is_err() || sup.read().is_err() {
+                return sup
+                    .stopping_fault()
+                    .map(|f| (f.kind, f.detected_at_s, f.detail.clone()));
+            }
+        }
+        None
+    };
+    assert_eq!(frozen_alone(20.015), None);
+    // Frozen for good: caught within the 100 ms bar.
+    let (kind, at, detail) = frozen_alone(f64::INFINITY).expect("caught");
+    assert_eq!(kind, FaultKind::CellFrozen);
+    assert!((20.015..=19.995 + 0.1).contains(&at), "{at}: {detail}");
 }
 
 #[test]
