@@ -128,6 +128,9 @@ tip_mass_kg = 0.00125
 # Tendon holes: distance from the backbone, and each tendon's angle error (a hole drilled
 # off its nominal 0, 120, 240 degrees), rad.
 tendon_offset_m = 0.008
+# Radius of the disks: the body the plant checks against a scene's obstacles (the backbone
+# inflated by it; no contact mechanics, docs/tasks.md).
+disk_radius_m = 0.010
 hole_angle_errors_rad = [0.0, 0.0, 0.0]
 # Capstan friction coefficient at every hole, and the presliding length of the regularised
 # stick-slide (the tendon's motion through a hole over which friction turns around).
@@ -418,6 +421,8 @@ pub struct TrueRobot {
     pub tip_mass_kg: f64,
     /// Distance of the tendon holes from the backbone.
     pub tendon_offset_m: f64,
+    /// Radius of the disks (the body checked against obstacles).
+    pub disk_radius_m: f64,
     /// Angle errors of the tendon holes, rad.
     pub hole_angle_errors_rad: [f64; 3],
     /// Capstan friction coefficient at every hole.
@@ -665,6 +670,7 @@ impl Default for TrueRobot {
             disk_mass_kg: 0.00076,
             tip_mass_kg: 0.00125,
             tendon_offset_m: 0.008,
+            disk_radius_m: 0.010,
             hole_angle_errors_rad: [0.0; 3],
             capstan_mu: 0.12,
             presliding_m: 0.00005,
@@ -1090,6 +1096,7 @@ impl PlantConfig {
         in_range("robot.disk_mass_kg", r.disk_mass_kg, 0.0, 0.05, " kg")?;
         in_range("robot.tip_mass_kg", r.tip_mass_kg, 0.0, 0.1, " kg")?;
         in_range("robot.tendon_offset_m", r.tendon_offset_m, 5e-4, 0.05, " m")?;
+        in_range("robot.disk_radius_m", r.disk_radius_m, 1e-3, 0.1, " m")?;
         for e in r.hole_angle_errors_rad {
             in_range("robot.hole_angle_errors_rad", e, -0.5, 0.5, " rad")?;
         }

@@ -230,6 +230,11 @@ impl DiskRod {
         &self.params
     }
 
+    /// The shape of the last successful solve.
+    pub fn last_shape(&self) -> Option<&DiskShape> {
+        self.last.as_ref()
+    }
+
     /// Makes the friction state of the last successful solve the rod's state (call once per
     /// time step, after the step's solve).
     pub fn commit(&mut self) {

@@ -26,6 +26,14 @@ pub enum PlantError {
         /// The refused duty.
         duty: f64,
     },
+    /// An obstacle given to the plant ([`crate::SimPlant::set_obstacles`]) is unusable.
+    #[error("obstacle '{name}': {rule}")]
+    BadObstacle {
+        /// Its name.
+        name: String,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
     /// A time, load or other input is not finite or out of its range.
     #[error("{name} = {value} is out of range: {limit}")]
     InputOutOfRange {

@@ -26,6 +26,7 @@ pub mod disks;
 pub mod error;
 pub mod experiments;
 pub mod loadcell;
+pub mod obstacles;
 pub mod plant;
 pub mod rng;
 pub mod rod;
@@ -33,6 +34,7 @@ pub mod sma;
 
 pub use config::{DEFAULT_TOML, FaultKind, FaultSpec, PlantConfig};
 pub use error::PlantError;
+pub use obstacles::{BodyClearance, Collision, ObstacleShape, PlantObstacle};
 pub use plant::{PlantState, SimPlant};
 
 /// Standard gravity, m/s² (the cosserat crate's value).

@@ -26,6 +26,7 @@ use smarod_hal::{Hardware, Measurement, StatusFlags};
 use crate::config::{FaultKind, FaultSpec, PlantConfig};
 use crate::error::PlantError;
 use crate::loadcell::{LoadCells, SENSOR_TIMEOUT_S};
+use crate::obstacles::{BodyClearance, BodyWatch, Collision, PlantObstacle};
 use crate::rng::Rng;
 use crate::rod::{RodSample, TendonPath};
 use crate::sma::{SmaSpring, SpringSolution};
@@ -107,6 +108,20 @@ pub struct PlantState {
     pub longest_rod_failure_run: u32,
     /// Injected faults active on each spring's chain (cell, spring, heater, tendon).
     pub active_faults: [FaultMask; 3],
+    /// With obstacles ([`SimPlant::set_obstacles`]): the body's smallest clearance now (left
+    /// out of the JSON without obstacles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_clearance: Option<BodyClearance>,
+    /// With obstacles: the smallest clearance so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_body_clearance: Option<BodyClearance>,
+    /// With obstacles: the penetrations so far ([`SimPlant::collisions`] has each).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub collisions: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// The simulated plant.
@@ -135,6 +150,8 @@ pub struct SimPlant {
     longest_rod_failure_run: u32,
     active_faults: [FaultMask; 3],
     seed: u64,
+    /// The scene's obstacles and what the body did among them (`None`: no scene).
+    body: Option<BodyWatch>,
 }
 
 impl SimPlant {
@@ -216,6 +233,7 @@ impl SimPlant {
             active_faults: [FaultMask::default(); 3],
             seed,
             config,
+            body: None,
         };
         plant.active_faults = plant.faults_at(0.0);
         // Let the springs and the rod agree before the first reading.
@@ -294,7 +312,59 @@ impl SimPlant {
             rod_solves: self.rod_solves,
             longest_rod_failure_run: self.longest_rod_failure_run,
             active_faults: self.active_faults,
+            body_clearance: self.body.as_ref().and_then(|b| b.now),
+            min_body_clearance: self.body.as_ref().and_then(|b| b.min),
+            collisions: self.body.as_ref().map_or(0, |b| b.collisions.len()),
         }
+    }
+
+    /// Gives the plant a scene's obstacles, in its own base frame: from now on, after every
+    /// step's rod solve, the true body (the backbone through the disk centres, inflated by
+    /// `robot.disk_radius_m`) is checked against them; every penetration is a [`Collision`]
+    /// (no contact mechanics: the rod goes on as if the obstacle were not there). An empty
+    /// list removes the check. The body is checked at once in its present shape.
+    pub fn set_obstacles(&mut self, obstacles: Vec<PlantObstacle>) -> Result<(), PlantError> {
+        for o in &obstacles {
+            o.check().map_err(|rule| PlantError::BadObstacle {
+                name: o.name.clone(),
+                rule,
+            })?;
+        }
+        self.body = (!obstacles.is_empty()).then(|| BodyWatch::new(obstacles));
+        self.check_body();
+        Ok(())
+    }
+
+    /// The penetrations of the body into the obstacles so far, in the order they began.
+    pub fn collisions(&self) -> &[Collision] {
+        self.body.as_ref().map_or(&[], |b| &b.collisions)
+    }
+
+    /// The body's smallest clearance over the run so far (`None` without obstacles).
+    pub fn min_body_clearance(&self) -> Option<BodyClearance> {
+        self.body.as_ref().and_then(|b| b.min)
+    }
+
+    /// The obstacles the body is checked against.
+    pub fn obstacles(&self) -> &[PlantObstacle] {
+        self.body.as_ref().map_or(&[], |b| &b.obstacles)
+    }
+
+    fn check_body(&mut self) {
+        let Some(body) = self.body.as_mut() else {
+            return;
+        };
+        let mut points = self.rod.backbone_m();
+        if points.len() < 2 {
+            // A model that does not give its backbone: the chord from the base to the tip.
+            points = vec![[0.0; 3], self.rod_sample.tip_m];
+        }
+        body.check(
+            &points,
+            self.config.robot.length_m,
+            self.config.robot.disk_radius_m,
+            self.time_s,
+        );
     }
 
     /// Sets the load carried at the tip (not counting an object gripped by the pump), kg.
@@ -499,6 +569,7 @@ impl SimPlant {
         }
         self.solve_mechanics()?;
         self.time_s += dt_s;
+        self.check_body();
         let forces = self.forces_n();
         self.cells.sample_until(self.time_s, forces);
         Ok(())

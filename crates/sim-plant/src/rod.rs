@@ -51,6 +51,13 @@ impl TendonPath for DiskPath {
         self.rod.commit();
     }
 
+    fn backbone_m(&self) -> Vec<[f64; 3]> {
+        self.rod
+            .last_shape()
+            .map(|s| s.disks_m.clone())
+            .unwrap_or_default()
+    }
+
     fn straight_length_m(&self) -> f64 {
         self.rod.params().length_m
     }
@@ -79,6 +86,12 @@ pub trait TendonPath: core::fmt::Debug + Send {
 
     /// Tendon path length of the straight rod, m.
     fn straight_length_m(&self) -> f64;
+
+    /// The backbone of the last successful solve, base to tip, points equally spaced in arc
+    /// length (the disk rod: the disk centres); empty when the model does not say.
+    fn backbone_m(&self) -> Vec<[f64; 3]> {
+        Vec::new()
+    }
 }
 
 /// Paper geometry used by the closed-form model (Table 2).
