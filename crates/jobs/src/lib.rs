@@ -26,6 +26,7 @@ use smarod_controller::fault::{MonitorConfig, Supervised, SupervisedError};
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement};
 
 mod plant;
+pub mod scene;
 mod task;
 mod track;
 mod weigh;
