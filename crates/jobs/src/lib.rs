@@ -25,12 +25,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use smarod_controller::fault::{MonitorConfig, Supervised, SupervisedError};
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement};
 
+mod place;
 mod plant;
 pub mod scene;
 mod task;
 mod track;
 mod weigh;
 
+pub use place::{PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, pick_and_place_simulated};
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use task::{TaskOutcome, pick_and_track_simulated};

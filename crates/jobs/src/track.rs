@@ -365,6 +365,15 @@ fn check_log_path(path: &Path) -> JobResult<()> {
 }
 
 pub(crate) fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
+    prepare_with(options, None)
+}
+
+/// [`prepare`] with a timed trajectory given (`Some((trajectory, name))`: a plan; the log's
+/// default name is `track-NAME.mcap`) instead of `options.trajectory`'s drawing.
+pub(crate) fn prepare_with(
+    options: &TrackOptions,
+    given: Option<(Trajectory, &str)>,
+) -> JobResult<Prepared> {
     let max_g = smarod_cosserat::MAX_LOAD_KG * 1e3;
     let load_kg = in_range("load_g", options.load_g, 0.0, max_g, "g")? * 1e-3;
     let believed_kg = match options.assume_load_g {
@@ -414,20 +423,26 @@ pub(crate) fn prepare(options: &TrackOptions) -> JobResult<Prepared> {
             ),
         ));
     }
-    let drawing = drawing(&options.trajectory)?;
-    let log = options.log.path(&drawing.name);
+    let (trajectory, log) = match given {
+        Some((trajectory, name)) => (trajectory, options.log.path(name)),
+        None => {
+            let drawing = drawing(&options.trajectory)?;
+            let log = options.log.path(&drawing.name);
+            let timing = Timing {
+                max_speed_m_per_s: max_speed_mm_s * 1e-3,
+                corner_dwell_s: options.corner_dwell_s,
+                ease_in_m: options.ease_in_mm * 1e-3,
+                ..Timing::default()
+            };
+            let trajectory = drawing
+                .timed(&timing)
+                .map_err(|e| trajectory_error(&options.trajectory, e))?;
+            (trajectory, log)
+        }
+    };
     if let Some(path) = &log {
         check_log_path(path)?;
     }
-    let timing = Timing {
-        max_speed_m_per_s: max_speed_mm_s * 1e-3,
-        corner_dwell_s: options.corner_dwell_s,
-        ease_in_m: options.ease_in_mm * 1e-3,
-        ..Timing::default()
-    };
-    let trajectory = drawing
-        .timed(&timing)
-        .map_err(|e| trajectory_error(&options.trajectory, e))?;
     let correction = |source| {
         Some(Correction {
             source,
@@ -723,10 +738,11 @@ pub(crate) fn shake<H: Hardware>(hw: &mut Guarded<'_, H>) -> JobResult<Shakedown
 
 /// What the pre-run calibration found: the fitted robot, the calibration, the pretension to
 /// run with.
+#[derive(Clone)]
 pub(crate) struct Identified {
-    robot: Robot,
+    pub(crate) robot: Robot,
     calibration: Calibration,
-    pretension_n: f64,
+    pub(crate) pretension_n: f64,
     /// The springs' cold rest and the cells' noise the pretension's rule used.
     at_rest: AtRest,
 }

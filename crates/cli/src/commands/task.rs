@@ -22,6 +22,27 @@ pub enum Task {
     /// not know with the suction pump, weigh it from the tensions alone, track a drawing
     /// carrying it, release it (simulated plant).
     PickAndTrack(PickArgs),
+    /// The paper's Figure 11A on a scene file: identify, move to the object, grip and weigh it
+    /// from the tensions, plan a clear path for the whole body with the weighed mass, carry it
+    /// there and let go at the target (the scene's first robot, simulated plant).
+    PickAndPlace(PlaceArgs),
+}
+
+/// `smarod task pick-and-place`.
+#[derive(Debug, clap::Args)]
+pub struct PlaceArgs {
+    /// The scene (TOML; docs/tasks.md, docs/scenes/fig11a.toml).
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// The plant's noise seed (default: the scene's `simulator.seed`, else 0).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Largest tip speed of the planned paths, mm/s.
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+    pub max_speed_mm_s: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `smarod task pick-and-track`.
@@ -63,7 +84,99 @@ pub struct PickArgs {
 pub fn run(args: Args) -> CliResult {
     match args.task {
         Task::PickAndTrack(a) => pick_and_track(a),
+        Task::PickAndPlace(a) => pick_and_place(a),
     }
+}
+
+fn pick_and_place(args: PlaceArgs) -> CliResult {
+    let scene = smarod_jobs::scene::Scene::load(&args.scene)
+        .map_err(|e| CliError::BadInput(format!("--scene {}: {e}", args.scene.display())))?;
+    let options = smarod_jobs::PlaceOptions {
+        seed: args.seed,
+        max_speed_mm_s: args.max_speed_mm_s,
+        ..smarod_jobs::PlaceOptions::default()
+    };
+    let mut hooks = TrackHooks {
+        stop: Some(super::stop_on_ctrl_c()),
+        ..TrackHooks::default()
+    };
+    let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks).map_err(
+        |e| match e {
+            smarod_jobs::JobError::BadInput(m) => {
+                CliError::BadInput(format!("--scene {}: {m}", args.scene.display()))
+            }
+            other => super::job_error_json(args.json)(other),
+        },
+    )?;
+    let v = outcome.json();
+    if args.json {
+        print_json(&v)?;
+    } else {
+        print_place_table(&v)?;
+    }
+    if outcome.status == smarod_controller::log::RunStatus::Stopped {
+        return Err(CliError::Stopped);
+    }
+    if !outcome.success() {
+        return Err(CliError::Runtime(format!(
+            "the object was not placed: {:.2} mm from the target (at most {} mm), {} collision(s), carry {}",
+            outcome.placed_error_mm,
+            smarod_jobs::PLACE_TOLERANCE_MM,
+            outcome.collisions.len(),
+            v["status"].as_str().unwrap_or("-")
+        )));
+    }
+    Ok(())
+}
+
+fn print_place_table(v: &serde_json::Value) -> CliResult {
+    let n = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    say!(
+        "scene           {} (seed {})",
+        v["scene"].as_str().unwrap_or("-"),
+        v["seed"]
+    );
+    say!(
+        "object          {} of {:.1} g, weighed {:.2} g ± {:.2} g (1σ, tensions only)",
+        v["object"].as_str().unwrap_or("-"),
+        n("object_g"),
+        n("weighed_g"),
+        n("weighed_sigma_g")
+    );
+    say!(
+        "placed          {:.2} mm from the target (tolerance {} mm)",
+        n("placed_error_mm"),
+        n("place_tolerance_mm")
+    );
+    say!(
+        "clearance       plant body min {:.2} mm ({}), plan min {:.2} mm; {} collision(s)",
+        n("min_clearance_mm"),
+        v["min_clearance_obstacle"].as_str().unwrap_or("-"),
+        n("planned_min_clearance_mm"),
+        v["collisions"].as_array().map_or(0, Vec::len)
+    );
+    if let Some(phases) = v["phases"].as_array() {
+        for p in phases {
+            let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
+            say!(
+                "  {:<15} plant {:>8.1} .. {:>8.1} s, wall {:.1} s",
+                p["name"].as_str().unwrap_or("-"),
+                f("start_s"),
+                f("end_s"),
+                f("wall_s")
+            );
+        }
+    }
+    say!(
+        "{:.1} s of plant time, {}",
+        n("plant_time_s"),
+        if v["success"] == true {
+            "success"
+        } else {
+            "FAILED"
+        }
+    );
+    Ok(())
 }
 
 fn pick_and_track(args: PickArgs) -> CliResult {

@@ -139,7 +139,20 @@ pub fn project(
             gravity: options.gravity,
             pretension_n: options.pretension_n,
         };
-        match robot.inverse(&input, &mut guess) {
+        let mut answer = robot.inverse(&input, &mut guess);
+        if !matches!(answer, Ok(ref sol) if sol.reachable) && k > 0 {
+            // A warm start can end a hair off the surface (0.01 mm, seen where a planned path
+            // turns back at a corner): the same point from a cold start before calling it
+            // unreachable.
+            let mut cold = Guess::default();
+            if let Ok(sol) = robot.inverse(&input, &mut cold) {
+                if sol.reachable {
+                    guess = cold;
+                    answer = Ok(sol);
+                }
+            }
+        }
+        match answer {
             Ok(sol) if sol.reachable => {
                 tips_m.push(sol.tip_position_m);
                 tensions_n.push(sol.tensions_n);

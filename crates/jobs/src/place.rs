@@ -1,0 +1,480 @@
+//! `task pick-and-place` (the paper's Figure 11A) on the simulated plant: the first robot of
+//! a [`Scene`] identifies itself, moves its tip to the object, grips and weighs it, plans a
+//! clear path with the weighed mass and carries it there, and lets go at the target.
+//!
+//! Phases (plant time of each in [`PlaceOutcome::phases`]):
+//! 1. **check** (nothing moves): the scene against the controller's model
+//!    ([`Scene::validate`]), the robot's source (only the simulator runs for now), and the two
+//!    paths planned with the nominal model: rest → object unloaded, object → target with the
+//!    object's stated mass. A scene with no clear path is refused here, naming the obstacle.
+//! 2. **identify**: the pre-run calibration of `pick-and-track`, unloaded, on the poses of
+//!    that path, in free space: the obstacles are put on the plant only after it and a rest
+//!    of [`REST_AFTER_IDENTIFY_S`] with every heater off (its moves between poses are not
+//!    planned: among fig11a's walls they swung the tip up to 15 mm off the path, into the
+//!    north wall five times).
+//! 3. **approach**: the path rest → object, replanned with the identified robot, tracked.
+//! 4. **grip and weigh**: the weighing of `pick-and-track`, tensions only: the pump grips
+//!    the object (the plant's `pump_object_kg`, hidden from the controller).
+//! 5. **carry**: rest → object → target planned with the identified robot and the *weighed*
+//!    mass ([`plan::plan`]), tracked by the tension loop at 50 Hz; the loop's end switches
+//!    every output off, the pump with them: the object is let go where the tip is.
+//!
+//! The plant checks its own body against the obstacles from the rest on (every rod solve;
+//! `smarod_sim_plant::obstacles`).
+
+use std::time::Instant;
+
+use serde_json::json;
+use smarod_controller::Hardware;
+use smarod_controller::log::RunStatus;
+use smarod_controller::plan::{self, Obstacle, PlanOptions, Shape};
+use smarod_controller::trajectory::{Trajectory, Waypoint};
+use smarod_cosserat::Robot;
+use smarod_sim_plant::{Collision, ObstacleShape, PlantObstacle};
+
+use crate::plant::{PlantRod, plant_error};
+use crate::scene::{Scene, SourceKind};
+use crate::track::{
+    TrackHooks, TrackOptions, controllers, pre_run_calibration, prepare_with, run_identified,
+};
+use crate::{Guarded, JobError, JobResult, LogChoice, PlantSpec, ShakedownChoice};
+
+/// The largest distance from the target at which an object counts as placed, mm.
+pub const PLACE_TOLERANCE_MM: f64 = 5.0;
+
+/// Time the springs cool with every heater off after the identification, before the robot is
+/// placed among the obstacles, s: five of the springs' 11 s cooling time constants and more
+/// (the identification's last pose is far out on the path; cooling back from it unplanned
+/// swung the tip 15 mm sideways into a wall when the obstacles were already there).
+pub const REST_AFTER_IDENTIFY_S: f64 = 60.0;
+
+/// What a pick-and-place run takes besides the scene.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaceOptions {
+    /// The plant's seed; `None`: the scene's (`simulator.seed`), else 0.
+    pub seed: Option<u64>,
+    /// Largest tip speed of the planned paths, mm/s.
+    pub max_speed_mm_s: f64,
+    /// The controller's model before the identification.
+    pub robot: Robot,
+}
+
+impl Default for PlaceOptions {
+    fn default() -> Self {
+        Self {
+            seed: None,
+            max_speed_mm_s: 0.8,
+            robot: Robot::paper(),
+        }
+    }
+}
+
+/// One phase of the task.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Phase {
+    /// `check`, `identify`, `rest`, `approach`, `grip_and_weigh`, `plan`, `carry`.
+    pub name: &'static str,
+    /// Plant time at its start, s.
+    pub start_s: f64,
+    /// Plant time at its end, s.
+    pub end_s: f64,
+    /// Wall time it took, s.
+    pub wall_s: f64,
+}
+
+/// What [`pick_and_place_simulated`] did and found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlaceOutcome {
+    /// The scene's name.
+    pub scene: String,
+    /// The plant's seed.
+    pub seed: u64,
+    /// The object carried.
+    pub object: String,
+    /// Its true mass, g (on the plant only).
+    pub object_g: f64,
+    /// What the tensions-only weighing found, g.
+    pub weighed_g: f64,
+    /// 1σ of `weighed_g`, g.
+    pub weighed_sigma_g: f64,
+    /// Where the object was let go: the plant's true tip when the pump went off, world mm.
+    pub placed_at_mm: [f64; 3],
+    /// The target, world mm (X, Y).
+    pub target_mm: [f64; 2],
+    /// Horizontal distance from `placed_at_mm` to the target, mm.
+    pub placed_error_mm: f64,
+    /// The plant's true body clearance over the run, its smallest, mm (`None`: no obstacles).
+    pub min_clearance_mm: Option<f64>,
+    /// Which obstacle gave it.
+    pub min_clearance_obstacle: Option<String>,
+    /// When, plant time, s.
+    pub min_clearance_at_s: Option<f64>,
+    /// The carry plan's smallest clearance (the model's body), mm.
+    pub planned_min_clearance_mm: f64,
+    /// Length of the carry plan, mm.
+    pub carry_length_mm: f64,
+    /// Corners of the carry plan from the object to the target (start and end included: 2
+    /// for a straight line).
+    pub carry_corners: usize,
+    /// Penetrations of the plant's body into the obstacles.
+    pub collisions: Vec<Collision>,
+    /// The carry run's status.
+    pub status: RunStatus,
+    /// Plant time at the end, s.
+    pub plant_time_s: f64,
+    /// The phases.
+    pub phases: Vec<Phase>,
+    /// The plant's rod solves.
+    pub plant_rod: PlantRod,
+}
+
+impl PlaceOutcome {
+    /// Placed within [`PLACE_TOLERANCE_MM`], no collision, the carry completed.
+    pub fn success(&self) -> bool {
+        self.status == RunStatus::Completed
+            && self.collisions.is_empty()
+            && self.placed_error_mm <= PLACE_TOLERANCE_MM
+    }
+
+    /// The JSON object of `smarod task pick-and-place --json`.
+    pub fn json(&self) -> serde_json::Value {
+        json!({
+            "success": self.success(),
+            "status": smarod_controller::track::status_str(self.status),
+            "scene": self.scene,
+            "seed": self.seed,
+            "object": self.object,
+            "object_g": self.object_g,
+            "weighed_g": self.weighed_g,
+            "weighed_sigma_g": self.weighed_sigma_g,
+            "placed_at_mm": self.placed_at_mm,
+            "target_mm": self.target_mm,
+            "placed_error_mm": self.placed_error_mm,
+            "place_tolerance_mm": PLACE_TOLERANCE_MM,
+            "min_clearance_mm": self.min_clearance_mm,
+            "min_clearance_obstacle": self.min_clearance_obstacle,
+            "min_clearance_at_s": self.min_clearance_at_s,
+            "planned_min_clearance_mm": self.planned_min_clearance_mm,
+            "carry_length_mm": self.carry_length_mm,
+            "carry_corners": self.carry_corners,
+            "collisions": self.collisions.iter().map(|c| json!({
+                "obstacle": c.name,
+                "from_s": c.from_s,
+                "until_s": c.until_s,
+                "depth_mm": c.depth_m * 1e3,
+                "point_mm": c.point_m.map(|x| x * 1e3),
+                "arc_length_mm": c.arc_length_m * 1e3,
+            })).collect::<Vec<_>>(),
+            "plant_time_s": self.plant_time_s,
+            "phases": self.phases,
+            "plant_rod": self.plant_rod,
+        })
+    }
+}
+
+/// The obstacles as the plant takes them (its own shapes).
+fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
+    obstacles
+        .iter()
+        .map(|o| PlantObstacle {
+            name: o.name.clone(),
+            shape: match o.shape {
+                Shape::Box { min_m, max_m } => ObstacleShape::Box { min_m, max_m },
+                Shape::Cylinder { a_m, b_m, radius_m } => {
+                    ObstacleShape::Cylinder { a_m, b_m, radius_m }
+                }
+                Shape::HalfSpace { point_m, normal } => {
+                    ObstacleShape::HalfSpace { point_m, normal }
+                }
+            },
+        })
+        .collect()
+}
+
+/// `a` then `b` (which starts where `a` ends), `b`'s times after `a`'s.
+fn joined(a: &Trajectory, b: &Trajectory) -> Trajectory {
+    let t0 = a.points.last().map_or(0.0, |w| w.time_s);
+    let mut points = a.points.clone();
+    for w in b.points.iter().skip(1) {
+        points.push(Waypoint {
+            index: points.len(),
+            time_s: t0 + w.time_s,
+            xy_m: w.xy_m,
+            label: None,
+        });
+    }
+    Trajectory {
+        name: "pick-and-place".into(),
+        labels: Vec::new(),
+        points,
+    }
+}
+
+/// The plan's error as the job's: `bad` before anything moved (exit 2), else runtime.
+fn plan_error(scene: &Scene, what: &str, e: plan::PlanError, moved: bool) -> JobError {
+    let name = if scene.name.is_empty() {
+        "scene"
+    } else {
+        &scene.name
+    };
+    let m = format!("{name}: {what}: {e}");
+    if moved {
+        JobError::Runtime(m)
+    } else {
+        JobError::BadInput(m)
+    }
+}
+
+/// Picks the object of the scene's first target with its first robot and places it there, on
+/// a fresh simulated plant (phases in the module docs). A scene that cannot be used, a robot
+/// that is not the simulator, a path that does not exist are [`JobError::BadInput`] before
+/// anything moves.
+pub fn pick_and_place_simulated(
+    scene: &Scene,
+    options: &PlaceOptions,
+    hooks: &mut TrackHooks<'_>,
+) -> JobResult<PlaceOutcome> {
+    let wall = Instant::now();
+    // 1. Check, before anything moves.
+    scene
+        .validate(&options.robot)
+        .map_err(|e| JobError::BadInput(e.to_string()))?;
+    crate::positive_up_to("max_speed_mm_s", options.max_speed_mm_s, 100.0, "mm/s")?;
+    let r = &scene.robots[0];
+    let sim = match r.source() {
+        SourceKind::Simulator => r.simulator.clone().unwrap_or_default(),
+        SourceKind::RobotFile => {
+            return Err(JobError::BadInput(format!(
+                "robot '{}': robot_file is not yet supported by pick-and-place (only simulator)",
+                r.name
+            )));
+        }
+        SourceKind::Port => {
+            return Err(JobError::BadInput(format!(
+                "robot '{}': port is not yet supported by pick-and-place (only simulator)",
+                r.name
+            )));
+        }
+    };
+    let target = scene.targets.first().ok_or_else(|| {
+        JobError::BadInput("the scene has no [[targets]]: nothing to pick and place".into())
+    })?;
+    let object = scene
+        .object(&target.object)
+        .ok_or_else(|| JobError::BadInput(format!("no object '{}'", target.object)))?
+        .clone();
+    let obstacles = scene
+        .obstacles_in_base(0)
+        .map_err(|e| JobError::BadInput(e.to_string()))?;
+    let rest_m = [0.0, 0.0];
+    let pick_m = scene.to_base_xy_m(0, object.at_mm);
+    let goal_m = scene.to_base_xy_m(0, target.at_mm);
+    let speed = options.max_speed_mm_s * 1e-3;
+    let opts = |load_g: f64, pretension_n: f64| PlanOptions {
+        max_speed_m_per_s: speed,
+        pretension_n,
+        ..scene.plan_options(0, load_g)
+    };
+    let nominal = options.robot;
+    let pre = crate::scene::CHECK_PRETENSION_N;
+    let approach0 = plan::plan(&nominal, &obstacles, rest_m, pick_m, &opts(0.0, pre))
+        .map_err(|e| plan_error(scene, "rest to the object", e, false))?;
+    let carry0 = plan::plan(
+        &nominal,
+        &obstacles,
+        pick_m,
+        goal_m,
+        &opts(object.mass_g, pre),
+    )
+    .map_err(|e| plan_error(scene, "object to the target", e, false))?;
+    let plant_config = sim.plant_config.as_ref().map(|p| scene.folder.join(p));
+    let plant = PlantSpec::load(plant_config.as_deref())?;
+    let seed = options.seed.or(sim.seed).unwrap_or(0);
+    let run_options = TrackOptions {
+        calibrate: false,
+        shakedown: ShakedownChoice::Off,
+        log: LogChoice::Off,
+        max_speed_mm_s: options.max_speed_mm_s,
+        robot: nominal,
+        ..TrackOptions::default()
+    };
+    let identify_path = joined(&approach0.trajectory, &carry0.trajectory);
+    let prepared = prepare_with(&run_options, Some((identify_path, "pick-and-place")))?;
+    let mut sim_plant = plant.plant(seed)?;
+    sim_plant
+        .set_pump_object_kg(object.mass_g * 1e-3)
+        .map_err(plant_error)?;
+    let mut hw = Guarded::new(&mut sim_plant, hooks.stop.clone());
+    let mut ctl = controllers(run_options.controller)?;
+    let mut phases = Vec::new();
+    let mut phase = |name: &'static str, start_s: f64, end_s: f64, since: Instant| {
+        phases.push(Phase {
+            name,
+            start_s,
+            end_s,
+            wall_s: since.elapsed().as_secs_f64(),
+        });
+    };
+    phase("check", 0.0, 0.0, wall);
+    // 2. Identify, unloaded.
+    let t = (hw.now_s(), Instant::now());
+    let id = pre_run_calibration(&run_options, &prepared, &mut hw, &mut ctl)?.ok_or_else(|| {
+        JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
+    })?;
+    phase("identify", t.0, hw.now_s(), t.1);
+    // Let the springs cool to rest, then place the robot among the obstacles.
+    let t = (hw.now_s(), Instant::now());
+    hw.set_duties([0.0; 3])
+        .map_err(|e| hw.error(format!("resting after the identification: {e}")))?;
+    let rest_until_s = hw.now_s() + REST_AFTER_IDENTIFY_S;
+    hw.wait_until(rest_until_s)
+        .map_err(|e| hw.error(format!("resting after the identification: {e}")))?;
+    hw.inner()
+        .set_obstacles(plant_obstacles(&obstacles))
+        .map_err(plant_error)?;
+    phase("rest", t.0, hw.now_s(), t.1);
+    let fitted = id.robot;
+    let pretension_n = id.pretension_n;
+    // 3. Approach: replanned on the identified robot.
+    let t = (hw.now_s(), Instant::now());
+    let approach = plan::plan(
+        &fitted,
+        &obstacles,
+        rest_m,
+        pick_m,
+        &opts(0.0, pretension_n),
+    )
+    .map_err(|e| plan_error(scene, "rest to the object (identified robot)", e, true))?;
+    let approach_out = track_plan(
+        &run_options,
+        &approach.trajectory,
+        "approach",
+        &id,
+        &mut hw,
+        &mut ctl,
+        hooks,
+        None,
+    )?;
+    phase("approach", t.0, hw.now_s(), t.1);
+    if approach_out.report.status != RunStatus::Completed {
+        return Err(hw.error(format!(
+            "the approach ended {}",
+            smarod_controller::track::status_str(approach_out.report.status)
+        )));
+    }
+    // The springs cool back to rest before the weighing heats spring 1: starting from the
+    // approach's hot springs its first move swung the tip 13 mm sideways into a wall.
+    let t = (hw.now_s(), Instant::now());
+    hw.set_duties([0.0; 3])
+        .map_err(|e| hw.error(format!("resting after the approach: {e}")))?;
+    let rest_until_s = hw.now_s() + REST_AFTER_IDENTIFY_S;
+    hw.wait_until(rest_until_s)
+        .map_err(|e| hw.error(format!("resting after the approach: {e}")))?;
+    phase("rest", t.0, hw.now_s(), t.1);
+    // 4. Grip and weigh, tensions only.
+    let t = (hw.now_s(), Instant::now());
+    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;
+    phase("grip_and_weigh", t.0, hw.now_s(), t.1);
+    let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
+    // 5. Plan with the weighed mass, carry.
+    let t = (hw.now_s(), Instant::now());
+    let weighed_opts = opts(estimate_kg * 1e3, pretension_n);
+    let back = plan::plan(&fitted, &obstacles, rest_m, pick_m, &weighed_opts)
+        .map_err(|e| plan_error(scene, "rest to the object, carrying it", e, true))?;
+    let carry = plan::plan(&fitted, &obstacles, pick_m, goal_m, &weighed_opts)
+        .map_err(|e| plan_error(scene, "object to the target, carrying it", e, true))?;
+    phase("plan", t.0, hw.now_s(), t.1);
+    let t = (hw.now_s(), Instant::now());
+    let whole = joined(&back.trajectory, &carry.trajectory);
+    let carry_out = track_plan(
+        &run_options,
+        &whole,
+        "carry",
+        &id,
+        &mut hw,
+        &mut ctl,
+        hooks,
+        Some((estimate_kg, weighing)),
+    )?;
+    // The loop's end switched every output off: the object is let go here.
+    let tip_m = hw.inner().state().tip_m;
+    phase("carry", t.0, hw.now_s(), t.1);
+    hw.set_pump(false)
+        .map_err(|e| JobError::Runtime(format!("releasing the object: {e}")))?;
+    let placed_at_mm = scene.to_world_mm(0, tip_m);
+    let placed_error_mm =
+        (placed_at_mm[0] - target.at_mm[0]).hypot(placed_at_mm[1] - target.at_mm[1]);
+    let plant_time_s = hw.now_s();
+    let plant_rod = PlantRod::of(hw.inner());
+    let min = hw.inner().min_body_clearance();
+    let collisions = hw.inner().collisions().to_vec();
+    drop(hw);
+    Ok(PlaceOutcome {
+        scene: scene.name.clone(),
+        seed,
+        object: object.name.clone(),
+        object_g: object.mass_g,
+        weighed_g,
+        weighed_sigma_g,
+        placed_at_mm,
+        target_mm: target.at_mm,
+        placed_error_mm,
+        min_clearance_mm: min.map(|c| c.clearance_m * 1e3),
+        min_clearance_obstacle: min.and_then(|c| obstacles.get(c.obstacle).map(|o| o.name.clone())),
+        min_clearance_at_s: min.map(|c| c.time_s),
+        planned_min_clearance_mm: back
+            .min_clearance
+            .clearance_m
+            .min(carry.min_clearance.clearance_m)
+            * 1e3,
+        carry_length_mm: (back.length_m + carry.length_m) * 1e3,
+        carry_corners: carry.corners_m.len(),
+        collisions,
+        status: carry_out.report.status,
+        plant_time_s,
+        phases,
+        plant_rod,
+    })
+}
+
+/// Tracks a plan's trajectory with the identified robot, the load the weighing found (none
+/// before it).
+#[allow(clippy::too_many_arguments)]
+fn track_plan(
+    options: &TrackOptions,
+    trajectory: &Trajectory,
+    name: &str,
+    id: &crate::track::Identified,
+    hw: &mut Guarded<'_, smarod_sim_plant::SimPlant>,
+    ctl: &mut [Box<dyn smarod_controller::tension::TensionController>; 3],
+    hooks: &mut TrackHooks<'_>,
+    weighed: Option<(f64, crate::weigh::Weighing)>,
+) -> JobResult<crate::TrackOutcome> {
+    let options = TrackOptions {
+        robot: id.robot,
+        ..options.clone()
+    };
+    let mut prepared = prepare_with(&options, Some((trajectory.clone(), name)))?;
+    let weighing = weighed.map(|(kg, w)| {
+        prepared.believed_kg = kg;
+        prepared.config.load_kg = kg;
+        prepared.projection.load_kg = kg;
+        w
+    });
+    let config = json!({"command": "task pick-and-place", "phase": name});
+    let out = run_identified(
+        &options,
+        prepared,
+        Some(id.clone()),
+        None,
+        hw,
+        ctl,
+        &config,
+        weighing,
+        hooks,
+    )?;
+    if out.report.status == RunStatus::Fault {
+        return Err(hw.error(format!("{name}: a fault ended the run")));
+    }
+    Ok(out)
+}
