@@ -72,6 +72,22 @@ fn unusable_scenes_are_refused_with_exit_2_and_one_line() {
         &sub("simulator = { seed = 0 }", "robot_file = \"robot.toml\""),
         "robot 'a': robot_file is not yet supported by pick-and-place",
     );
+    let scene = format!("{ROOT}/docs/scenes/fig11a.toml");
+    let out = smarod(&[
+        "task",
+        "pick-and-place",
+        "--scene",
+        &scene,
+        "--max-speed-mm-s",
+        "0",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("error: --max-speed-mm-s 0 is out of range"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     let out = smarod(&[
         "task",
         "pick-and-place",
@@ -127,6 +143,8 @@ fn a_scene_with_no_clear_path_is_refused_naming_the_blocking_box() {
 /// within 1 mm / 0.5 g.
 #[test]
 fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("carry.mcap");
     let out = smarod(&[
         "task",
         "pick-and-place",
@@ -134,6 +152,8 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
         &format!("{ROOT}/docs/scenes/fig11a.toml"),
         "--seed",
         "0",
+        "--log",
+        log.to_str().unwrap(),
         "--json",
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -167,6 +187,9 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
             "carry"
         ]
     );
+    // The carry's run log: the robot moving along the planned path.
+    assert_eq!(v["log"].as_str(), log.to_str(), "{v}");
+    assert!(std::fs::metadata(&log).unwrap().len() > 100_000, "{v}");
     // The documented numbers.
     assert!((f("placed_error_mm") - 1.66).abs() <= 1.0, "{v}");
     assert!((f("min_clearance_mm") - 5.34).abs() <= 1.0, "{v}");

@@ -57,6 +57,9 @@ pub struct PlaceOptions {
     pub max_speed_mm_s: f64,
     /// The controller's model before the identification.
     pub robot: Robot,
+    /// The run log (MCAP) of the carry: the robot moving, the planned path as the reference
+    /// ([`LogChoice::Default`] is `track-pick-and-place.mcap`).
+    pub log: LogChoice,
 }
 
 impl Default for PlaceOptions {
@@ -65,6 +68,7 @@ impl Default for PlaceOptions {
             seed: None,
             max_speed_mm_s: 0.8,
             robot: Robot::paper(),
+            log: LogChoice::Off,
         }
     }
 }
@@ -124,6 +128,8 @@ pub struct PlaceOutcome {
     pub plant_time_s: f64,
     /// The phases.
     pub phases: Vec<Phase>,
+    /// The carry's run log, when one was written.
+    pub log: Option<std::path::PathBuf>,
     /// The plant's rod solves.
     pub plant_rod: PlantRod,
 }
@@ -167,6 +173,7 @@ impl PlaceOutcome {
             })).collect::<Vec<_>>(),
             "plant_time_s": self.plant_time_s,
             "phases": self.phases,
+            "log": self.log.as_ref().map(|p| p.display().to_string()),
             "plant_rod": self.plant_rod,
         })
     }
@@ -240,6 +247,17 @@ pub fn pick_and_place_simulated(
         .validate(&options.robot)
         .map_err(|e| JobError::BadInput(e.to_string()))?;
     crate::positive_up_to("max_speed_mm_s", options.max_speed_mm_s, 100.0, "mm/s")?;
+    let carry_log = match &options.log {
+        LogChoice::Off => None,
+        LogChoice::Default => Some(std::path::PathBuf::from("track-pick-and-place.mcap")),
+        LogChoice::File(p) => Some(p.clone()),
+    };
+    if let Some(path) = &carry_log {
+        crate::check_output_path(path).map_err(|e| JobError::BadOption {
+            option: "log",
+            message: e,
+        })?;
+    }
     let r = &scene.robots[0];
     let sim = match r.source() {
         SourceKind::Simulator => r.simulator.clone().unwrap_or_default(),
@@ -386,8 +404,12 @@ pub fn pick_and_place_simulated(
     phase("plan", t.0, hw.now_s(), t.1);
     let t = (hw.now_s(), Instant::now());
     let whole = joined(&back.trajectory, &carry.trajectory);
+    let carry_options = TrackOptions {
+        log: carry_log.map_or(LogChoice::Off, LogChoice::File),
+        ..run_options.clone()
+    };
     let carry_out = track_plan(
-        &run_options,
+        &carry_options,
         &whole,
         "carry",
         &id,
@@ -431,6 +453,7 @@ pub fn pick_and_place_simulated(
         carry_corners: carry.corners_m.len(),
         collisions,
         status: carry_out.report.status,
+        log: carry_out.report.log.clone(),
         plant_time_s,
         phases,
         plant_rod,
@@ -461,7 +484,12 @@ fn track_plan(
         prepared.projection.load_kg = kg;
         w
     });
-    let config = json!({"command": "task pick-and-place", "phase": name});
+    let config = json!({
+        "command": "task pick-and-place",
+        "phase": name,
+        "load_g": prepared.believed_kg * 1e3,
+        "track": prepared.config,
+    });
     let out = run_identified(
         &options,
         prepared,

@@ -40,6 +40,10 @@ pub struct PlaceArgs {
     /// Largest tip speed of the planned paths, mm/s.
     #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
+    /// Run log (MCAP) of the carry (the robot moving, the planned path as its reference).
+    /// Default: none.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -94,6 +98,7 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
     let options = smarod_jobs::PlaceOptions {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
+        log: args.log.clone().map_or(LogChoice::Off, LogChoice::File),
         ..smarod_jobs::PlaceOptions::default()
     };
     let mut hooks = TrackHooks {
