@@ -8,15 +8,19 @@
 //!    paths planned with the nominal model: rest → object unloaded, object → target with the
 //!    object's stated mass. A scene with no clear path is refused here, naming the obstacle.
 //! 2. **identify**: the pre-run calibration of `pick-and-track`, unloaded, on the poses of
-//!    that path, in free space: the obstacles are put on the plant only after it and a rest
-//!    of [`REST_AFTER_IDENTIFY_S`] with every heater off (its moves between poses are not
-//!    planned: among fig11a's walls they swung the tip up to 15 mm off the path, into the
-//!    north wall five times).
-//! 3. **approach**: the path rest → object, replanned with the identified robot, tracked.
-//! 4. **grip and weigh**: the weighing of `pick-and-track`, tensions only: the pump grips
+//!    that path, in free space: the obstacles are put on the plant only after it (its moves
+//!    between poses are not planned: among fig11a's walls they swung the tip up to 15 mm off
+//!    the path, into the north wall five times).
+//! 3. **rest**: every heater off for [`REST_AFTER_IDENTIFY_S`]; then the obstacles go on the
+//!    plant.
+//! 4. **approach**: the path rest → object, replanned with the identified robot, tracked.
+//! 5. **rest** again: the springs cool back before the weighing heats spring 1 (from the
+//!    approach's hot springs its first move swung the tip 13 mm sideways into a wall).
+//! 6. **grip and weigh**: the weighing of `pick-and-track`, tensions only: the pump grips
 //!    the object (the plant's `pump_object_kg`, hidden from the controller).
-//! 5. **carry**: rest → object → target planned with the identified robot and the *weighed*
-//!    mass ([`plan::plan`]), tracked by the tension loop at 50 Hz; the loop's end switches
+//! 7. **plan**: rest → object → target with the identified robot and the *weighed* mass
+//!    ([`plan::plan`]).
+//! 8. **carry**: that path, tracked by the tension loop at 50 Hz; the loop's end switches
 //!    every output off, the pump with them: the object is let go where the tip is.
 //!
 //! The plant checks its own body against the obstacles from the rest on (every rod solve;
