@@ -513,6 +513,8 @@ impl Scene {
     /// moves: objects within the load limit, targets naming known objects, bases apart, every
     /// pick and target point on some robot's workspace while carrying the object.
     pub fn validate(&self, model: &Robot) -> Result<(), SceneError> {
+        // A scene built in code (its fields are public) gets the file's checks too.
+        self.check_values()?;
         let limit_g = MAX_LOAD_KG * 1e3;
         for o in &self.objects {
             if o.mass_g > limit_g {
@@ -581,6 +583,9 @@ impl Scene {
     }
 
     /// A world point (mm) in robot `robot`'s base frame, m.
+    ///
+    /// # Panics
+    /// When `robot` is not an index of [`Scene::robots`] (as a slice index does).
     pub fn to_base_m(&self, robot: usize, p_mm: [f64; 3]) -> [f64; 3] {
         let r = &self.robots[robot];
         let (s, c) = r.yaw_deg.to_radians().sin_cos();
@@ -604,6 +609,9 @@ impl Scene {
     }
 
     /// A base-frame point of robot `robot` (m) in the world, mm.
+    ///
+    /// # Panics
+    /// When `robot` is not an index of [`Scene::robots`].
     pub fn to_world_mm(&self, robot: usize, p_m: [f64; 3]) -> [f64; 3] {
         let r = &self.robots[robot];
         let (s, c) = r.yaw_deg.to_radians().sin_cos();
@@ -617,7 +625,8 @@ impl Scene {
 
     /// The obstacles in robot `robot`'s base frame, SI. A box stays a box only when the
     /// robot's yaw is a multiple of 90°; otherwise it is refused (the planner's boxes are
-    /// axis-aligned), naming the box.
+    /// axis-aligned), naming the box. Panics when `robot` is not an index of
+    /// [`Scene::robots`].
     pub fn obstacles_in_base(&self, robot: usize) -> Result<Vec<Obstacle>, SceneError> {
         let yaw = self.robots[robot].yaw_deg;
         let quarter = (yaw / 90.0).round();
@@ -674,7 +683,7 @@ impl Scene {
     }
 
     /// The planner's options for robot `robot` carrying `load_g`, the hanging robot, the
-    /// tension loop's pretension.
+    /// tension loop's pretension. Panics when `robot` is not an index of [`Scene::robots`].
     pub fn plan_options(&self, robot: usize, load_g: f64) -> PlanOptions {
         let mut o = PlanOptions::new(self.robots[robot].body());
         o.load_kg = (load_g * 1e-3).clamp(0.0, MAX_LOAD_KG);

@@ -215,3 +215,15 @@ fn a_box_beside_a_robot_turned_off_the_axes_is_refused_naming_the_box() {
     );
     assert!((min_m[1] + 0.027).abs() < 1e-12 && (max_m[1] + 0.023).abs() < 1e-12);
 }
+
+#[test]
+fn a_scene_built_in_code_gets_the_files_checks_when_validated() {
+    let mut s = ready("fig11a");
+    s.robots.clear();
+    let e = s.validate(&Robot::paper()).unwrap_err().to_string();
+    assert!(e.contains("a scene needs at least one [[robots]]"), "{e}");
+    let mut s = ready("fig11a");
+    s.objects[0].radius_mm = f64::NAN;
+    let e = s.validate(&Robot::paper()).unwrap_err().to_string();
+    assert!(e.starts_with("objects[0].radius_mm = NaN"), "{e}");
+}
