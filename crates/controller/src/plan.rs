@@ -240,6 +240,9 @@ pub struct BodyModel {
     /// Largest spacing of the clearance samples along the backbone (the model's backbone
     /// points are subdivided to at most this).
     pub sample_spacing_m: f64,
+    /// Radius of a ball carried under the cup, m (0: none): a ball of this radius whose
+    /// centre lies this far beyond the tip along the tip's tangent is part of the body.
+    pub payload_radius_m: f64,
 }
 
 impl BodyModel {
@@ -249,6 +252,7 @@ impl BodyModel {
             disk_radius_m,
             margin_m,
             sample_spacing_m: 2e-3,
+            payload_radius_m: 0.0,
         }
     }
 
@@ -261,6 +265,13 @@ impl BodyModel {
             "must be in [0, 0.1] m",
         )?;
         check_range("margin_m", self.margin_m, 0.0, 0.1, "must be in [0, 0.1] m")?;
+        check_range(
+            "payload_radius_m",
+            self.payload_radius_m,
+            0.0,
+            0.1,
+            "must be in [0, 0.1] m",
+        )?;
         check_range(
             "sample_spacing_m",
             self.sample_spacing_m,
@@ -326,7 +337,9 @@ fn for_each_sample(
 }
 
 /// Clearance of a backbone polyline (base to tip, points equally spaced in arc length over
-/// `length_m`) inflated by the disks' radius; `per_obstacle_m`, when given (one entry per
+/// `length_m`) inflated by the disks' radius, and of the carried ball
+/// ([`BodyModel::payload_radius_m`], its arc length reported as `length_m` plus its radius);
+/// `per_obstacle_m`, when given (one entry per
 /// obstacle), receives each obstacle's own smallest clearance.
 pub fn backbone_clearance(
     backbone_m: &[[f64; 3]],
@@ -339,9 +352,9 @@ pub fn backbone_clearance(
         out.fill(f64::INFINITY);
     }
     let mut best = Clearance::NONE;
-    for_each_sample(backbone_m, length_m, body.sample_spacing_m, |p, s| {
+    let mut visit = |p: [f64; 3], s: f64, radius_m: f64| {
         for (k, o) in obstacles.iter().enumerate() {
-            let c = o.signed_distance_m(p) - body.disk_radius_m;
+            let c = o.signed_distance_m(p) - radius_m;
             if let Some(out) = per_obstacle_m.as_deref_mut() {
                 if let Some(slot) = out.get_mut(k) {
                     *slot = slot.min(c);
@@ -356,8 +369,38 @@ pub fn backbone_clearance(
                 };
             }
         }
+    };
+    for_each_sample(backbone_m, length_m, body.sample_spacing_m, |p, s| {
+        visit(p, s, body.disk_radius_m);
     });
+    if let Some(centre) = payload_centre_m(backbone_m, body.payload_radius_m) {
+        visit(
+            centre,
+            length_m + body.payload_radius_m,
+            body.payload_radius_m,
+        );
+    }
     best
+}
+
+/// Centre of a carried ball of `radius_m` under the cup: `radius_m` beyond the tip along the
+/// last backbone segment's direction (`None` without a ball or a segment).
+pub fn payload_centre_m(backbone_m: &[[f64; 3]], radius_m: f64) -> Option<[f64; 3]> {
+    if radius_m <= 0.0 || backbone_m.len() < 2 {
+        return None;
+    }
+    let tip = backbone_m[backbone_m.len() - 1];
+    let before = backbone_m[backbone_m.len() - 2];
+    let d = sub(tip, before);
+    let n = norm(d);
+    if n <= 0.0 {
+        return None;
+    }
+    Some([
+        tip[0] + d[0] / n * radius_m,
+        tip[1] + d[1] / n * radius_m,
+        tip[2] + d[2] / n * radius_m,
+    ])
 }
 
 /// Body clearance of the configuration at load-cell `tensions_n` (every tendon pulling in)

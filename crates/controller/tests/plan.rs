@@ -615,3 +615,23 @@ fn random_scenes_give_a_clear_plan_or_a_typed_refusal() {
     // The scenes do exercise the search, not only the straight line.
     assert!(detours >= 1);
 }
+
+/// A ball carried under the cup is part of the body: a floor 15 mm below the straight rod's
+/// tip leaves the 10 mm disks 5 mm, and an 8 mm ball under the cup (its centre 8 mm beyond
+/// the tip, its bottom 16 mm) 1 mm into it.
+#[test]
+fn a_ball_under_the_cup_counts_in_the_clearance() {
+    let backbone: Vec<[f64; 3]> = (0..17).map(|k| [0.0, 0.0, 0.0075 * k as f64]).collect();
+    let floor = vec![Obstacle::half_space(
+        "floor",
+        [0.0, 0.0, 0.135],
+        [0.0, 0.0, -1.0],
+    )];
+    let mut body = BodyModel::new(0.010, 0.002);
+    let c = backbone_clearance(&backbone, 0.120, &floor, &body, None);
+    assert!((c.clearance_m - 0.005).abs() < 1e-12, "{c:?}");
+    body.payload_radius_m = 0.008;
+    let c = backbone_clearance(&backbone, 0.120, &floor, &body, None);
+    assert!((c.clearance_m + 0.001).abs() < 1e-12, "{c:?}");
+    assert!((c.arc_length_m - 0.128).abs() < 1e-12 && (c.point_m[2] - 0.128).abs() < 1e-12);
+}

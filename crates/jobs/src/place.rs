@@ -292,21 +292,26 @@ pub fn pick_and_place_simulated(
     let pick_m = scene.to_base_xy_m(0, object.at_mm);
     let goal_m = scene.to_base_xy_m(0, target.at_mm);
     let speed = options.max_speed_mm_s * 1e-3;
-    let opts = |load_g: f64, pretension_n: f64| PlanOptions {
-        max_speed_m_per_s: speed,
-        pretension_n,
-        ..scene.plan_options(0, load_g)
+    // Carrying the object, the ball under the cup is part of the body.
+    let opts = |load_g: f64, pretension_n: f64, ball_mm: f64| {
+        let mut o = PlanOptions {
+            max_speed_m_per_s: speed,
+            pretension_n,
+            ..scene.plan_options(0, load_g)
+        };
+        o.body.payload_radius_m = ball_mm * 1e-3;
+        o
     };
     let nominal = options.robot;
     let pre = crate::scene::CHECK_PRETENSION_N;
-    let approach0 = plan::plan(&nominal, &obstacles, rest_m, pick_m, &opts(0.0, pre))
+    let approach0 = plan::plan(&nominal, &obstacles, rest_m, pick_m, &opts(0.0, pre, 0.0))
         .map_err(|e| plan_error(scene, "rest to the object", e, false))?;
     let carry0 = plan::plan(
         &nominal,
         &obstacles,
         pick_m,
         goal_m,
-        &opts(object.mass_g, pre),
+        &opts(object.mass_g, pre, object.radius_mm),
     )
     .map_err(|e| plan_error(scene, "object to the target", e, false))?;
     let plant_config = sim.plant_config.as_ref().map(|p| scene.folder.join(p));
@@ -325,6 +330,9 @@ pub fn pick_and_place_simulated(
     let mut sim_plant = plant.plant(seed)?;
     sim_plant
         .set_pump_object_kg(object.mass_g * 1e-3)
+        .map_err(plant_error)?;
+    sim_plant
+        .set_pump_object_radius_m(object.radius_mm * 1e-3)
         .map_err(plant_error)?;
     let mut hw = Guarded::new(&mut sim_plant, hooks.stop.clone());
     let mut ctl = controllers(run_options.controller)?;
@@ -364,7 +372,7 @@ pub fn pick_and_place_simulated(
         &obstacles,
         rest_m,
         pick_m,
-        &opts(0.0, pretension_n),
+        &opts(0.0, pretension_n, 0.0),
     )
     .map_err(|e| plan_error(scene, "rest to the object (identified robot)", e, true))?;
     let approach_out = track_plan(
@@ -400,7 +408,7 @@ pub fn pick_and_place_simulated(
     let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
     // 5. Plan with the weighed mass, carry.
     let t = (hw.now_s(), Instant::now());
-    let weighed_opts = opts(estimate_kg * 1e3, pretension_n);
+    let weighed_opts = opts(estimate_kg * 1e3, pretension_n, object.radius_mm);
     let back = plan::plan(&fitted, &obstacles, rest_m, pick_m, &weighed_opts)
         .map_err(|e| plan_error(scene, "rest to the object, carrying it", e, true))?;
     let carry = plan::plan(&fitted, &obstacles, pick_m, goal_m, &weighed_opts)

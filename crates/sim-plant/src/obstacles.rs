@@ -197,12 +197,14 @@ impl BodyWatch {
     }
 
     /// Checks the backbone `points_m` (equally spaced in arc length over `length_m`, base to
-    /// tip) inflated by `disk_radius_m` at plant time `time_s`.
+    /// tip) inflated by `disk_radius_m`, and a ball of `payload_radius_m` (0: none) under the
+    /// cup, its centre that far beyond the tip along the last segment, at plant time `time_s`.
     pub(crate) fn check(
         &mut self,
         points_m: &[[f64; 3]],
         length_m: f64,
         disk_radius_m: f64,
+        payload_radius_m: f64,
         time_s: f64,
     ) {
         let n = self.obstacles.len();
@@ -217,9 +219,9 @@ impl BodyWatch {
         } else {
             0.0
         };
-        let mut visit = |p: [f64; 3], s: f64| {
+        let mut visit = |p: [f64; 3], s: f64, radius_m: f64| {
             for (k, o) in self.obstacles.iter().enumerate() {
-                let c = o.shape.signed_distance_m(p) - disk_radius_m;
+                let c = o.shape.signed_distance_m(p) - radius_m;
                 if per[k].is_none_or(|b| c < b.clearance_m) {
                     per[k] = Some(BodyClearance {
                         time_s,
@@ -243,10 +245,20 @@ impl BodyWatch {
                         a[2] + t * (b[2] - a[2]),
                     ],
                     (k as f64 + t) * ds,
+                    disk_radius_m,
                 );
             }
         }
-        visit(points_m[segments], segments as f64 * ds);
+        visit(points_m[segments], segments as f64 * ds, disk_radius_m);
+        if payload_radius_m > 0.0 && segments > 0 {
+            let tip = points_m[segments];
+            let d = sub(tip, points_m[segments - 1]);
+            let n = norm(d);
+            if n > 0.0 {
+                let centre = [0, 1, 2].map(|i| tip[i] + d[i] / n * payload_radius_m);
+                visit(centre, length_m + payload_radius_m, payload_radius_m);
+            }
+        }
         let now = per
             .iter()
             .flatten()

@@ -152,6 +152,9 @@ pub struct SimPlant {
     seed: u64,
     /// The scene's obstacles and what the body did among them (`None`: no scene).
     body: Option<BodyWatch>,
+    /// Radius of the object the pump grips (a ball under the cup), m; part of the body
+    /// checked against the obstacles while it is gripped.
+    pump_object_radius_m: f64,
 }
 
 impl SimPlant {
@@ -234,6 +237,7 @@ impl SimPlant {
             seed,
             config,
             body: None,
+            pump_object_radius_m: 0.0,
         };
         plant.active_faults = plant.faults_at(0.0);
         // Let the springs and the rod agree before the first reading.
@@ -359,10 +363,16 @@ impl SimPlant {
             // A model that does not give its backbone: the chord from the base to the tip.
             points = vec![[0.0; 3], self.rod_sample.tip_m];
         }
+        let gripped = self.pump_on && self.config.robot.pump_object_kg > 0.0;
         body.check(
             &points,
             self.config.robot.length_m,
             self.config.robot.disk_radius_m,
+            if gripped {
+                self.pump_object_radius_m
+            } else {
+                0.0
+            },
             self.time_s,
         );
     }
@@ -390,6 +400,20 @@ impl SimPlant {
             });
         }
         self.config.robot.pump_object_kg = mass_kg;
+        Ok(())
+    }
+
+    /// Sets the radius of the object the pump grips, m (a ball under the cup: part of the body
+    /// checked against the obstacles while the pump holds it; 0 for none).
+    pub fn set_pump_object_radius_m(&mut self, radius_m: f64) -> Result<(), PlantError> {
+        if !(radius_m.is_finite() && (0.0..=0.1).contains(&radius_m)) {
+            return Err(PlantError::InputOutOfRange {
+                name: "pump_object_radius_m",
+                value: radius_m,
+                limit: "[0, 0.1] m",
+            });
+        }
+        self.pump_object_radius_m = radius_m;
         Ok(())
     }
 

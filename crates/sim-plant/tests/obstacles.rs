@@ -81,3 +81,40 @@ fn a_plant_without_obstacles_reports_nothing_new_and_steps_the_same() {
     let e = a.set_obstacles(vec![bad]).unwrap_err().to_string();
     assert!(e.contains("max_m must exceed min_m"), "{e}");
 }
+
+/// The gripped ball is part of the plant's body: a floor 15 mm below the hanging rod's tip
+/// leaves its 10 mm tip disk 5 mm; the pump on an 8 mm ball (its bottom 16 mm below the tip)
+/// puts it 1 mm into the floor, a collision; the pump off, the ball is gone from the body.
+#[test]
+fn a_gripped_ball_under_the_cup_is_part_of_the_body() {
+    let mut plant = SimPlant::new(PlantConfig::default(), 0).unwrap();
+    plant.set_pump_object_kg(0.0).unwrap();
+    plant.set_pump_object_radius_m(0.008).unwrap();
+    let floor = PlantObstacle {
+        name: "floor".into(),
+        shape: ObstacleShape::HalfSpace {
+            point_m: [0.0, 0.0, 0.135],
+            normal: [0.0, 0.0, -1.0],
+        },
+    };
+    plant.set_obstacles(vec![floor]).unwrap();
+    let c = plant.min_body_clearance().unwrap();
+    assert!((c.clearance_m - 0.005).abs() < 2e-4, "{c:?}");
+    // The pump on with nothing under it (0 kg): no ball.
+    plant.set_pump(true).unwrap();
+    plant.wait_until(0.5).unwrap();
+    assert!(plant.collisions().is_empty());
+    // A 10 g ball gripped: it hangs 16 mm below the tip (the rod sags a little under it too).
+    plant.set_pump_object_kg(0.010).unwrap();
+    plant.wait_until(1.0).unwrap();
+    let now = plant.state().body_clearance.unwrap();
+    assert!(
+        now.clearance_m < -0.0008 && now.clearance_m > -0.0015,
+        "{now:?}"
+    );
+    assert_eq!(plant.collisions().len(), 1);
+    plant.set_pump(false).unwrap();
+    plant.wait_until(1.5).unwrap();
+    assert!(plant.state().body_clearance.unwrap().clearance_m > 0.004);
+    assert!(plant.set_pump_object_radius_m(f64::NAN).is_err());
+}
