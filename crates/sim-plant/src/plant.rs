@@ -26,6 +26,7 @@ use smarod_hal::{Hardware, Measurement, StatusFlags};
 use crate::config::{FaultKind, FaultSpec, PlantConfig};
 use crate::error::PlantError;
 use crate::loadcell::{LoadCells, SENSOR_TIMEOUT_S};
+use crate::obstacles::{BodyClearance, BodyWatch, Collision, PlantObstacle};
 use crate::rng::Rng;
 use crate::rod::{RodSample, TendonPath};
 use crate::sma::{SmaSpring, SpringSolution};
@@ -107,6 +108,20 @@ pub struct PlantState {
     pub longest_rod_failure_run: u32,
     /// Injected faults active on each spring's chain (cell, spring, heater, tendon).
     pub active_faults: [FaultMask; 3],
+    /// With obstacles ([`SimPlant::set_obstacles`]): the body's smallest clearance now (left
+    /// out of the JSON without obstacles).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_clearance: Option<BodyClearance>,
+    /// With obstacles: the smallest clearance so far.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_body_clearance: Option<BodyClearance>,
+    /// With obstacles: the penetrations so far ([`SimPlant::collisions`] has each).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub collisions: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// The simulated plant.
@@ -135,6 +150,11 @@ pub struct SimPlant {
     longest_rod_failure_run: u32,
     active_faults: [FaultMask; 3],
     seed: u64,
+    /// The scene's obstacles and what the body did among them (`None`: no scene).
+    body: Option<BodyWatch>,
+    /// Radius of the object the pump grips (a ball under the cup), m; part of the body
+    /// checked against the obstacles while it is gripped.
+    pump_object_radius_m: f64,
 }
 
 impl SimPlant {
@@ -216,6 +236,8 @@ impl SimPlant {
             active_faults: [FaultMask::default(); 3],
             seed,
             config,
+            body: None,
+            pump_object_radius_m: 0.0,
         };
         plant.active_faults = plant.faults_at(0.0);
         // Let the springs and the rod agree before the first reading.
@@ -294,7 +316,65 @@ impl SimPlant {
             rod_solves: self.rod_solves,
             longest_rod_failure_run: self.longest_rod_failure_run,
             active_faults: self.active_faults,
+            body_clearance: self.body.as_ref().and_then(|b| b.now),
+            min_body_clearance: self.body.as_ref().and_then(|b| b.min),
+            collisions: self.body.as_ref().map_or(0, |b| b.collisions.len()),
         }
+    }
+
+    /// Gives the plant a scene's obstacles, in its own base frame: from now on, after every
+    /// step's rod solve, the true body (the backbone through the disk centres, inflated by
+    /// `robot.disk_radius_m`) is checked against them; every penetration is a [`Collision`]
+    /// (no contact mechanics: the rod goes on as if the obstacle were not there). An empty
+    /// list removes the check. The body is checked at once in its present shape.
+    pub fn set_obstacles(&mut self, obstacles: Vec<PlantObstacle>) -> Result<(), PlantError> {
+        for o in &obstacles {
+            o.check().map_err(|rule| PlantError::BadObstacle {
+                name: o.name.clone(),
+                rule,
+            })?;
+        }
+        self.body = (!obstacles.is_empty()).then(|| BodyWatch::new(obstacles));
+        self.check_body();
+        Ok(())
+    }
+
+    /// The penetrations of the body into the obstacles so far, in the order they began.
+    pub fn collisions(&self) -> &[Collision] {
+        self.body.as_ref().map_or(&[], |b| &b.collisions)
+    }
+
+    /// The body's smallest clearance over the run so far (`None` without obstacles).
+    pub fn min_body_clearance(&self) -> Option<BodyClearance> {
+        self.body.as_ref().and_then(|b| b.min)
+    }
+
+    /// The obstacles the body is checked against.
+    pub fn obstacles(&self) -> &[PlantObstacle] {
+        self.body.as_ref().map_or(&[], |b| &b.obstacles)
+    }
+
+    fn check_body(&mut self) {
+        let Some(body) = self.body.as_mut() else {
+            return;
+        };
+        let mut points = self.rod.backbone_m();
+        if points.len() < 2 {
+            // A model that does not give its backbone: the chord from the base to the tip.
+            points = vec![[0.0; 3], self.rod_sample.tip_m];
+        }
+        let gripped = self.pump_on && self.config.robot.pump_object_kg > 0.0;
+        body.check(
+            &points,
+            self.config.robot.length_m,
+            self.config.robot.disk_radius_m,
+            if gripped {
+                self.pump_object_radius_m
+            } else {
+                0.0
+            },
+            self.time_s,
+        );
     }
 
     /// Sets the load carried at the tip (not counting an object gripped by the pump), kg.
@@ -320,6 +400,20 @@ impl SimPlant {
             });
         }
         self.config.robot.pump_object_kg = mass_kg;
+        Ok(())
+    }
+
+    /// Sets the radius of the object the pump grips, m (a ball under the cup: part of the body
+    /// checked against the obstacles while the pump holds it; 0 for none).
+    pub fn set_pump_object_radius_m(&mut self, radius_m: f64) -> Result<(), PlantError> {
+        if !(radius_m.is_finite() && (0.0..=0.1).contains(&radius_m)) {
+            return Err(PlantError::InputOutOfRange {
+                name: "pump_object_radius_m",
+                value: radius_m,
+                limit: "[0, 0.1] m",
+            });
+        }
+        self.pump_object_radius_m = radius_m;
         Ok(())
     }
 
@@ -499,6 +593,7 @@ impl SimPlant {
         }
         self.solve_mechanics()?;
         self.time_s += dt_s;
+        self.check_body();
         let forces = self.forces_n();
         self.cells.sample_until(self.time_s, forces);
         Ok(())
