@@ -394,3 +394,109 @@ fn track_through_the_twin_stops_on_a_stalled_cell_and_a_pulled_link_within_300_m
         );
     }
 }
+
+/// The shortest honest weighing: one load, its scale from two masses in two passes (measured
+/// on the simulated plant, which the twin is behind the firmware), no shakedown; each grasp
+/// still holds its mass CONDITION_S (100 s). A warm-up of 60 s (about five thermal time
+/// constants): after 1 s the springs are still warming at their held duties, and the operator's
+/// 5 s between the two recordings of a grasp add 5 s of that drift (−0.17 g on average over six
+/// twin pairs, −0.46 g at worst). The plant has no drafts: one grasp's 5 s recording moves by
+/// up to a gram from one twin run to the next with them, instant placement or not, and the
+/// test is about what the operator's time does.
+fn weigh_args(plant: &str, scale: &str, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "weigh",
+        "--seed",
+        "3",
+        "--load-g",
+        "35",
+        "--scale-g",
+        "20,50",
+        "--scale-passes",
+        "2",
+        "--shakedown-g",
+        "0",
+        "--warm-up-s",
+        "60",
+        "--settle-s",
+        "10",
+        "--record-s",
+        "5",
+        "--tensions-only",
+        "--json",
+        "--plant-config",
+        plant,
+        "--scale-file",
+        scale,
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn weigh_json(args: &[String]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn weighing_through_the_twin_with_a_5_s_operator_matches_instant_placement() {
+    let _g = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let toml = String::from_utf8(
+        std::process::Command::new(env!("CARGO_BIN_EXE_smarod"))
+            .arg("plant-config")
+            .output()
+            .unwrap()
+            .stdout,
+    )
+    .unwrap();
+    assert!(toml.contains("draft_rms = 0.03"));
+    let plant = dir.path().join("still.toml");
+    std::fs::write(&plant, toml.replace("draft_rms = 0.03", "draft_rms = 0.0")).unwrap();
+    let plant = plant.display().to_string();
+    let scale = dir.path().join("scale.json").display().to_string();
+    // The scale, measured on the simulated plant (seconds), then reused through the twin.
+    let sim = weigh_json(&weigh_args(&plant, &scale, &[]));
+    assert_eq!(sim["scale"]["reused"], false, "{sim}");
+    // Both at once: each twin runs in real time.
+    let instant = {
+        let a = weigh_args(&plant, &scale, &["--backend", "twin"]);
+        std::thread::spawn(move || weigh_json(&a))
+    };
+    let operator = {
+        let a = weigh_args(&plant, &scale, &["--backend", "twin", "--operator-s", "5"]);
+        std::thread::spawn(move || weigh_json(&a))
+    };
+    let (a, b) = (instant.join().unwrap(), operator.join().unwrap());
+    let ga = a["estimated_load_g"].as_f64().unwrap();
+    let gb = b["estimated_load_g"].as_f64().unwrap();
+    eprintln!(
+        "measured: 35 g through the twin, instant {ga:.3} g, operator 5 s {gb:.3} g, difference {:+.3} g (simulator {:.3} g); heartbeats {} / {}",
+        gb - ga,
+        sim["estimated_load_g"],
+        a["twin"]["keep_alive_heartbeats"],
+        b["twin"]["keep_alive_heartbeats"]
+    );
+    assert_eq!(b["twin"]["operator_s"], 5.0);
+    for v in [&a, &b] {
+        assert_eq!(v["scale"]["reused"], true, "{v}");
+        // Through every prompt the firmware kept the heating on: no watchdog trip, no heat
+        // limit, the pins never off during the run.
+        assert_eq!(v["twin"]["watchdog_trips"], 0, "{}", v["twin"]);
+        assert_eq!(v["twin"]["outputs_off_during_run"], 0, "{}", v["twin"]);
+        assert_eq!(v["faults"], serde_json::json!([]), "{v}");
+    }
+    assert!(b["twin"]["keep_alive_heartbeats"].as_u64().unwrap() > 0);
+    assert!((gb - ga).abs() <= 0.5, "instant {ga} g, operator {gb} g");
+}
