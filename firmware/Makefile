@@ -1,7 +1,7 @@
 # smarod firmware: `make` builds build/smarod.elf (+ .hex) with avr-gcc for the ATmega328P,
 # `make size` prints flash/RAM use, `make host-test` runs the host unit tests (g++),
 # `make harness` builds the simavr harness, `make upload PORT=/dev/ttyACM0` uploads with avrdude
-# (`flash` is the same).
+# (`flash` is the same; `FAN=1` uploads build/smarod-fan.hex, for a robot with a fan on A1).
 MCU      ?= atmega328p
 F_CPU    ?= 16000000UL
 BUILD    ?= build
@@ -29,13 +29,18 @@ HARNESS_LIBS   := $(shell pkg-config --libs simavr 2>/dev/null) -lelf -lutil -lm
 
 .PHONY: all size host-test harness flash upload clean
 
-all: $(BUILD)/smarod.elf $(BUILD)/smarod.hex
+all: $(BUILD)/smarod.elf $(BUILD)/smarod.hex $(BUILD)/smarod-fan.elf $(BUILD)/smarod-fan.hex
 
 $(BUILD)/smarod.elf: $(AVR_SRC) $(HEADERS) Makefile
 	@mkdir -p $(BUILD)
 	$(AVR_CXX) $(AVR_CXXFLAGS) $(AVR_LDFLAGS) -o $@ $(AVR_SRC)
 
-$(BUILD)/smarod.hex: $(BUILD)/smarod.elf
+# The same firmware for a robot with a fan on A1 (`make upload FAN=1` uploads it).
+$(BUILD)/smarod-fan.elf: $(AVR_SRC) $(HEADERS) Makefile
+	@mkdir -p $(BUILD)
+	$(AVR_CXX) $(AVR_CXXFLAGS) -DSMAROD_FAN_FITTED=1 $(AVR_LDFLAGS) -o $@ $(AVR_SRC)
+
+$(BUILD)/%.hex: $(BUILD)/%.elf
 	$(AVR_OBJCOPY) -O ihex -R .eeprom $< $@
 
 # Fails when the image does not fit an Uno: 32 256 B of flash (32 KB less the 512 B
@@ -65,7 +70,9 @@ harness: $(BUILD)/smarod-harness
 # Uploads through the Uno's bootloader (optiboot, 115 200 baud) with Debian's avrdude:
 # make -C firmware upload PORT=/dev/ttyACM0
 PORT ?= /dev/ttyACM0
-upload: $(BUILD)/smarod.hex
+FAN  ?= 0
+UPLOAD_HEX := $(if $(filter 1,$(FAN)),$(BUILD)/smarod-fan.hex,$(BUILD)/smarod.hex)
+upload: $(UPLOAD_HEX)
 	@command -v avrdude >/dev/null || { echo "avrdude is missing: scripts/install-firmware-deps (or apt-get install avrdude)"; exit 1; }
 	@test -e $(PORT) || { echo "no $(PORT): plug the Uno in (smarod ports lists the ports) or give PORT=..."; exit 1; }
 	avrdude -p $(MCU) -c arduino -P $(PORT) -b 115200 -D -U flash:w:$<:i

@@ -5,8 +5,8 @@
  *   - three emulated HX711s on the firmware's pins (SCK PD2..PD4, DOUT PD5..PD7), 80 Hz,
  *     delivering values the test sets (SCK high for over 60 us powers one down, as the
  *     chip does),
- *   - PWM duty measured on the spring pins (PB1, PB2, PB3) and the pump pin (PC0) from the
- *     pin levels themselves (time high / window),
+ *   - PWM duty measured on the spring pins (PB1, PB2, PB3), the pump pin (PC0) and the fan
+ *     pin (PC1) from the pin levels themselves (time high / window),
  *   - reset of the MCU (EEPROM kept, as on the real chip).
  *
  * Control: one command per line on stdin, one answer line on stdout.
@@ -15,11 +15,12 @@
  *   hxnoise CH RMS SEED  HX711 CH adds white noise of RMS counts (Gaussian, its own stream
  *                    from SEED) to each conversion, as the real converter's every reading has
  *                    its own noise; 0 (the start) delivers the set value exactly ("ok")
- *   pwm              "pwm D0 D1 D2 PUMP WINDOW_US": duty of each spring pin and of the pump
- *                    pin since the previous pwm command (or the start), then a new window
+ *   pwm              "pwm D0 D1 D2 PUMP WINDOW_US FAN": duty of each spring pin, of the pump
+ *                    pin and of the fan pin since the previous pwm command (or the start),
+ *                    then a new window
  *   step C0 C1 C2    the twin's tick in one line: the three HX711s deliver C0 C1 C2 from
  *                    their next conversion, and the answer is the pwm window that ends now
- *                    and the simulated time: "step D0 D1 D2 PUMP WINDOW_US TIME_US"
+ *                    and the simulated time: "step D0 D1 D2 PUMP WINDOW_US TIME_US FAN"
  *   reset            external reset of the MCU ("ok"); the HX711s keep their state, as on
  *                    the board (they have their own supply)
  *   reset-midread CH N  the same while the firmware was clocking HX711 CH out, N of its 24
@@ -88,13 +89,13 @@ typedef struct {
 } hx711_t;
 static hx711_t hx[3];
 
-/* PWM measurement: pump PC0, springs PB1..PB3 */
+/* PWM measurement: pump PC0, springs PB1..PB3, fan PC1 */
 typedef struct {
     int level;
     avr_cycle_count_t since;      /* last edge */
     avr_cycle_count_t high_cycles; /* in the current window */
 } pin_meter_t;
-static pin_meter_t meter[4];
+static pin_meter_t meter[5];
 static avr_cycle_count_t window_start;
 
 static uint64_t wall_us(void) {
@@ -240,8 +241,8 @@ static void pin_hook(struct avr_irq_t *irq, uint32_t value, void *param) {
 static void meters_report(const char *prefix, int with_time) {
     avr_cycle_count_t now = avr->cycle;
     double window = (double)(now - window_start);
-    double duty[4];
-    for (int i = 0; i < 4; i++) {
+    double duty[5];
+    for (int i = 0; i < 5; i++) {
         pin_meter_t *m = &meter[i];
         avr_cycle_count_t high = m->high_cycles + (m->level ? now - m->since : 0);
         duty[i] = window > 0 ? (double)high / window : 0.0;
@@ -249,13 +250,14 @@ static void meters_report(const char *prefix, int with_time) {
         m->since = now;
     }
     window_start = now;
-    /* meter[0] is the pump (PC0), meter[1..3] the springs (PB1..PB3). */
+    /* meter[0] is the pump (PC0), meter[1..3] the springs (PB1..PB3), meter[4] the fan (PC1),
+     * last so that a reader of the older lines still finds every field where it was. */
     fprintf(ctl, "%s %.5f %.5f %.5f %.5f %.0f", prefix, duty[1], duty[2], duty[3], duty[0],
             window * 1e6 / FREQ_HZ);
     if (with_time) {
         fprintf(ctl, " %llu", (unsigned long long)(now / (FREQ_HZ / 1000000UL)));
     }
-    fprintf(ctl, "\n");
+    fprintf(ctl, " %.5f\n", duty[4]);
 }
 
 static void hx_reset_all(void) {
@@ -490,13 +492,14 @@ int main(int argc, char **argv) {
                                 hx_sck_hook, &hx[i]);
     }
     hx_reset_all();
-    for (int i = 0; i < 4; i++) {
+    for (int i = 0; i < 5; i++) {
         meter[i].level = 0;
         meter[i].since = 0;
         meter[i].high_cycles = 0;
-        /* meter 0: pump on PC0; meters 1..3: springs on PB1..PB3 */
-        avr_irq_t *pin = i == 0 ? avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 0)
-                                : avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), i);
+        /* meter 0: pump on PC0; meters 1..3: springs on PB1..PB3; meter 4: fan on PC1 */
+        avr_irq_t *pin = i == 0   ? avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 0)
+                         : i == 4 ? avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('C'), 1)
+                                  : avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), i);
         avr_irq_register_notify(pin, pin_hook, &meter[i]);
     }
 

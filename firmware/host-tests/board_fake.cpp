@@ -49,6 +49,12 @@ int32_t board_hx711_read(uint8_t ch) {
 
 void board_set_pwm(uint8_t ch, uint16_t duty) { g_board->pwm[ch] = duty; }
 void board_set_pump(bool on) { g_board->pump = on; }
+void board_set_fan(bool on) {
+    if (on != g_board->fan) {
+        ++g_board->fan_edges;
+    }
+    g_board->fan = on;
+}
 void board_watchdog_kick() {}
 void board_reboot() { g_board->rebooted = true; }
 uint8_t board_reset_cause() { return g_board->reset_cause; }

@@ -20,6 +20,8 @@ struct FakeBoard {
     int32_t hx_value[3] = {0, 0, 0};
     uint16_t pwm[3] = {0, 0, 0};
     bool pump = false;
+    bool fan = false;       // the fan pin's level
+    unsigned fan_edges = 0; // its changes (the software PWM)
     bool rebooted = false;
     uint8_t reset_cause = 1;
     unsigned eeprom_writes = 0;

@@ -68,13 +68,15 @@ std::string to_hex(const std::vector<uint8_t> &b) {
     return s;
 }
 
-// A fresh device: blank EEPROM, power-on reset, clock at 0.
+// A fresh device: blank EEPROM, power-on reset, clock at 0, a fan fitted (the vectors are
+// those of `make FAN=1`'s firmware).
 struct Device {
     FakeBoard board;
     App app;
     Device() {
         g_board = &board;
         app_init(app);
+        app.fan_fitted = true;
     }
     void feed(const std::vector<uint8_t> &bytes) {
         for (uint8_t b : bytes) {
@@ -134,6 +136,7 @@ std::vector<uint8_t> pack_from(const std::string &name, uint8_t seq, const Json 
         h.duty_cap = static_cast<uint16_t>(m["duty_cap"].as_int());
         h.reset_cause = static_cast<uint8_t>(m["reset_cause"].as_int());
         h.calibration_stored = static_cast<uint8_t>(m["calibration_stored"].as_int());
+        h.features = static_cast<uint8_t>(m["features"].as_int());
         n = pack_hello_reply(p, seq, h);
     } else if (name == "calibration") {
         CalibrationReply r;
@@ -652,6 +655,103 @@ void test_issue14_fixes() {
 
 }  // namespace
 
+std::vector<uint8_t> fan_body(uint16_t duty) {
+    return {static_cast<uint8_t>(duty), static_cast<uint8_t>(duty >> 8)};
+}
+
+// Time the fan pin spends on over `ms` milliseconds, sampled every 100 us.
+uint32_t fan_on_us(Device &dev, uint32_t ms) {
+    uint32_t on = 0;
+    for (uint32_t i = 0; i < ms * 10; ++i) {
+        dev.board.micros += 100;
+        app_poll(dev.app);
+        if (dev.board.fan) {
+            on += 100;
+        }
+    }
+    return on;
+}
+
+void test_fan() {
+    begin("hello_reports_the_fan");
+    {
+        Device dev;
+        dev.feed(request(kMsgHello, 1, {}));
+        std::vector<std::vector<uint8_t>> f = decode_all(dev.board.tx, nullptr);
+        CHECK(f.size() == 1 && f[0].size() == 3 + kLenHelloReply && f[0][3 + 13] == kFeatureFan);
+    }
+    end();
+
+    begin("set_fan_drives_a_50_hz_software_pwm_and_the_fan_on_flag");
+    {
+        Device dev;
+        CHECK(!dev.board.fan);
+        dev.feed(request(kMsgSetDuties, 1, duties_body(0, 0, 0)));
+        dev.feed(request(kMsgSetFan, 2, fan_body(2500)));
+        CHECK(answers_of(dev, kMsgAck) == std::vector<uint8_t>({1, 2}));
+        // Heartbeats every 100 ms keep the watchdog fed over the 200 ms measured.
+        dev.feed(request(kMsgHeartbeat, 3, {}));
+        uint32_t on = fan_on_us(dev, 100);
+        dev.feed(request(kMsgHeartbeat, 4, {}));
+        on += fan_on_us(dev, 100);
+        CHECK(on >= 49000 && on <= 51000);  // 25 % of 200 ms, within one sample per period
+        CHECK(dev.board.fan_edges >= 19);     // ten periods: on and off in each
+        Telemetry t;
+        CHECK(last_telemetry(dev, t) && (t.flags & kStatusFanOn));
+        dev.feed(request(kMsgSetFan, 5, fan_body(10000)));
+        dev.feed(request(kMsgHeartbeat, 6, {}));
+        CHECK(fan_on_us(dev, 100) == 100000);
+        dev.feed(request(kMsgSetFan, 7, fan_body(0)));
+        dev.feed(request(kMsgHeartbeat, 8, {}));
+        CHECK(fan_on_us(dev, 100) == 0);
+        CHECK(last_telemetry(dev, t) && !(t.flags & kStatusFanOn));
+    }
+    end();
+
+    begin("set_fan_out_of_range_or_of_the_wrong_length_is_refused");
+    {
+        Device dev;
+        dev.feed(request(kMsgSetFan, 1, fan_body(10001)));
+        dev.feed(request(kMsgSetFan, 2, {1}));
+        std::vector<std::vector<uint8_t>> f = decode_all(dev.board.tx, nullptr);
+        CHECK(f.size() == 2 && f[0][1] == kMsgNack && f[0][4] == kNackOutOfRange);
+        CHECK(f.size() == 2 && f[1][1] == kMsgNack && f[1][4] == kNackBadLength);
+        CHECK(!dev.app.safety.watchdog_armed && dev.app.safety.fan_requested == 0);
+    }
+    end();
+
+    begin("without_a_fan_fitted_hello_says_so_and_set_fan_takes_only_0");
+    {
+        Device dev;
+        dev.app.fan_fitted = kFanFitted;  // the default build
+        CHECK(!kFanFitted);
+        dev.feed(request(kMsgHello, 1, {}));
+        dev.feed(request(kMsgSetFan, 2, fan_body(1)));
+        dev.feed(request(kMsgSetFan, 3, fan_body(0)));
+        std::vector<std::vector<uint8_t>> f = decode_all(dev.board.tx, nullptr);
+        CHECK(f.size() == 3 && f[0][3 + 13] == 0);
+        CHECK(f.size() == 3 && f[1][1] == kMsgNack && f[1][4] == kNackOutOfRange);
+        CHECK(f.size() == 3 && f[2][1] == kMsgAck && !dev.board.fan);
+    }
+    end();
+
+    begin("fan_off_at_a_watchdog_trip_and_back_only_with_set_fan");
+    {
+        Device dev;
+        dev.feed(request(kMsgSetDuties, 1, duties_body(2000, 0, 0)));
+        dev.feed(request(kMsgSetFan, 2, fan_body(10000)));
+        CHECK(dev.board.fan);
+        advance_ms(dev, 300);  // the host went silent: everything off
+        CHECK(!dev.board.fan && dev.board.pwm[0] == 0 && dev.app.safety.watchdog_tripped);
+        dev.feed(request(kMsgSetDuties, 3, duties_body(1000, 0, 0)));
+        dev.feed(request(kMsgHeartbeat, 4, {}));
+        CHECK(fan_on_us(dev, 50) == 0);  // new duties alone do not bring the fan back
+        dev.feed(request(kMsgSetFan, 5, fan_body(10000)));
+        CHECK(dev.board.fan);
+    }
+    end();
+}
+
 int main(int argc, char **argv) {
     if (argc != 2) {
         fprintf(stderr, "usage: %s protocol-vectors.json\n", argv[0]);
@@ -674,6 +774,7 @@ int main(int argc, char **argv) {
     test_safety();
     test_calibration_and_telemetry();
     test_issue14_fixes();
+    test_fan();
     printf("%d passed, %d failed\n", g_passed, g_failed);
     return g_failed == 0 ? 0 : 1;
 }

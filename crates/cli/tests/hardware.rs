@@ -80,7 +80,8 @@ fn hello_prints_the_emulated_firmware_identity() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["firmware_version"], "0.1.0");
+    assert_eq!(v["firmware_version"], "0.2.0");
+    assert_eq!(v["fan"], false);
     assert_eq!(v["protocol_version"], 1);
     assert_eq!(v["channels"], 3);
     assert_eq!(v["watchdog_ms"], 250);

@@ -72,7 +72,8 @@ fn hello_runs_unchanged_through_the_twin() {
         String::from_utf8_lossy(&out.stderr)
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["firmware_version"], "0.1.0");
+    assert_eq!(v["firmware_version"], "0.2.0");
+    assert_eq!(v["fan"], false);
     assert_eq!(v["protocol_version"], 1);
     // The twin stored the plant's load-cell calibration in the firmware's EEPROM.
     assert_eq!(

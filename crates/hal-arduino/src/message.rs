@@ -23,6 +23,7 @@ pub mod msg_type {
     pub const SET_CONFIG: u8 = 0x08;
     pub const GET_STATS: u8 = 0x09;
     pub const REBOOT: u8 = 0x0A;
+    pub const SET_FAN: u8 = 0x0B;
     pub const HELLO_REPLY: u8 = 0x81;
     pub const CALIBRATION: u8 = 0x86;
     pub const STATS: u8 = 0x89;
@@ -39,6 +40,14 @@ pub mod status {
     pub const CALIBRATION_DEFAULT: u16 = 1 << 9;
     /// A calibration write to EEPROM is in progress.
     pub const EEPROM_BUSY: u16 = 1 << 10;
+    /// The fan output is on (its applied duty is above 0).
+    pub const FAN_ON: u16 = 1 << 11;
+}
+
+/// [`HelloReply::features`] bits.
+pub mod feature {
+    /// The firmware drives a fan ([`super::Request::SetFan`]); firmware 0.2 on.
+    pub const FAN: u8 = 1 << 0;
 }
 
 /// Why the firmware refused a frame (the NACK code).
@@ -199,6 +208,9 @@ pub enum Request {
     GetStats,
     /// Acknowledges, then resets the MCU through its hardware watchdog.
     Reboot,
+    /// The fan's duty, parts per 10 000 (0..=10 000). Like the pump: it arms the command
+    /// watchdog without feeding it, and a trip switches the fan off and forgets it.
+    SetFan(u16),
 }
 
 /// The firmware's identity.
@@ -220,6 +232,9 @@ pub struct HelloReply {
     pub reset_cause: u8,
     /// Bit i: cell i's calibration came from EEPROM.
     pub calibration_stored: u8,
+    /// What the firmware drives beyond the springs and the pump ([`feature`] bits). Firmware
+    /// 0.1 sends a 13-byte reply without it, read as 0.
+    pub features: u8,
 }
 
 /// One cell's calibration as the firmware holds it.
@@ -424,6 +439,7 @@ impl Request {
             Request::SetConfig(_) => SET_CONFIG,
             Request::GetStats => GET_STATS,
             Request::Reboot => REBOOT,
+            Request::SetFan(_) => SET_FAN,
         }
     }
 
@@ -451,6 +467,9 @@ impl Request {
             }
             Request::SetPump(on) => {
                 w.u8(u8::from(on));
+            }
+            Request::SetFan(duty) => {
+                w.u16(duty);
             }
             Request::SetConfig(c) => {
                 w.u16(c.watchdog_ms)
@@ -497,6 +516,7 @@ impl Request {
             }
             GET_STATS => want(t, b, 0).map(|_| Request::GetStats)?,
             REBOOT => want(t, b, 0).map(|_| Request::Reboot)?,
+            SET_FAN => want(t, b, 2).map(|_| Request::SetFan(u16_at(b, 0)))?,
             other => return Err(MessageError::UnknownType(other)),
         };
         Ok((seq, r))
@@ -529,7 +549,8 @@ impl Response {
                     .u16(h.watchdog_ms)
                     .u16(h.duty_cap)
                     .u8(h.reset_cause)
-                    .u8(h.calibration_stored);
+                    .u8(h.calibration_stored)
+                    .u8(h.features);
             }
             Response::Calibration(c) => {
                 w.u8(c.channel)
@@ -580,7 +601,10 @@ impl Response {
         let (t, seq, b) = split(payload)?;
         let r = match t {
             HELLO_REPLY => {
-                want(t, b, 13)?;
+                // 13 bytes from firmware 0.1 (no features byte), 14 from 0.2 on.
+                if b.len() != 13 {
+                    want(t, b, 14)?;
+                }
                 Response::Hello(HelloReply {
                     firmware_version: [b[0], b[1], b[2]],
                     protocol_version: b[3],
@@ -590,6 +614,7 @@ impl Response {
                     duty_cap: u16_at(b, 9),
                     reset_cause: b[11],
                     calibration_stored: b[12],
+                    features: b.get(13).copied().unwrap_or(0),
                 })
             }
             CALIBRATION => {

@@ -24,7 +24,7 @@ use crate::error::ArduinoError;
 use crate::frame::{self, Event, FrameAccumulator, FrameError, MAX_PAYLOAD, MAX_WIRE};
 use crate::message::{
     Calibration, CalibrationReply, DUTY_FULL, FirmwareConfig, HelloReply, PROTOCOL_VERSION,
-    Request, Response, Stats, Telemetry,
+    Request, Response, Stats, Telemetry, feature,
 };
 
 /// How the host talks to the firmware.
@@ -495,6 +495,7 @@ impl ArduinoRobot {
                 duty_cap: 0,
                 reset_cause: 0,
                 calibration_stored: 0,
+                features: 0,
             },
             link: Arc::new(Mutex::new(link)),
             keep_alive: None,
@@ -769,6 +770,9 @@ impl Drop for ArduinoRobot {
                 self.config.response_timeout.min(Duration::from_millis(200));
             let _ = self.set_duties([0.0; 3]);
             let _ = self.set_pump(false);
+            if self.has_fan() {
+                let _ = self.set_fan(0.0);
+            }
         }
         if let Some(k) = self.keep_alive.take() {
             k.stop.store(true, Ordering::SeqCst);
@@ -824,6 +828,33 @@ impl Hardware for ArduinoRobot {
 
     fn tare(&mut self) -> Result<(), ArduinoError> {
         self.request_ack(Request::Tare { mask: 0b111 })
+    }
+
+    /// A firmware whose hello says it drives a fan (firmware 0.2 on: the fan on A1).
+    fn has_fan(&self) -> bool {
+        self.identity.features & feature::FAN != 0
+    }
+
+    /// SET_FAN. Without a fan only 0 is accepted (and nothing is sent).
+    fn set_fan(&mut self, duty: f64) -> Result<(), ArduinoError> {
+        if !self.has_fan() {
+            if duty == 0.0 {
+                return Ok(());
+            }
+            return Err(ArduinoError::OutOfRange {
+                what: "fan duty (the firmware reports no fan)",
+                value: duty,
+                limit: "0",
+            });
+        }
+        if !(0.0..=1.0).contains(&duty) {
+            return Err(ArduinoError::OutOfRange {
+                what: "fan duty",
+                value: duty,
+                limit: "[0, 1]",
+            });
+        }
+        self.request_ack(Request::SetFan((duty * f64::from(DUTY_FULL)).round() as u16))
     }
 
     /// The robot's clock: the firmware's (telemetry timestamps, unwrapped), anchored to the

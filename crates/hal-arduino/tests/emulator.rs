@@ -86,7 +86,17 @@ struct Emulator {
 
 impl Emulator {
     fn start() -> Self {
+        Self::start_build(false)
+    }
+
+    /// The firmware built with a fan fitted (`make FAN=1`: build/smarod-fan.elf) when `fan`.
+    fn start_build(fan: bool) -> Self {
         let (elf, harness) = build_firmware();
+        let elf = if fan {
+            elf.with_file_name("smarod-fan.elf")
+        } else {
+            elf
+        };
         let mut child = Command::new(harness)
             .arg(elf)
             .stdin(Stdio::piped())
@@ -130,13 +140,20 @@ impl Emulator {
 
     /// Duty measured on the three spring pins and the pump pin since the last call.
     fn pwm(&mut self) -> ([f64; 3], f64) {
+        let (springs, pump, _) = self.pwm_fan();
+        (springs, pump)
+    }
+
+    /// The same and the fan pin's duty.
+    fn pwm_fan(&mut self) -> ([f64; 3], f64, f64) {
         let line = self.cmd("pwm");
         let v: Vec<f64> = line
             .split_whitespace()
             .skip(1)
             .map(|s| s.parse().unwrap())
             .collect();
-        ([v[0], v[1], v[2]], v[3])
+        // "pwm D0 D1 D2 PUMP WINDOW_US FAN"
+        ([v[0], v[1], v[2]], v[3], v[5])
     }
 
     fn robot(&self, config: ArduinoConfig) -> ArduinoRobot {
@@ -206,7 +223,10 @@ fn hello_reports_firmware_and_protocol_version() {
     let emu = Emulator::start();
     let mut robot = emu.robot(test_config());
     let h = robot.hello().unwrap();
-    assert_eq!(h.firmware_version, [0, 1, 0]);
+    assert_eq!(h.firmware_version, [0, 2, 0]);
+    // The default build has no fan fitted (`make FAN=1` builds build/smarod-fan.elf).
+    assert_eq!(h.features, 0);
+    assert!(!robot.has_fan());
     assert_eq!(h.protocol_version, 1);
     assert_eq!(h.channels, 3);
     assert_eq!(h.telemetry_hz, 50);
@@ -457,6 +477,77 @@ fn watchdog_cuts_pwm_after_silence() {
     let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
     assert_eq!(t.flags & StatusFlags::WATCHDOG_TRIPPED, 0);
     assert_eq!(t.duty, [2000, 0, 0]);
+}
+
+#[test]
+fn the_fan_build_drives_its_fan_pin_and_a_watchdog_trip_switches_it_off() {
+    let _g = serial();
+    let mut emu = Emulator::start_build(true);
+    let mut robot = emu.robot(test_config());
+    assert_eq!(
+        robot.identity().features,
+        smarod_hal_arduino::message::feature::FAN
+    );
+    assert!(robot.has_fan());
+    robot.set_duties([0.0; 3]).unwrap();
+    robot.set_fan(0.4).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(600));
+    let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+    assert_ne!(t.flags & smarod_hal_arduino::message::status::FAN_ON, 0);
+    let (springs, pump, fan) = emu.pwm_fan();
+    eprintln!("measured: fan pin duty {fan:.4} for 0.4 over 0.6 s");
+    // 30 software-PWM periods of 20 ms: within a few loop passes of 40 %.
+    assert!((fan - 0.4).abs() < 0.01, "fan {fan}");
+    assert_eq!((springs, pump), ([0.0; 3], 0.0));
+    assert!(matches!(
+        robot.set_fan(1.5),
+        Err(ArduinoError::OutOfRange { .. })
+    ));
+    // Silence: the watchdog switches the fan off with the rest.
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let t = robot.next_telemetry(Duration::from_secs(1)).unwrap();
+        if t.flags & StatusFlags::WATCHDOG_TRIPPED != 0 {
+            assert_eq!(t.flags & smarod_hal_arduino::message::status::FAN_ON, 0);
+            break;
+        }
+        assert!(Instant::now() < deadline, "the watchdog never tripped");
+    }
+    emu.pwm();
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(emu.pwm_fan().2, 0.0);
+    // New duties do not bring it back (the trip forgot it); SET_FAN does.
+    robot.set_duties([0.0; 3]).unwrap();
+    hold(&mut robot, Duration::from_millis(100));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(200));
+    assert_eq!(emu.pwm_fan().2, 0.0);
+    robot.set_fan(1.0).unwrap();
+    hold(&mut robot, Duration::from_millis(60));
+    emu.pwm();
+    hold(&mut robot, Duration::from_millis(200));
+    assert!(emu.pwm_fan().2 > 0.99);
+}
+
+#[test]
+fn without_a_fan_fitted_set_fan_accepts_only_off() {
+    let _g = serial();
+    let emu = Emulator::start();
+    let mut robot = emu.robot(test_config());
+    assert!(!robot.has_fan());
+    robot.set_fan(0.0).unwrap();
+    let e = robot.set_fan(0.5).unwrap_err();
+    assert!(e.to_string().contains("no fan"), "{e}");
+    // Sent raw, the firmware refuses it too.
+    assert!(matches!(
+        robot.request(Request::SetFan(5000)),
+        Err(ArduinoError::Nack {
+            code: NackCode::OutOfRange,
+            ..
+        })
+    ));
 }
 
 #[test]

@@ -56,6 +56,7 @@ fn request_from(name: &str, m: &Value) -> Request {
             channel: u(m, "channel") as u8,
         },
         "set_pump" => Request::SetPump(u(m, "on") == 1),
+        "set_fan" => Request::SetFan(u(m, "duty") as u16),
         "set_config" => Request::SetConfig(FirmwareConfig {
             watchdog_ms: u(m, "watchdog_ms") as u16,
             duty_cap: u(m, "duty_cap") as u16,
@@ -79,6 +80,7 @@ fn response_from(name: &str, m: &Value) -> Response {
             duty_cap: u(m, "duty_cap") as u16,
             reset_cause: u(m, "reset_cause") as u8,
             calibration_stored: u(m, "calibration_stored") as u8,
+            features: u(m, "features") as u8,
         }),
         "calibration" => Response::Calibration(CalibrationReply {
             channel: u(m, "channel") as u8,
@@ -233,4 +235,28 @@ fn every_malformed_vector_gives_the_listed_error_and_answer() {
             assert!(matches!(r, Response::Nack { .. }), "{name}: {r:?}");
         }
     }
+}
+
+#[test]
+fn a_hello_reply_of_firmware_0_1_without_the_features_byte_reads_as_no_fan() {
+    // Firmware 0.1's 13-byte body (the vector's fields less the last byte).
+    let v = vectors();
+    let f = v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == "hello_reply")
+        .unwrap();
+    let payload = hex(&f["payload"]);
+    let (_, r) = Response::decode(&payload[..payload.len() - 1]).unwrap();
+    let Response::Hello(h) = r else {
+        panic!("{r:?}")
+    };
+    assert_eq!(h.features, 0);
+    assert_eq!(h.calibration_stored, 0);
+    // 12 or 15 bytes fit neither.
+    assert!(Response::decode(&payload[..payload.len() - 2]).is_err());
+    let mut long = payload.clone();
+    long.push(0);
+    assert!(Response::decode(&long).is_err());
 }

@@ -18,6 +18,7 @@ size_t build_hello(const App &app, uint8_t *out, uint8_t seq) {
     h.duty_cap = app.safety.cfg.duty_cap;
     h.reset_cause = board_reset_cause();
     h.calibration_stored = app.cal_stored_mask;
+    h.features = app.fan_fitted ? kFeatureFan : 0;
     return pack_hello_reply(out, seq, h);
 }
 
@@ -249,6 +250,21 @@ void handle_frame(App &app, const uint8_t *p, uint8_t len) {
         board_set_pump(app.safety.pump_applied);
         send_ack(app, seq, type);
         return;
+    case kMsgSetFan: {
+        if (blen != kLenSetFan) {
+            break;
+        }
+        uint16_t duty = get_u16(body);
+        if (duty > kDutyFull || (!app.fan_fitted && duty > 0)) {
+            reject(app, seq, type, kNackOutOfRange);
+            return;
+        }
+        safety_set_fan(app.safety, duty, app.now_ms);
+        safety_update(app.safety, app.now_ms);
+        board_set_fan(fan_level(app.safety.fan_applied, board_micros()));
+        send_ack(app, seq, type);
+        return;
+    }
     case kMsgSetConfig: {
         if (blen != kLenSetConfig) {
             break;
@@ -388,6 +404,7 @@ void app_init(App &app) {
         board_set_pwm(i, 0);
     }
     board_set_pump(false);
+    board_set_fan(false);
     app.stats = Stats();
     app.next_telemetry_us = app.last_us + kTelemetryPeriodUs;
     app.telemetry_seq = 0;
@@ -398,6 +415,18 @@ void app_init(App &app) {
     app.reply_head = 0;
     app.reply_len = 0;
     app.reboot_pending = false;
+    app.fan_fitted = kFanFitted;
+}
+
+bool fan_level(uint16_t duty, uint32_t now_us) {
+    if (duty == 0) {
+        return false;
+    }
+    if (duty >= kDutyFull) {
+        return true;
+    }
+    uint32_t on_us = static_cast<uint32_t>(duty) * (kFanPeriodUs / kDutyFull);
+    return now_us % kFanPeriodUs < on_us;
 }
 
 void app_feed_byte(App &app, uint8_t byte) {
@@ -439,6 +468,7 @@ void app_poll(App &app) {
         board_set_pwm(i, app.safety.applied[i]);
     }
     board_set_pump(app.safety.pump_applied);
+    board_set_fan(fan_level(app.safety.fan_applied, now_us));
     step_eeprom(app);
 
     int32_t late = static_cast<int32_t>(now_us - app.next_telemetry_us);

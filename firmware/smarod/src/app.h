@@ -18,6 +18,16 @@ static const uint32_t kTelemetryPeriodUs = 1000000UL / kTelemetryHz;
 // A channel without a reading for this long is a sensor fault (HX711 runs at 10 or 80 Hz).
 static const uint32_t kSensorTimeoutMs = 200;
 static const uint8_t kTareSamples = 4;
+// The fan's software PWM period (50 Hz: a small DC fan's rotor smooths it; the loop's pass
+// time, well under 1 ms, is its resolution).
+static const uint32_t kFanPeriodUs = 20000;
+// A fan on A1 is fitted: `make FAN=1` (build/smarod-fan.elf), or SMAROD_FAN_FITTED 1 in the
+// sketch. The firmware cannot see whether a fan is wired; the build says so, and HELLO reports
+// it. Without one, SET_FAN accepts only 0.
+#ifndef SMAROD_FAN_FITTED
+#define SMAROD_FAN_FITTED 0
+#endif
+static const bool kFanFitted = SMAROD_FAN_FITTED != 0;
 // Telemetry is sent only while this much transmit room stays free for replies.
 static const uint8_t kReplyReserve = 24;
 // Answers waiting for room in the transmit queue (a burst of requests is answered in order,
@@ -66,6 +76,7 @@ struct App {
     uint8_t reply_len;   // waiting
 
     bool reboot_pending;
+    bool fan_fitted;  // kFanFitted (the host tests set it)
 };
 
 void app_init(App &app);
@@ -73,6 +84,9 @@ void app_init(App &app);
 void app_poll(App &app);
 // Handles one received byte (app_poll calls it for every byte the UART delivered).
 void app_feed_byte(App &app, uint8_t byte);
+// The fan pin's level at `now_us` for a duty in parts per 10 000: on for the first
+// duty / 10 000 of every kFanPeriodUs.
+bool fan_level(uint16_t duty, uint32_t now_us);
 
 }  // namespace smarod
 

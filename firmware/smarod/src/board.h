@@ -2,7 +2,9 @@
 // ATmega328P (Arduino Uno); the host tests bring a fake.
 //
 // Uno pins: HX711 SCK on D2, D3, D4 (PD2..PD4), HX711 DOUT on D5, D6, D7 (PD5..PD7);
-// spring PWM on D9 (OC1A), D10 (OC1B), D11 (OC2A); pump on A0 (PC0). UART 115200 8N1.
+// spring PWM on D9 (OC1A), D10 (OC1B), D11 (OC2A); pump on A0 (PC0); fan on A1 (PC1), a
+// software PWM the application times (every hardware PWM pin of the Uno is taken: D3, D5 and
+// D6 carry HX711 lines, D9, D10 and D11 the springs). UART 115200 8N1.
 #ifndef SMAROD_BOARD_H
 #define SMAROD_BOARD_H
 
@@ -30,6 +32,8 @@ int32_t board_hx711_read(uint8_t ch);
 // Sets spring `ch`'s PWM duty, parts per 10 000.
 void board_set_pwm(uint8_t ch, uint16_t duty);
 void board_set_pump(bool on);
+// Sets the fan pin's level (the application switches it for its software PWM).
+void board_set_fan(bool on);
 void board_watchdog_kick();
 // Resets the MCU through the hardware watchdog. Does not return on the AVR.
 void board_reboot();

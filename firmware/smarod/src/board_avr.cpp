@@ -79,8 +79,8 @@ void board_init() {
     // Outputs low before anything else.
     PORTB &= static_cast<uint8_t>(~(_BV(PB1) | _BV(PB2) | _BV(PB3)));
     DDRB |= _BV(PB1) | _BV(PB2) | _BV(PB3);
-    PORTC &= static_cast<uint8_t>(~_BV(PC0));
-    DDRC |= _BV(PC0);
+    PORTC &= static_cast<uint8_t>(~(_BV(PC0) | _BV(PC1)));
+    DDRC |= _BV(PC0) | _BV(PC1);
     // HX711: SCK outputs low, DOUT inputs.
     PORTD &= static_cast<uint8_t>(~(kSckMask[0] | kSckMask[1] | kSckMask[2]));
     DDRD |= kSckMask[0] | kSckMask[1] | kSckMask[2];
@@ -243,6 +243,15 @@ void board_set_pump(bool on) {
         PORTC |= _BV(PC0);
     } else if (!on && is_on) {
         PORTC &= static_cast<uint8_t>(~_BV(PC0));
+    }
+}
+
+void board_set_fan(bool on) {
+    bool is_on = (PORTC & _BV(PC1)) != 0;
+    if (on && !is_on) {
+        PORTC |= _BV(PC1);
+    } else if (!on && is_on) {
+        PORTC &= static_cast<uint8_t>(~_BV(PC1));
     }
 }
 

@@ -38,6 +38,7 @@ size_t pack_hello_reply(uint8_t *out, uint8_t seq, const HelloReply &m) {
     put_u16(b + 9, m.duty_cap);
     b[11] = m.reset_cause;
     b[12] = m.calibration_stored;
+    b[13] = m.features;
     return n + kLenHelloReply;
 }
 

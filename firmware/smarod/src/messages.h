@@ -10,7 +10,7 @@ namespace smarod {
 
 static const uint8_t kProtocolVersion = 1;
 static const uint8_t kFirmwareMajor = 0;
-static const uint8_t kFirmwareMinor = 1;
+static const uint8_t kFirmwareMinor = 2;
 static const uint8_t kFirmwarePatch = 0;
 static const uint8_t kChannels = 3;
 
@@ -29,6 +29,7 @@ enum MsgType : uint8_t {
     kMsgSetConfig = 0x08,
     kMsgGetStats = 0x09,
     kMsgReboot = 0x0A,
+    kMsgSetFan = 0x0B,
     // device -> host
     kMsgHelloReply = 0x81,
     kMsgCalibration = 0x86,
@@ -63,6 +64,7 @@ enum StatusBit : uint16_t {
     kStatusPumpOn = 1u << 8,
     kStatusCalibrationDefault = 1u << 9,
     kStatusEepromBusy = 1u << 10,
+    kStatusFanOn = 1u << 11,
 };
 
 // Body lengths of the fixed-size messages.
@@ -72,7 +74,8 @@ static const uint8_t kLenSetCalibration = 9;
 static const uint8_t kLenGetCalibration = 1;
 static const uint8_t kLenSetPump = 1;
 static const uint8_t kLenSetConfig = 10;
-static const uint8_t kLenHelloReply = 13;
+static const uint8_t kLenSetFan = 2;
+static const uint8_t kLenHelloReply = 14;
 static const uint8_t kLenCalibration = 10;
 static const uint8_t kLenStats = 32;
 static const uint8_t kLenAck = 1;
@@ -88,7 +91,11 @@ struct HelloReply {
     uint16_t duty_cap;
     uint8_t reset_cause;        // MCUSR bits: 1 power-on, 2 external, 4 brown-out, 8 watchdog
     uint8_t calibration_stored; // bit i: channel i's calibration came from EEPROM
+    uint8_t features;           // bit 0: a fan output (kFeatureFan)
 };
+
+// HELLO_REPLY features.
+static const uint8_t kFeatureFan = 1u << 0;
 
 struct Calibration {
     int32_t offset_counts;

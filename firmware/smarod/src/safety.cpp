@@ -29,6 +29,8 @@ void safety_init(Safety &s, uint32_t now_ms) {
     }
     s.pump_requested = false;
     s.pump_applied = false;
+    s.fan_requested = 0;
+    s.fan_applied = 0;
     s.watchdog_armed = false;
     s.watchdog_tripped = false;
     s.capped = false;
@@ -60,6 +62,14 @@ void safety_set_pump(Safety &s, bool on, uint32_t now_ms) {
     s.pump_requested = on;
 }
 
+void safety_set_fan(Safety &s, uint16_t duty, uint32_t now_ms) {
+    if (!s.watchdog_armed) {
+        s.watchdog_armed = true;
+        s.last_feed_ms = now_ms;
+    }
+    s.fan_requested = duty;
+}
+
 void safety_update(Safety &s, uint32_t now_ms) {
     if (s.watchdog_armed && !s.watchdog_tripped &&
         static_cast<uint32_t>(now_ms - s.last_feed_ms) > s.cfg.watchdog_ms) {
@@ -67,6 +77,7 @@ void safety_update(Safety &s, uint32_t now_ms) {
         // off until new duties arrive, the pump until a SET_PUMP 1 (with or after them).
         s.watchdog_tripped = true;
         s.pump_requested = false;
+        s.fan_requested = 0;
         for (uint8_t i = 0; i < 3; ++i) {
             s.requested[i] = 0;
         }
@@ -96,6 +107,7 @@ void safety_update(Safety &s, uint32_t now_ms) {
         s.applied[i] = d;
     }
     s.pump_applied = s.pump_requested && !s.watchdog_tripped;
+    s.fan_applied = s.watchdog_tripped ? 0 : s.fan_requested;
 }
 
 uint16_t safety_flags(const Safety &s) {
@@ -111,6 +123,9 @@ uint16_t safety_flags(const Safety &s) {
     }
     if (s.pump_applied) {
         f |= kStatusPumpOn;
+    }
+    if (s.fan_applied > 0) {
+        f |= kStatusFanOn;
     }
     return f;
 }

@@ -29,6 +29,8 @@ struct Safety {
     uint16_t applied[3];
     bool pump_requested;
     bool pump_applied;
+    uint16_t fan_requested;  // parts per 10 000
+    uint16_t fan_applied;
     bool watchdog_armed;  // the command watchdog runs from the first output command on
     bool watchdog_tripped;
     bool capped;
@@ -48,11 +50,17 @@ void safety_feed(Safety &s, uint32_t now_ms);
 // A pump command. It arms the watchdog (if nothing did yet) but does not feed it. During a
 // trip it is remembered and takes effect when the next SET_DUTIES clears the trip.
 void safety_set_pump(Safety &s, bool on, uint32_t now_ms);
+// A fan command (duty already checked <= kDutyFull), treated as the pump is: it arms the
+// watchdog but does not feed it, and a trip switches the fan off and forgets it (every output
+// off: the fan only cools, but a host that is gone leaves nothing running).
+void safety_set_fan(Safety &s, uint16_t duty, uint32_t now_ms);
 // Recomputes the applied outputs at `now_ms`. Call every loop. The watchdog runs only once
-// armed (first SET_DUTIES, HEARTBEAT or SET_PUMP); a trip zeroes the duty and pump requests
+// armed (first SET_DUTIES, HEARTBEAT, SET_PUMP or SET_FAN); a trip zeroes the duty, pump and fan
+// requests
 // once, at the moment it trips.
 void safety_update(Safety &s, uint32_t now_ms);
-// kStatusWatchdogTripped | kStatusHeatLimit | kStatusDutyCapped as they stand.
+// kStatusWatchdogTripped | kStatusHeatLimit | kStatusDutyCapped | kStatusPumpOn | kStatusFanOn
+// as they stand.
 uint16_t safety_flags(const Safety &s);
 // Bits 4..6: channels held off by the heat limit.
 uint8_t safety_heat_mask(const Safety &s);

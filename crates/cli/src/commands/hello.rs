@@ -71,6 +71,7 @@ pub fn run(args: Args) -> CliResult {
             "duty_cap_percent": f64::from(h.duty_cap) / 100.0,
             "reset_cause": reset_causes(h.reset_cause),
             "calibration_stored": stored,
+            "fan": smarod_controller::Hardware::has_fan(&robot),
             "firmware_rx_frames": stats.rx_frames,
             "firmware_rx_errors": stats.rx_errors(),
         }));
@@ -89,6 +90,14 @@ pub fn run(args: Args) -> CliResult {
     say!(
         "calibration stored  {}",
         stored.map(|s| if s { "yes" } else { "no" }).join(" ")
+    );
+    say!(
+        "fan                 {}",
+        if smarod_controller::Hardware::has_fan(&robot) {
+            "fitted (A1)"
+        } else {
+            "none"
+        }
     );
     say!(
         "rx frames / errors  {} / {}",
