@@ -164,6 +164,9 @@ pub struct TwinStatus {
     pub duties: [f64; 3],
     /// Pump pin high over most of the last window.
     pub pump_on: bool,
+    /// Duty measured on the fan pin over the last tick's window (0 with the firmware built
+    /// without a fan, whose fan pin stays low).
+    pub fan_duty: f64,
     /// HX711 counts set at the last tick, without noise (each conversion adds its own).
     pub counts: [i32; 3],
     /// Ticks so far.
@@ -184,8 +187,8 @@ pub struct TwinStatus {
 /// shorter than a period that happens to fall between two pulses is not an edge.
 pub const OFF_SPAN_S: f64 = 0.005;
 
-/// A change of the firmware's outputs seen on its pins: all three spring pins and the pump
-/// pin went low for at least [`OFF_SPAN_S`] (`on == false`), or one of them came back.
+/// A change of the firmware's outputs seen on its pins: all three spring pins, the pump pin
+/// and the fan pin went low for at least [`OFF_SPAN_S`] (`on == false`), or one of them came back.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OutputEdge {
     /// Emulator time of the change, s. An off edge falls inside the last window of one tick
@@ -244,8 +247,8 @@ impl Control {
     }
 }
 
-/// One `step` answer: duties, pump duty, emulator time.
-fn parse_step(line: &str) -> Option<([f64; 3], f64, f64)> {
+/// One `step` answer: duties, pump duty, emulator time, fan duty.
+fn parse_step(line: &str) -> Option<([f64; 3], f64, f64, f64)> {
     let mut it = line.split_whitespace();
     if it.next()? != "step" {
         return None;
@@ -254,10 +257,10 @@ fn parse_step(line: &str) -> Option<([f64; 3], f64, f64)> {
         .map(|s| s.parse::<f64>())
         .collect::<Result<_, _>>()
         .ok()?;
-    if v.len() != 6 {
+    if v.len() != 7 {
         return None;
     }
-    Some(([v[0], v[1], v[2]], v[3], v[5] * 1e-6))
+    Some(([v[0], v[1], v[2]], v[3], v[5] * 1e-6, v[6]))
 }
 
 fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -346,7 +349,13 @@ impl Twin {
         if config.build {
             build(&dir)?;
         }
-        let elf = dir.join("build/smarod.elf");
+        // A plant with a fan gets the firmware built with one (`make FAN=1`'s ELF): the
+        // firmware cannot see a fan, its build says whether one is fitted.
+        let elf = dir.join(if plant.has_fan() {
+            "build/smarod-fan.elf"
+        } else {
+            "build/smarod.elf"
+        });
         let harness = dir.join("build/smarod-harness");
         let path = harness.display().to_string();
         let calibrations = firmware_calibrations(&plant)?;
@@ -397,7 +406,7 @@ impl Twin {
         let counts = plant.noiseless_counts();
         let started = Instant::now();
         let answer = ctl.cmd(&format!("step {} {} {}", counts[0], counts[1], counts[2]))?;
-        let Some((_, _, t0)) = parse_step(&answer) else {
+        let Some((_, _, t0, _)) = parse_step(&answer) else {
             return Err(TwinError::Harness {
                 command: "step".into(),
                 answer,
@@ -408,6 +417,7 @@ impl Twin {
             wall_time_s: 0.0,
             duties: [0.0; 3],
             pump_on: false,
+            fan_duty: 0.0,
             counts,
             ticks: 0,
             plant: plant.state(),
@@ -637,7 +647,7 @@ struct Shared {
 
 /// Where in the window `[from_s, to_s]` the outputs went off: by the share of the window the
 /// pins were still high, against their duty over the window before.
-fn off_time_in_window(from_s: f64, to_s: f64, before: &[f64; 4], last: &[f64; 4]) -> f64 {
+fn off_time_in_window(from_s: f64, to_s: f64, before: &[f64; 5], last: &[f64; 5]) -> f64 {
     let share = before
         .iter()
         .zip(last.iter())
@@ -661,13 +671,13 @@ fn run_ticks(
     // Cells that stalled, with the counts they keep handing out.
     let mut frozen: [Option<i32>; 3] = [None; 3];
     // Outputs over the previous window (three spring duties, pump duty) and its start.
-    let mut prev_out = [0.0; 4];
+    let mut prev_out = [0.0; 5];
     let mut prev_t = lock(status).emulator_time_s;
     let mut was_on = false;
     // While every pin is low, but not yet for OFF_SPAN_S: where the off edge would be.
     let mut low_since: Option<f64> = None;
     // The last window with a pin high, and the one before it.
-    let mut last_on = ([0.0; 4], [0.0; 4], 0.0, 0.0);
+    let mut last_on = ([0.0; 5], [0.0; 5], 0.0, 0.0);
     while !stop.load(Ordering::SeqCst) {
         let now = Instant::now();
         if next > now {
@@ -679,14 +689,15 @@ fn run_ticks(
         }
         let command = format!("step {} {} {}", counts[0], counts[1], counts[2]);
         let answer = lock(ctl).cmd(&command)?;
-        let Some((duties, pump, t_emu)) = parse_step(&answer) else {
+        let Some((duties, pump, t_emu, fan)) = parse_step(&answer) else {
             return Err(TwinError::Harness { command, answer });
         };
         let duties = duties.map(|d| d.clamp(0.0, 1.0));
         let pump_on = pump > 0.5;
         let wall_s = started.elapsed().as_secs_f64();
         // The outputs seen on the pins over the window that just ended.
-        let out = [duties[0], duties[1], duties[2], pump.clamp(0.0, 1.0)];
+        let fan = fan.clamp(0.0, 1.0);
+        let out = [duties[0], duties[1], duties[2], pump.clamp(0.0, 1.0), fan];
         let high = out.iter().any(|&d| d > 0.0);
         let mut edge = None;
         if high {
@@ -716,6 +727,11 @@ fn run_ticks(
             // The duty measured over the window that just ended drives the plant over it.
             p.set_duties(duties)?;
             p.set_pump(pump_on)?;
+            // The fan pin's duty drives the plant's fan; a plant without one runs the firmware
+            // built without it, whose fan pin stays low.
+            if p.has_fan() {
+                p.set_fan(fan)?;
+            }
             if t_emu > p.now_s() {
                 p.wait_until(t_emu)?;
             }
@@ -773,6 +789,7 @@ fn run_ticks(
             st.wall_time_s = wall_s;
             st.duties = duties;
             st.pump_on = pump_on;
+            st.fan_duty = fan;
             st.counts = counts;
             st.ticks = ticks;
             st.plant = state;
@@ -790,12 +807,15 @@ mod tests {
 
     #[test]
     fn step_answers_parse_and_junk_does_not() {
-        let (d, pump, t) = parse_step("step 0.25000 0.50000 0.00000 1.00000 10000 123456").unwrap();
+        let (d, pump, t, fan) =
+            parse_step("step 0.25000 0.50000 0.00000 1.00000 10000 123456 0.75000").unwrap();
         assert_eq!(d, [0.25, 0.5, 0.0]);
         assert_eq!(pump, 1.0);
         assert!((t - 0.123456).abs() < 1e-12);
-        assert!(parse_step("pwm 0.1 0.2 0.3 0 100").is_none());
-        assert!(parse_step("step 0.1 x 0.3 0 100 5").is_none());
+        assert_eq!(fan, 0.75);
+        assert!(parse_step("pwm 0.1 0.2 0.3 0 100 0").is_none());
+        assert!(parse_step("step 0.25000 0.50000 0.00000 1.00000 10000 123456").is_none());
+        assert!(parse_step("step 0.1 x 0.3 0 100 5 0").is_none());
         assert!(parse_step("step 0.1 0.2").is_none());
     }
 

@@ -241,3 +241,56 @@ fn pulling_the_link_stops_the_run_with_outputs_off_and_a_readable_log() {
 fn serde_json_config() -> serde_json::Value {
     serde_json::json!({ "command": "twin-test", "seed": SEED })
 }
+
+/// A plant with a fan on every spring.
+fn fan_plant() -> SimPlant {
+    let mut config = PlantConfig::default();
+    config.fan.present = true;
+    SimPlant::new(config, SEED).unwrap()
+}
+
+/// Spring 1 heated at 70 % for 8 s, then cooled for 4 s with the fan at `fan` (duties 0):
+/// spring 1's tension at the end, N, and the fan duty the backend reported over the cooling.
+fn heat_then_cool<H: Hardware>(hw: &mut H, fan: f64, fan_seen: impl Fn() -> f64) -> (f64, f64)
+where
+    H::Error: std::fmt::Debug,
+{
+    let t0 = hw.now_s();
+    hw.set_duties([0.7, 0.0, 0.0]).unwrap();
+    hw.wait_until(t0 + 8.0).unwrap();
+    hw.set_duties([0.0; 3]).unwrap();
+    hw.set_fan(fan).unwrap();
+    hw.wait_until(t0 + 10.0).unwrap();
+    let seen = fan_seen();
+    hw.wait_until(t0 + 12.0).unwrap();
+    hw.outputs_off().unwrap();
+    (hw.read().unwrap().tensions_n[0], seen)
+}
+
+#[test]
+fn a_plant_with_a_fan_gets_the_fan_firmware_and_its_pin_cools_the_plant_as_in_the_simulation() {
+    let _g = serial();
+    // The pure simulation, with the fan on and off, the same commands.
+    let mut with = fan_plant();
+    let (sim_fan_n, _) = heat_then_cool(&mut with, 1.0, || 1.0);
+    let mut without = fan_plant();
+    let (sim_still_n, _) = heat_then_cool(&mut without, 0.0, || 0.0);
+
+    let twin = Twin::start(fan_plant(), &TwinConfig::default()).unwrap();
+    let mut robot = ArduinoRobot::open(&twin.pty(), host_config()).unwrap();
+    assert!(robot.has_fan(), "{:?}", robot.identity());
+    let (twin_n, fan_seen) = heat_then_cool(&mut robot, 1.0, || twin.status().fan_duty);
+    drop(robot);
+    let status = twin.stop().unwrap();
+    eprintln!(
+        "measured: spring 1 after 4 s of cooling: twin with the fan {twin_n:.3} N, simulation with it {sim_fan_n:.3} N, without {sim_still_n:.3} N; fan pin {fan_seen:.3}"
+    );
+    assert!(fan_seen > 0.99, "fan pin duty {fan_seen}");
+    assert_eq!(status.fan_duty, 0.0, "the fan is off after outputs_off");
+    // The fan cools measurably in the simulation, and the twin follows it.
+    assert!(sim_still_n - sim_fan_n > 0.1, "{sim_still_n} / {sim_fan_n}");
+    assert!(
+        (twin_n - sim_fan_n).abs() < 0.25 * (sim_still_n - sim_fan_n),
+        "twin {twin_n} N, simulation with the fan {sim_fan_n} N, without {sim_still_n} N"
+    );
+}
