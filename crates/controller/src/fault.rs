@@ -445,10 +445,11 @@ struct Watch {
     last_flags: StatusFlags,
     duties: [f64; 3],
     pump_on: bool,
+    fan_duty: f64,
     last_read_s: Option<f64>,
     /// A stop was decided: the outputs go off at the next chance (at once, in the call).
     off_pending: bool,
-    /// A watchdog trip to re-arm: the duties and the pump sent again.
+    /// A watchdog trip to re-arm: the duties, the pump and the fan sent again.
     rearm_pending: bool,
     /// When each spring's duty was raised (see [`RAISE_DUTY`]), and its lowest since.
     raises: [VecDeque<f64>; 3],
@@ -476,6 +477,7 @@ impl<H: Hardware> Supervised<H> {
                 last_flags: StatusFlags::default(),
                 duties: [0.0; 3],
                 pump_on: false,
+                fan_duty: 0.0,
                 last_read_s: None,
                 off_pending: false,
                 rearm_pending: false,
@@ -586,6 +588,10 @@ impl<H: Hardware> Supervised<H> {
             self.w.rearm_pending = false;
             let (pump, duties) = (self.w.pump_on, self.w.duties);
             self.hw.set_pump(pump).map_err(SupervisedError::Hardware)?;
+            if self.hw.has_fan() {
+                let fan = self.w.fan_duty;
+                self.hw.set_fan(fan).map_err(SupervisedError::Hardware)?;
+            }
             self.hw
                 .set_duties(duties)
                 .map_err(SupervisedError::Hardware)?;
@@ -1046,7 +1052,9 @@ impl<H: Hardware> Hardware for Supervised<H> {
     fn set_fan(&mut self, duty: f64) -> Result<(), Self::Error> {
         self.latched()?;
         let r = self.hw.set_fan(duty);
-        self.pass(r)
+        self.pass(r)?;
+        self.w.fan_duty = duty;
+        Ok(())
     }
 
     fn tare(&mut self) -> Result<(), Self::Error> {

@@ -51,6 +51,8 @@ struct Fake {
     /// When `last` was read: in the frozen-cell tests a second read at the same time gives the
     /// same conversion (the other tests keep the noise streams they were written with).
     last_t: f64,
+    /// A fan's duty, when the fake has one.
+    fan: Option<f64>,
 }
 
 impl Fake {
@@ -72,6 +74,7 @@ impl Fake {
             heat_store: [0.0; 3],
             freeze_until: f64::INFINITY,
             last_t: f64::NAN,
+            fan: None,
         }
     }
 
@@ -175,6 +178,15 @@ impl Hardware for Fake {
         if duties == [0.0; 3] && !self.pump && self.outputs_off_at.is_none() && self.t > 0.0 {
             self.outputs_off_at = Some(self.t);
         }
+        Ok(())
+    }
+
+    fn has_fan(&self) -> bool {
+        self.fan.is_some()
+    }
+
+    fn set_fan(&mut self, duty: f64) -> Result<(), FakeError> {
+        self.fan = Some(duty);
         Ok(())
     }
 
@@ -419,11 +431,18 @@ fn a_watchdog_trip_stops_or_is_re_armed_by_rule() {
             ..MonitorConfig::default()
         },
     );
+    sup.inner().fan = Some(0.0);
     sup.set_duties([0.4, 0.1, 0.1]).unwrap();
+    sup.set_fan(0.6).unwrap();
+    // The trip forgot everything: the firmware holds nothing on.
+    sup.inner().duties = [0.0; 3];
+    sup.inner().fan = Some(0.0);
     sup.read().unwrap();
     assert_eq!(sup.watchdog_trips(), 1);
     assert!(sup.stopping_fault().is_none());
+    // Re-armed: the duties and the fan sent again.
     assert_eq!(sup.inner_ref().duties, [0.4, 0.1, 0.1]);
+    assert_eq!(sup.inner_ref().fan, Some(0.6));
     // The flag held: no second trip counted until it clears and comes again.
     sup.read().unwrap();
     assert_eq!(sup.watchdog_trips(), 1);
