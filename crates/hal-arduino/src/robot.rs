@@ -153,6 +153,10 @@ struct Link {
     tripped: bool,
     // A trip was seen that no `read` has returned yet.
     trip_pending: bool,
+    // The fan duty last acknowledged, while the firmware still holds it: a SET_FAN of the
+    // same duty is not sent again (the loop sets the fan every cycle, mostly to 0). Forgotten
+    // at a trip (the firmware forgets the fan then) and when the port goes away.
+    fan_sent: Option<u16>,
 }
 
 impl Link {
@@ -175,6 +179,7 @@ impl Link {
             self.counters.reconnects += 1;
             // Opening the port resets an Uno: its watchdog waits for the first command.
             self.armed = false;
+            self.fan_sent = None;
             self.port = Some(p);
         }
         match self.port.as_mut() {
@@ -194,6 +199,7 @@ impl Link {
             Ok(()) => Ok(()),
             Err(source) => {
                 self.port = None;
+                self.fan_sent = None;
                 Err(ArduinoError::Io { path, source })
             }
         }
@@ -242,6 +248,8 @@ impl Link {
                 }
                 Err(source) => {
                     self.port = None;
+                    self.fan_sent = None;
+                    self.fan_sent = None;
                     return Err(ArduinoError::Io { path, source });
                 }
             };
@@ -357,6 +365,9 @@ impl Link {
             self.trip_pending = true;
         }
         self.tripped = tripped;
+        if tripped {
+            self.fan_sent = None;
+        }
         let host_s = self.start.elapsed().as_secs_f64();
         match self.fw_anchor {
             None => {
@@ -482,6 +493,7 @@ impl ArduinoRobot {
             keep_alive_seqs: VecDeque::new(),
             tripped: false,
             trip_pending: false,
+            fan_sent: None,
         };
         let mut robot = Self {
             path: path.to_string(),
@@ -627,6 +639,7 @@ impl ArduinoRobot {
             l.last_telemetry_seq = None;
             // The rebooted firmware's watchdog waits for the first command again.
             l.armed = false;
+            l.fan_sent = None;
         }
         loop {
             std::thread::sleep(Duration::from_millis(100));
@@ -854,7 +867,13 @@ impl Hardware for ArduinoRobot {
                 limit: "[0, 1]",
             });
         }
-        self.request_ack(Request::SetFan((duty * f64::from(DUTY_FULL)).round() as u16))
+        let units = (duty * f64::from(DUTY_FULL)).round() as u16;
+        if self.link().fan_sent == Some(units) {
+            return Ok(());
+        }
+        self.request_ack(Request::SetFan(units))?;
+        self.link().fan_sent = Some(units);
+        Ok(())
     }
 
     /// The robot's clock: the firmware's (telemetry timestamps, unwrapped), anchored to the

@@ -498,6 +498,11 @@ fn the_fan_build_drives_its_fan_pin_and_a_watchdog_trip_switches_it_off() {
     assert_ne!(t.flags & smarod_hal_arduino::message::status::FAN_ON, 0);
     let (springs, pump, fan) = emu.pwm_fan();
     eprintln!("measured: fan pin duty {fan:.4} for 0.4 over 0.6 s");
+    // The same duty again is not sent again (the loop sets the fan every cycle).
+    let before = robot.firmware_stats().unwrap().rx_frames;
+    robot.set_fan(0.4).unwrap();
+    // Only the second GET_STATS reached the firmware.
+    assert_eq!(robot.firmware_stats().unwrap().rx_frames, before + 1);
     // 30 software-PWM periods of 20 ms: within a few loop passes of 40 %.
     assert!((fan - 0.4).abs() < 0.01, "fan {fan}");
     assert_eq!((springs, pump), ([0.0; 3], 0.0));
