@@ -145,6 +145,10 @@ load_kg = 0.0
 gravity = [0.0, 0.0, 1.0]
 # Mass gripped when the suction pump switches on (0 = nothing under the cup).
 pump_object_kg = 0.0
+# A carried load that changes over time, replacing load_kg: "T:G,T:G,..." (plant time in s
+# from the start of the drawing : grams), linear between points, held after the last; a step
+# is two points at the same time. Unset: the load is load_kg.
+# load_profile = "0:0,60:20"
 
 [tracker]
 # External tip tracker reported in every Measurement.
@@ -439,6 +443,10 @@ pub struct TrueRobot {
     pub gravity: [f64; 3],
     /// Mass gripped when the pump switches on.
     pub pump_object_kg: f64,
+    /// A carried load that changes over time, `T:G,T:G,...` (plant time in s from the start of
+    /// the drawing : grams; [`crate::load_profile::LoadProfile`]); replaces `load_kg` when set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_profile: Option<String>,
 }
 
 /// External tip tracker.
@@ -679,11 +687,27 @@ impl Default for TrueRobot {
             load_kg: 0.0,
             gravity: [0.0, 0.0, 1.0],
             pump_object_kg: 0.0,
+            load_profile: None,
         }
     }
 }
 
 impl TrueRobot {
+    /// The parsed `load_profile`, if any.
+    pub fn load_profile(&self) -> Result<Option<crate::load_profile::LoadProfile>, PlantError> {
+        self.load_profile
+            .as_deref()
+            .map(|text| {
+                crate::load_profile::LoadProfile::parse(text, crate::plant::MAX_LOAD_KG).map_err(
+                    |e| PlantError::BadConfig {
+                        key: "robot.load_profile",
+                        reason: e.to_string(),
+                    },
+                )
+            })
+            .transpose()
+    }
+
     /// The disk rod's parameters.
     pub fn disk_params(&self) -> crate::disks::DiskRodParams {
         let third = 2.0 * core::f64::consts::FRAC_PI_3;
@@ -1107,6 +1131,7 @@ impl PlantConfig {
         }
         in_range("robot.load_kg", r.load_kg, 0.0, 0.5, " kg")?;
         in_range("robot.pump_object_kg", r.pump_object_kg, 0.0, 0.5, " kg")?;
+        r.load_profile()?;
         for g in r.gravity {
             finite("robot.gravity", g)?;
         }

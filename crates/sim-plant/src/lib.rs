@@ -25,6 +25,7 @@ pub mod config;
 pub mod disks;
 pub mod error;
 pub mod experiments;
+pub mod load_profile;
 pub mod loadcell;
 pub mod obstacles;
 pub mod plant;

@@ -25,6 +25,7 @@ use smarod_hal::{Hardware, Measurement, StatusFlags};
 
 use crate::config::{FaultKind, FaultSpec, PlantConfig};
 use crate::error::PlantError;
+use crate::load_profile::{LoadProfile, ProfileOrigin};
 use crate::loadcell::{LoadCells, SENSOR_TIMEOUT_S};
 use crate::obstacles::{BodyClearance, BodyWatch, Collision, PlantObstacle};
 use crate::rng::Rng;
@@ -143,6 +144,9 @@ pub struct SimPlant {
     duty_capped: bool,
     pump_on: bool,
     load_kg: f64,
+    /// The load over time (replaces `load_kg` at every step), and where it starts.
+    load_profile: Option<LoadProfile>,
+    profile_origin: ProfileOrigin,
     rod_input: ([f64; 3], f64),
     rod_failures: u64,
     rod_solves: u64,
@@ -175,7 +179,10 @@ impl SimPlant {
     ) -> Result<Self, PlantError> {
         config.validate()?;
         let mut rod = rod;
-        let load_kg = config.robot.load_kg;
+        let load_profile = config.robot.load_profile()?;
+        let load_kg = load_profile
+            .as_ref()
+            .map_or(config.robot.load_kg, |p| p.mass_kg_at(0.0));
         let springs = [0, 1, 2].map(|i| {
             let mut sma = config.sma.clone();
             let sp = &config.springs;
@@ -228,6 +235,8 @@ impl SimPlant {
             duty_capped: false,
             pump_on: false,
             load_kg,
+            load_profile,
+            profile_origin: ProfileOrigin::default(),
             rod_input: ([f64::NAN; 3], load_kg),
             rod_failures: 0,
             rod_solves: 0,
@@ -388,6 +397,30 @@ impl SimPlant {
         }
         self.load_kg = load_kg;
         Ok(())
+    }
+
+    /// Makes the carried load (not counting an object gripped by the pump) follow `profile`
+    /// from [`SimPlant::load_profile_origin`] on (`None`: hold the load it has now).
+    pub fn set_load_profile(&mut self, profile: Option<LoadProfile>) {
+        self.load_profile = profile;
+        self.apply_load_profile(self.time_s);
+    }
+
+    /// The plant's load profile, if it has one.
+    pub fn load_profile(&self) -> Option<&LoadProfile> {
+        self.load_profile.as_ref()
+    }
+
+    /// The handle on where the load profile starts (plant time, s; 0 unless set): a job sets
+    /// it when its drawing starts.
+    pub fn load_profile_origin(&self) -> ProfileOrigin {
+        self.profile_origin.clone()
+    }
+
+    fn apply_load_profile(&mut self, time_s: f64) {
+        if let Some(p) = &self.load_profile {
+            self.load_kg = p.mass_kg_at(time_s - self.profile_origin.get_s());
+        }
     }
 
     /// Sets the mass the suction cup grips when the pump is on, kg.
@@ -591,6 +624,7 @@ impl SimPlant {
         if !self.config.faults.is_empty() {
             self.active_faults = self.faults_at(self.time_s + dt_s);
         }
+        self.apply_load_profile(self.time_s + dt_s);
         self.solve_mechanics()?;
         self.time_s += dt_s;
         self.check_body();
