@@ -174,6 +174,8 @@ fn identify_reads_a_run_log() {
             estimated_tip_m: s.tip_m,
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &[[0.0; 3]; 2],
             sigma: None,
         })
@@ -291,6 +293,8 @@ fn a_cut_log_is_read_with_a_warning() {
             estimated_tip_m: s.tip_m,
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &[[0.0; 3]; 2],
             sigma: None,
         })

@@ -26,6 +26,8 @@ fn write_log(path: &std::path::Path, cycles: usize) {
             estimated_tip_m: est,
             true_tip_m: Some([reference[0], reference[1] + 0.001, 0.115]),
             load_kg: 0.0,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &bb,
             sigma: None,
         })

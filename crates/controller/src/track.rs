@@ -58,7 +58,7 @@
 //! ```
 
 use crate::log::{CycleRecord, RunLog, RunStatus, TipSigma};
-use crate::sense::{SenseConfig, SenseError, SenseStats, Sensor};
+use crate::sense::{LoadObserver, SenseConfig, SenseError, SenseStats, Sensor};
 use crate::tension::{DriveError, FanLoop, NO_HEAT_DUTY, drive_cycle_fanned};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
 use serde::Serialize;
@@ -338,6 +338,38 @@ pub struct TrackReport {
     pub sensing: Option<SenseStats>,
     /// The run log, if one was written.
     pub log: Option<PathBuf>,
+    /// The online load estimate at the end, when the run estimated it
+    /// ([`Tracker::with_load_observer`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_estimate: Option<LoadEstimate>,
+    /// Every cycle of the drawing with the load the loop used against the true load, when the
+    /// run had one ([`Tracker::with_true_load`]); not serialised.
+    #[serde(skip)]
+    pub load_samples: Vec<LoadSample>,
+}
+
+/// The online load estimate at the end of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoadEstimate {
+    /// The carried mass, kg.
+    pub mass_kg: f64,
+    /// Its 1σ, kg.
+    pub sigma_kg: f64,
+    /// Load steps the estimator took.
+    pub steps: u64,
+}
+
+/// One cycle's load: what the loop used, and the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoadSample {
+    /// Plant time since the start of the drawing, s.
+    pub time_s: f64,
+    /// The carried mass the IK and the shape sensing used, kg.
+    pub estimate_kg: f64,
+    /// Its 1σ, kg, when it was estimated online.
+    pub sigma_kg: Option<f64>,
+    /// The plant's true carried mass, kg.
+    pub true_kg: f64,
 }
 
 /// What the progress callback sees every cycle.
@@ -375,6 +407,25 @@ pub struct Tracker<'a> {
     progress: Option<ProgressFn<'a>>,
     sensor: Option<Sensor>,
     observer: Option<ObserverFn<'a>>,
+    load: LoadHooks<'a>,
+}
+
+/// The plant's true load over the hardware's clock (a simulation's evaluation hook).
+type TrueLoadFn<'a> = Box<dyn FnMut(f64) -> f64 + 'a>;
+/// Called once with the hardware's time when the drawing starts.
+type DrawingStartFn<'a> = Box<dyn FnMut(f64) + 'a>;
+
+/// Where the loop's carried mass comes from, and what it is scored against.
+#[derive(Default)]
+struct LoadHooks<'a> {
+    /// The true load (simulation): logged on `/load/true` and scored; never read by the loop
+    /// unless `told`.
+    truth: Option<TrueLoadFn<'a>>,
+    /// The loop is handed the true load every cycle (a comparison run, simulation only).
+    told: bool,
+    /// The online estimate from the measured tensions.
+    observer: Option<LoadObserver>,
+    drawing_start: Option<DrawingStartFn<'a>>,
 }
 
 impl std::fmt::Debug for Tracker<'_> {
@@ -498,6 +549,7 @@ impl<'a> Tracker<'a> {
             progress: None,
             sensor: None,
             observer: None,
+            load: LoadHooks::default(),
         })
     }
 
@@ -522,6 +574,35 @@ impl<'a> Tracker<'a> {
     /// Estimates the shape with `sensor` instead of one with [`SenseConfig::for_track`].
     pub fn with_sensor(mut self, sensor: Sensor) -> Self {
         self.sensor = Some(sensor);
+        self
+    }
+
+    /// Simulation: the plant's true carried mass, kg, at the hardware's time (s); logged on
+    /// `/load/true` and scored in [`TrackReport::load_samples`]. The loop does not use it
+    /// unless [`Tracker::told_true_load`].
+    pub fn with_true_load(mut self, truth: impl FnMut(f64) -> f64 + 'a) -> Self {
+        self.load.truth = Some(Box::new(truth));
+        self
+    }
+
+    /// Simulation, for comparison: the IK and the shape sensing use the true load
+    /// ([`Tracker::with_true_load`]) at every cycle.
+    pub fn told_true_load(mut self) -> Self {
+        self.load.told = true;
+        self
+    }
+
+    /// Estimates the carried mass every cycle from the measured tensions with `observer`
+    /// ([`LoadObserver`]); the IK and the shape sensing use its estimate.
+    pub fn with_load_observer(mut self, observer: LoadObserver) -> Self {
+        self.load.observer = Some(observer);
+        self
+    }
+
+    /// Calls `started` once with the hardware's time (s) of the drawing's first cycle (the end
+    /// of the lead-in).
+    pub fn on_drawing_start(mut self, started: impl FnMut(f64) + 'a) -> Self {
+        self.load.drawing_start = Some(Box::new(started));
         self
     }
 
@@ -614,6 +695,8 @@ impl<'a> Tracker<'a> {
         let mut status = RunStatus::Completed;
         let mut plant_time_s = 0.0;
         let (mut fan_sum, mut fan_cycles) = (0.0, 0u64);
+        let mut drawing_start_s: Option<f64> = None;
+        let mut load_samples = Vec::new();
 
         let t0 = hw.now_s();
         let mut k = 0;
@@ -637,6 +720,20 @@ impl<'a> Tracker<'a> {
                 return Err(TrackError::NoTracker);
             }
             let r = reference.at(t);
+            if r.scored && drawing_start_s.is_none() {
+                drawing_start_s = Some(t);
+                if let Some(started) = self.load.drawing_start.as_mut() {
+                    started(t0 + t);
+                }
+            }
+            let true_load_kg = self.load.truth.as_mut().map(|f| f(t0 + t));
+            let (load_kg, load_sigma_kg) = match (&self.load.observer, true_load_kg) {
+                (_, Some(kg)) if self.load.told => (kg, None),
+                (Some(o), _) => (o.mass_kg(), Some(o.sigma_kg())),
+                _ => (cfg.load_kg, None),
+            };
+            ik.load_kg = load_kg;
+            sensing.set_load_kg(load_kg);
             let solution = ik.solve(robot, correction.target(r.xy_m), t)?;
             let desired_n = friction.desired_n(&solution);
             let driven = drive_cycle_fanned(
@@ -658,6 +755,19 @@ impl<'a> Tracker<'a> {
             }
             // Stage 4 is the drive cycle above; stages 5-7 in their order.
             let estimated_tip_m = sensing.update(t, m.tensions_n);
+            // From the start of the drawing: the lead-in is the springs settling (after a
+            // shakedown, cooling from hot), not a time the load changes.
+            if let (Some(o), true) = (self.load.observer.as_mut(), r.scored) {
+                o.update(t, m.tensions_n, desired_n, sensing.sensor());
+            }
+            if let (Some(true_kg), Some(start_s)) = (true_load_kg, drawing_start_s) {
+                load_samples.push(LoadSample {
+                    time_s: t - start_s,
+                    estimate_kg: load_kg,
+                    sigma_kg: load_sigma_kg,
+                    true_kg,
+                });
+            }
             correction.update(r.tip_m, estimated_tip_m, m.tracked_tip_m, dt);
             metrics.add(
                 t,
@@ -686,7 +796,9 @@ impl<'a> Tracker<'a> {
                 lead_in: !r.scored,
                 estimated_tip_m,
                 true_tip_m: m.tracked_tip_m,
-                load_kg: cfg.load_kg,
+                load_kg,
+                load_sigma_kg,
+                true_load_kg,
                 backbone_m: sensing.backbone_m(),
                 sigma: sensing.sigma_m().map(|(sigma_m, bound_scale)| TipSigma {
                     sigma_m,
@@ -719,6 +831,12 @@ impl<'a> Tracker<'a> {
             sensing.stats(),
         );
         report.mean_fan_duty = (fan_cycles > 0).then(|| fan_sum / fan_cycles as f64);
+        report.load_samples = load_samples;
+        report.load_estimate = self.load.observer.as_ref().map(|o| LoadEstimate {
+            mass_kg: o.mass_kg(),
+            sigma_kg: o.sigma_kg(),
+            steps: o.steps(),
+        });
         Ok(report)
     }
 }
@@ -1123,6 +1241,16 @@ impl ShapeSensing {
         self.sensor.score(true_tip_m);
     }
 
+    /// Sets the carried mass the estimator uses from the next reading on, kg.
+    pub fn set_load_kg(&mut self, load_kg: f64) {
+        self.sensor.set_load_kg(load_kg);
+    }
+
+    /// The estimator.
+    pub fn sensor(&self) -> &Sensor {
+        &self.sensor
+    }
+
     /// Checks the last estimate's 2σ bound against the tracked tip ([`Sensor::check_bound`]).
     pub fn check_bound(&mut self, tracked_tip_m: [f64; 3]) {
         self.sensor.check_bound(tracked_tip_m);
@@ -1337,6 +1465,8 @@ impl Metrics {
             fk_failures,
             sensing: if has_tracker { sensing } else { None },
             log: None,
+            load_estimate: None,
+            load_samples: Vec::new(),
         }
     }
 }

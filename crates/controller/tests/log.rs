@@ -33,6 +33,8 @@ fn write_cycles(log: &mut RunLog, cycles: usize, with_true_tip: bool) {
             estimated_tip_m: tip,
             true_tip_m: with_true_tip.then_some([tip[0] + 1e-4, tip[1], tip[2]]),
             load_kg: 0.01,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &bb,
             sigma: None,
         })

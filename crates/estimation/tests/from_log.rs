@@ -38,6 +38,8 @@ fn a_logged_run_with_true_tips_identifies_the_robot() {
             estimated_tip_m: s.tip_m,
             true_tip_m: Some(s.tip_m),
             load_kg: s.load_kg,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &[[0.0; 3]; 2],
             sigma: None,
         })
@@ -83,6 +85,8 @@ fn a_log_without_tracked_tips_is_refused() {
         estimated_tip_m: [0.0, 0.0, 0.12],
         true_tip_m: None,
         load_kg: 0.0,
+        load_sigma_kg: None,
+        true_load_kg: None,
         backbone_m: &[[0.0; 3]; 2],
         sigma: None,
     })

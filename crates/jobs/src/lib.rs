@@ -37,9 +37,10 @@ pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use task::{TaskOutcome, pick_and_track_simulated};
 pub use track::{
-    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, FanChoice, LogChoice,
-    ShakedownChoice, TrackHooks, TrackOptions, TrackOutcome, TrackProgress, calibration_json,
-    track_on_hardware, track_simulated,
+    AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, FanChoice, LOAD_BAND_G,
+    LOAD_SETTLE_S, LoadBelief, LoadChangeScore, LoadScore, LogChoice, ShakedownChoice, TrackHooks,
+    TrackOptions, TrackOutcome, TrackProgress, calibration_json, track_on_hardware,
+    track_simulated,
 };
 pub use weigh::{
     LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,

@@ -491,9 +491,7 @@ fn track_plan(
     };
     let mut prepared = prepare_with(&options, Some((trajectory.clone(), name)))?;
     let weighing = weighed.map(|(kg, w)| {
-        prepared.believed_kg = kg;
-        prepared.config.load_kg = kg;
-        prepared.projection.load_kg = kg;
+        prepared.believe(kg);
         w
     });
     let config = json!({

@@ -108,9 +108,7 @@ fn pick_and_track_run(
     };
     // 2. Pick and weigh, from the tensions alone.
     let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw).map_err(logged)?;
-    prepared.believed_kg = estimate_kg;
-    prepared.config.load_kg = estimate_kg;
-    prepared.projection.load_kg = estimate_kg;
+    prepared.believe(estimate_kg);
     let config = run_config(
         &run_options,
         &prepared,

@@ -5,14 +5,16 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use serde::Serialize;
 use serde_json::json;
 use smarod_controller::Hardware;
 use smarod_controller::log::CycleRecord;
 use smarod_controller::log::{LogOptions, RunLog, RunStatus};
-use smarod_controller::sense::{SenseConfig, Sensor};
+use smarod_controller::sense::{LoadObserver, LoadObserverConfig, SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
-    Correction, CorrectionSource, Progress, SlowDown, TrackConfig, TrackError, TrackReport, Tracker,
+    Correction, CorrectionSource, LoadSample, Progress, SlowDown, TrackConfig, TrackError,
+    TrackReport, Tracker,
 };
 use smarod_controller::trajectory::{
     BUILTIN_NAMES, Drawing, ProjectionOptions, Timing, Trajectory, project,
@@ -21,6 +23,7 @@ use smarod_cosserat::{Friction, Gravity, Robot};
 use smarod_estimation::calibrate::{
     Calibration, CalibrationConfig, calibrate_at, slack_floor_n, trajectory_moments_nm,
 };
+use smarod_sim_plant::load_profile::{LoadProfile, ProfileOrigin};
 
 use smarod_controller::fault::{Fault, FaultCounters};
 pub use smarod_controller::tension::{AtRest, FLOOR_TOLERANCE_SIGMAS};
@@ -95,6 +98,17 @@ pub struct TrackOptions {
     pub assume_load_g: Option<f64>,
     /// Weigh first (the weighing job with its defaults), then track with the estimate.
     pub adapt: bool,
+    /// Simulation: a load that changes during the drawing, `T:G,T:G,...` (plant time in s from
+    /// the start of the drawing : grams; [`LoadProfile`]), on the plant only (its secret);
+    /// replaces `load_g` and the plant config's `[robot] load_profile`. The controller believes
+    /// the profile's first value (the load at the start, as `load_g` tells it), or
+    /// `assume_load_g`, unless `load_belief` says otherwise.
+    pub load_profile: Option<String>,
+    /// What the controller takes the carried load to be during the run.
+    pub load_belief: LoadBelief,
+    /// The springs' stiffness at constant heating, N/m, for [`LoadBelief::Online`]: what an
+    /// identification measured (the robot file's `[spring] stiffness_n_per_m`).
+    pub spring_stiffness_n_per_m: Option<f64>,
     /// Tension controller per spring.
     pub controller: ControllerKind,
     /// Largest tip speed along the drawing, mm/s.
@@ -123,6 +137,30 @@ pub struct TrackOptions {
     pub log: LogChoice,
     /// Whether the loop uses the robot's fan on the springs' falling side.
     pub fan: FanChoice,
+}
+
+/// What the controller takes the carried load to be during a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LoadBelief {
+    /// The load it was told or weighed before the run, the whole run.
+    #[default]
+    Fixed,
+    /// Estimated every cycle from the measured tensions ([`smarod_controller::sense::LoadObserver`]),
+    /// starting from the load it was told.
+    Online,
+    /// Simulation only, for comparison: the plant's true load at every cycle (an oracle).
+    Told,
+}
+
+impl LoadBelief {
+    /// The name the log and the JSON use.
+    pub fn name(self) -> &'static str {
+        match self {
+            LoadBelief::Fixed => "fixed",
+            LoadBelief::Online => "online",
+            LoadBelief::Told => "told",
+        }
+    }
 }
 
 /// Whether a run uses the robot's fan ([`smarod_controller::tension::FanLoop`]).
@@ -163,6 +201,9 @@ impl Default for TrackOptions {
             load_g: 0.0,
             assume_load_g: None,
             adapt: false,
+            load_profile: None,
+            load_belief: LoadBelief::Fixed,
+            spring_stiffness_n_per_m: None,
             controller: ControllerKind::Rbf,
             max_speed_mm_s: 0.8,
             ease_in_mm: 3.0,
@@ -260,6 +301,134 @@ pub struct TrackOutcome {
     /// The simulated plant's rod solves and how many failed (the shape was kept), in a
     /// simulated run.
     pub plant_rod: Option<PlantRod>,
+    /// The load the controller used against the plant's profile, in a run with one.
+    pub load_score: Option<LoadScore>,
+}
+
+/// How close the load the controller used came to the plant's load profile (grams, seconds
+/// from the start of the drawing).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoadScore {
+    /// Where the controller's load came from (`fixed`, `online`, `told`).
+    pub belief: &'static str,
+    /// The load at the end, g (the online estimate's, or the one held).
+    pub final_estimate_g: f64,
+    /// The plant's load at the end, g.
+    pub final_true_g: f64,
+    /// Largest |used − true| over the drawing, leaving out the first
+    /// [`LOAD_SETTLE_S`] after the start of each change, g.
+    pub max_error_g: f64,
+    /// Largest time from the start of a change until the load used stays within
+    /// [`LOAD_BAND_G`] of the truth up to the next change, s (`None`: one never did; 0 without
+    /// a change).
+    pub lag_s: Option<f64>,
+    /// Fraction of the drawing's cycles whose true load lies within ±2σ of the online
+    /// estimate (`None` without one).
+    pub coverage_2sigma: Option<f64>,
+    /// Each change of the profile.
+    pub changes: Vec<LoadChangeScore>,
+}
+
+/// One change of the load profile (a ramp or a step) and how the load used followed it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoadChangeScore {
+    /// Its start and end, s from the start of the drawing.
+    pub start_s: f64,
+    /// Its end, s.
+    pub end_s: f64,
+    /// The load before and after, g.
+    pub from_g: f64,
+    /// The load after, g.
+    pub to_g: f64,
+    /// Time from its start until the load used passed half-way from `from_g` to `to_g`, s.
+    pub halfway_after_s: Option<f64>,
+    /// Time from its start until the load used stayed within [`LOAD_BAND_G`] up to the next
+    /// change, s.
+    pub within_band_after_s: Option<f64>,
+}
+
+/// Time after the start of each change that [`LoadScore::max_error_g`] leaves out, s.
+pub const LOAD_SETTLE_S: f64 = 10.0;
+
+/// The band of [`LoadScore::lag_s`], g.
+pub const LOAD_BAND_G: f64 = 3.0;
+
+impl LoadScore {
+    /// The score of `samples` against `profile`.
+    pub fn of(belief: LoadBelief, samples: &[LoadSample], profile: &LoadProfile) -> Option<Self> {
+        let last = samples.last()?;
+        let err_g = |s: &LoadSample| (s.estimate_kg - s.true_kg).abs() * 1e3;
+        let starts = profile.change_starts_s();
+        let ends = profile.change_ends_s();
+        let settling = |t: f64| starts.iter().any(|&s| t >= s && t < s + LOAD_SETTLE_S);
+        let max_error_g = samples
+            .iter()
+            .filter(|s| !settling(s.time_s))
+            .map(err_g)
+            .fold(0.0, f64::max);
+        let changes: Vec<LoadChangeScore> = starts
+            .iter()
+            .zip(&ends)
+            .enumerate()
+            .map(|(j, (&start_s, &end_s))| {
+                let next_s = starts.get(j + 1).copied().unwrap_or(f64::INFINITY);
+                let window: Vec<&LoadSample> = samples
+                    .iter()
+                    .filter(|s| s.time_s >= start_s && s.time_s < next_s)
+                    .collect();
+                let (from_kg, to_kg) = (
+                    profile.mass_kg_at(start_s - 1e-9),
+                    profile.mass_kg_at(end_s),
+                );
+                let half_kg = 0.5 * (from_kg + to_kg);
+                let rising = to_kg > from_kg;
+                let halfway_after_s = window
+                    .iter()
+                    .find(|s| (s.estimate_kg >= half_kg) == rising)
+                    .map(|s| s.time_s - start_s);
+                // The first sample after the last one outside the band.
+                let within_band_after_s = match window.iter().rposition(|s| err_g(s) > LOAD_BAND_G)
+                {
+                    None => window.first().map(|_| 0.0),
+                    Some(i) => window.get(i + 1).map(|s| s.time_s - start_s),
+                };
+                LoadChangeScore {
+                    start_s,
+                    end_s,
+                    from_g: from_kg * 1e3,
+                    to_g: to_kg * 1e3,
+                    halfway_after_s,
+                    within_band_after_s,
+                }
+            })
+            .collect();
+        let lag_s = changes
+            .iter()
+            .try_fold(0.0, |lag: f64, c| c.within_band_after_s.map(|t| lag.max(t)));
+        let with_sigma: Vec<(f64, f64)> = samples
+            .iter()
+            .filter_map(|s| {
+                s.sigma_kg
+                    .map(|sigma| ((s.estimate_kg - s.true_kg).abs(), sigma))
+            })
+            .collect();
+        let coverage_2sigma = (!with_sigma.is_empty()).then(|| {
+            with_sigma
+                .iter()
+                .filter(|(e, sigma)| *e <= 2.0 * sigma)
+                .count() as f64
+                / with_sigma.len() as f64
+        });
+        Some(Self {
+            belief: belief.name(),
+            final_estimate_g: last.estimate_kg * 1e3,
+            final_true_g: last.true_kg * 1e3,
+            max_error_g,
+            lag_s,
+            coverage_2sigma,
+            changes,
+        })
+    }
 }
 
 impl TrackOutcome {
@@ -323,6 +492,10 @@ impl std::fmt::Debug for TrackHooks<'_> {
 pub(crate) struct Prepared {
     robot: Robot,
     load_kg: f64,
+    /// The plant's load over time (simulation), and where it starts.
+    load_profile: Option<(LoadProfile, ProfileOrigin)>,
+    /// The online load estimate's settings, when the run estimates it.
+    observer: Option<LoadObserverConfig>,
     pub(crate) believed_kg: f64,
     trajectory: Trajectory,
     pub(crate) projection: ProjectionOptions,
@@ -386,6 +559,21 @@ pub(crate) fn prepare_with(
             "cannot be given with adapt (the weighing finds the load)",
         ));
     }
+    let load_profile = options
+        .load_profile
+        .as_deref()
+        .map(|text| {
+            LoadProfile::parse(text, smarod_sim_plant::plant::MAX_LOAD_KG)
+                .map_err(|e| JobError::bad("load_profile", e.to_string()))
+        })
+        .transpose()?;
+    if load_profile.is_some() && (options.load_g != 0.0 || options.adapt) {
+        return Err(JobError::bad(
+            "load_profile",
+            "cannot be given with load_g or adapt (the profile is the load on the plant)",
+        ));
+    }
+    let observer = observer_config(options)?;
     let mut robot = options.robot;
     if let Some(mu) = options.mu {
         if !mu.is_finite() || mu < 0.0 {
@@ -471,15 +659,66 @@ pub(crate) fn prepare_with(
     // Refuse unreachable points before anything moves.
     project(&trajectory, &robot, &projection)
         .map_err(|e| trajectory_error(&options.trajectory, e))?;
-    Ok(Prepared {
+    let mut prepared = Prepared {
         robot,
         load_kg,
+        load_profile: None,
+        observer,
         believed_kg,
         trajectory,
         projection,
         config,
         log,
-    })
+    };
+    if let Some(profile) = load_profile {
+        prepared.set_load_profile(profile, options);
+    }
+    Ok(prepared)
+}
+
+impl Prepared {
+    /// The controller believes `kg` (IK projection, tracking loop and shape sensing).
+    pub(crate) fn believe(&mut self, kg: f64) {
+        self.believed_kg = kg;
+        self.config.load_kg = kg;
+        self.projection.load_kg = kg;
+    }
+
+    /// The plant's load follows `profile` (from the start of the drawing); the controller
+    /// believes its first value (the load at the start, as `load_g` tells it) unless
+    /// `assume_load_g` says otherwise.
+    fn set_load_profile(&mut self, profile: LoadProfile, options: &TrackOptions) {
+        self.load_kg = profile.mass_kg_at(0.0);
+        if options.assume_load_g.is_none() {
+            self.believe(self.load_kg);
+        }
+        self.load_profile = Some((profile, ProfileOrigin::default()));
+    }
+}
+
+/// The online load observer's settings for `options`, or `None` when the run does not
+/// estimate the load online; its spring stiffness must be given (identified).
+fn observer_config(options: &TrackOptions) -> JobResult<Option<LoadObserverConfig>> {
+    if options.load_belief != LoadBelief::Online {
+        return Ok(None);
+    }
+    let Some(k) = options.spring_stiffness_n_per_m else {
+        return Err(JobError::bad(
+            "load_belief",
+            "online needs the springs' stiffness at constant heating (identified: the robot \
+             file's [spring] stiffness_n_per_m, or spring_stiffness_n_per_m)",
+        ));
+    };
+    if !(k.is_finite() && k > 0.0 && k <= 1e4) {
+        return Err(JobError::bad(
+            "spring_stiffness_n_per_m",
+            format!("{k} is out of range: must be within 0 (exclusive) ..=1e4 N/m"),
+        ));
+    }
+    Ok(Some(LoadObserverConfig {
+        spring_stiffness_n_per_m: k,
+        ..LoadObserverConfig::default()
+    }))
 }
 
 /// The drawing waits for a spring that cannot follow its tension (its duty at 0 and still
@@ -625,14 +864,34 @@ pub fn track_simulated(
     let mut weighing = None;
     if options.adapt {
         let (estimate_kg, w) = crate::weigh::weigh_for_adapt(&mut hw, prepared.load_kg)?;
-        prepared.believed_kg = estimate_kg;
-        prepared.config.load_kg = estimate_kg;
-        prepared.projection.load_kg = estimate_kg;
+        prepared.believe(estimate_kg);
         weighing = Some(w);
     }
-    hw.inner()
-        .set_load_kg(prepared.load_kg)
-        .map_err(plant_error)?;
+    if prepared.load_profile.is_none() {
+        if let Some(profile) = plant.config.robot.load_profile().map_err(plant_error)? {
+            if options.load_g != 0.0 || options.adapt {
+                return Err(JobError::bad(
+                    "load_g",
+                    "cannot be given with a plant config's [robot] load_profile (the profile \
+                     is the load on the plant)",
+                ));
+            }
+            prepared.set_load_profile(profile, options);
+        }
+    }
+    match &mut prepared.load_profile {
+        Some((profile, origin)) => {
+            // The plant's load holds the profile's first value until the drawing starts.
+            let plant = hw.inner();
+            *origin = plant.load_profile_origin();
+            origin.set_s(f64::INFINITY);
+            plant.set_load_profile(Some(profile.clone()));
+        }
+        None => hw
+            .inner()
+            .set_load_kg(prepared.load_kg)
+            .map_err(plant_error)?,
+    }
     let config = run_config(
         options,
         &prepared,
@@ -661,6 +920,16 @@ pub fn track_on_hardware<H: Hardware>(
         return Err(JobError::bad(
             "adapt",
             "runs in simulation only for now (weigh on the robot, then give load_g)",
+        ));
+    }
+    if options.load_profile.is_some() || options.load_belief == LoadBelief::Told {
+        return Err(JobError::bad(
+            if options.load_profile.is_some() {
+                "load_profile"
+            } else {
+                "load_belief"
+            },
+            "runs in simulation only (the robot's load is what it carries)",
         ));
     }
     let prepared = prepare(options)?;
@@ -899,6 +1168,20 @@ pub(crate) fn run_identified<H: Hardware>(
     if let Some(observer) = hooks.observer.as_mut() {
         tracker = tracker.with_observer(|r: &CycleRecord<'_>| observer(r));
     }
+    if let Some((profile, origin)) = &p.load_profile {
+        let (start, truth) = (origin.clone(), origin.clone());
+        tracker = tracker
+            .on_drawing_start(move |plant_time_s| start.set_s(plant_time_s))
+            .with_true_load(move |plant_time_s| profile.mass_kg_at(plant_time_s - truth.get_s()));
+        if options.load_belief == LoadBelief::Told {
+            tracker = tracker.told_true_load();
+        }
+    }
+    if let Some(c) = p.observer {
+        let observer =
+            LoadObserver::new(c, p.believed_kg).map_err(|e| JobError::BadInput(e.to_string()))?;
+        tracker = tracker.with_load_observer(observer);
+    }
     if let Some(stop) = &hooks.stop {
         tracker = tracker.with_stop(stop.clone());
     }
@@ -919,6 +1202,10 @@ pub(crate) fn run_identified<H: Hardware>(
         TrackError::BadConfig { .. } => JobError::BadInput(e.to_string()),
         other => JobError::Runtime(other.to_string()),
     })?;
+    let load_score = p
+        .load_profile
+        .as_ref()
+        .and_then(|(profile, _)| LoadScore::of(options.load_belief, &report.load_samples, profile));
     let sup = hw.supervisor_ref();
     Ok(TrackOutcome {
         report,
@@ -931,6 +1218,7 @@ pub(crate) fn run_identified<H: Hardware>(
         faults: sup.faults().to_vec(),
         fault_counters: sup.counters(),
         plant_rod: None,
+        load_score,
     })
 }
 

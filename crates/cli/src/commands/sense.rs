@@ -289,6 +289,8 @@ impl Session {
             estimated_tip_m: e.tip_m,
             true_tip_m: r.true_tip_m,
             load_kg: self.sensor.config().load_kg,
+            load_sigma_kg: None,
+            true_load_kg: None,
             backbone_m: &e.backbone_m,
             sigma: Some(TipSigma {
                 sigma_m: e.tip_sigma_m,

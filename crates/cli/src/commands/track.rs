@@ -13,7 +13,7 @@ use serde_json::json;
 use smarod_controller::track::{ErrorStats, TrackReport};
 use smarod_estimation::calibrate::Calibration;
 use smarod_jobs::{
-    ControllerKind, CorrectionKind, LogChoice, PlantSpec, ShakedownChoice, TrackHooks,
+    ControllerKind, CorrectionKind, LoadBelief, LogChoice, PlantSpec, ShakedownChoice, TrackHooks,
     TrackOptions, TrackOutcome, TrackProgress,
 };
 
@@ -80,6 +80,29 @@ pub struct Args {
     /// Weigh first (the `smarod weigh` routine, defaults), then track with the estimate.
     #[arg(long)]
     pub adapt: bool,
+    /// Simulation: the plant's load changes during the drawing, `T:G,T:G,...` (plant time in s
+    /// from the start of the drawing : grams), linear between points, held after the last; a
+    /// step is two points at the same time. Hidden from the controller, which believes the
+    /// first value (or --assume-load-g). Replaces --load-g and the plant config's
+    /// `[robot] load_profile`.
+    #[arg(
+        long,
+        value_name = "T:G,...",
+        allow_hyphen_values = true,
+        conflicts_with = "adapt"
+    )]
+    pub load_profile: Option<String>,
+    /// Estimate the carried mass every cycle from the measured tensions (steps of the load at
+    /// the springs' stiffness, docs/load-and-identify.md), starting from the load told.
+    #[arg(long, conflicts_with = "told_load_profile")]
+    pub online_load: bool,
+    /// Simulation, for comparison: the controller is told the plant's true load at every cycle.
+    #[arg(long)]
+    pub told_load_profile: bool,
+    /// The springs' stiffness at constant heating for --online-load, N/m (identified); default:
+    /// the --robot file's `[spring] stiffness_n_per_m`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub spring_stiffness_n_per_m: Option<f64>,
     /// Tension controller per spring.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
@@ -152,6 +175,21 @@ impl Args {
             load_g: self.model.load_g,
             assume_load_g: self.assume_load_g,
             adapt: self.adapt,
+            load_profile: self.load_profile.clone(),
+            load_belief: match (self.online_load, self.told_load_profile) {
+                (true, _) => LoadBelief::Online,
+                (false, true) => LoadBelief::Told,
+                (false, false) => LoadBelief::Fixed,
+            },
+            spring_stiffness_n_per_m: match (self.spring_stiffness_n_per_m, &self.model.robot) {
+                (Some(k), _) => Some(k),
+                (None, Some(path)) => {
+                    super::common::load_robot_file(path)?
+                        .spring
+                        .stiffness_n_per_m
+                }
+                (None, None) => None,
+            },
             controller: match self.controller {
                 ControllerArg::Rbf => ControllerKind::Rbf,
                 ControllerArg::Pid => ControllerKind::Pid,
@@ -425,6 +463,22 @@ pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
     // Only a run with a fan says so: a run without one prints what it did before fans.
     if let Some(f) = r.mean_fan_duty {
         out["fan"] = json!({"mean_duty": f});
+    }
+    // Only a run with an online estimate or a load profile: the others print what they did
+    // before either existed.
+    if let Some(e) = &r.load_estimate {
+        out["load_estimate_g"] = json!(e.mass_kg * 1e3);
+        out["load_sigma_g"] = json!(e.sigma_kg * 1e3);
+        out["load_steps"] = json!(e.steps);
+    }
+    if let Some(s) = &outcome.load_score {
+        out["load_belief"] = json!(s.belief);
+        out["load_estimate_g"] = json!(s.final_estimate_g);
+        out["load_true_g"] = json!(s.final_true_g);
+        out["load_max_error_g"] = json!(s.max_error_g);
+        out["load_lag_s"] = json!(s.lag_s);
+        out["load_coverage_2sigma"] = json!(s.coverage_2sigma);
+        out["load_changes"] = json!(s.changes);
     }
     out
 }

@@ -21,7 +21,8 @@
 //! | `/tip/reference` | `smarod.Tip` | every cycle |
 //! | `/tip/estimated` | `smarod.Tip` | every cycle |
 //! | `/tip/true` | `smarod.Tip` | every cycle with a tracked tip (simulator) |
-//! | `/load/estimate` | `smarod.Load` | every cycle |
+//! | `/load/estimate` | `smarod.Load` | every cycle (`sigma_kg` when the load is estimated online) |
+//! | `/load/true` | `smarod.Load` | every cycle of a simulated run with a load profile |
 //! | `/robot/backbone` | `foxglove.SceneUpdate` | every [`LogOptions::scene_every`] cycles |
 //! | `/tip/path` | `foxglove.PosesInFrame` | every [`LogOptions::path_period_s`], and at the end (at most [`MAX_PATH_POSES`] poses) |
 //! | `/reference/path` | `foxglove.PosesInFrame` | once, at the start |
@@ -62,6 +63,8 @@ pub mod topics {
     pub const TRUE_TIP: &str = "/tip/true";
     /// Carried-mass estimate.
     pub const LOAD: &str = "/load/estimate";
+    /// The simulated plant's true carried mass (a run with a load profile).
+    pub const TRUE_LOAD: &str = "/load/true";
     /// The estimated backbone as a Foxglove scene.
     pub const BACKBONE: &str = "/robot/backbone";
     /// The estimated tip path so far.
@@ -224,6 +227,9 @@ pub struct LoadMsg {
     pub time_s: f64,
     /// Carried mass, kg.
     pub load_kg: f64,
+    /// 1σ of the estimate, kg, when the load is estimated online.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_kg: Option<f64>,
 }
 
 /// One `/tip/sigma` message.
@@ -273,6 +279,10 @@ pub struct CycleRecord<'a> {
     pub true_tip_m: Option<[f64; 3]>,
     /// Carried-mass estimate, kg.
     pub load_kg: f64,
+    /// Its 1σ, kg, when the load is estimated online.
+    pub load_sigma_kg: Option<f64>,
+    /// The simulated plant's true carried mass, kg (a run with a load profile).
+    pub true_load_kg: Option<f64>,
     /// Estimated backbone, base to tip, m.
     pub backbone_m: &'a [[f64; 3]],
     /// The estimate's 1σ, when the estimator has one.

@@ -32,6 +32,8 @@ pub struct LogData {
     pub true_tip: Vec<TipMsg>,
     /// `/load/estimate`.
     pub load: Vec<LoadMsg>,
+    /// `/load/true`.
+    pub true_load: Vec<LoadMsg>,
     /// Number of backbone points of the last `/robot/backbone` scene.
     pub last_backbone_points: usize,
 }
@@ -122,6 +124,7 @@ fn add_message(data: &mut LogData, topic: &str, raw: &[u8]) -> Result<(), serde_
         topics::ESTIMATED_TIP => data.estimated.push(serde_json::from_slice(raw)?),
         topics::TRUE_TIP => data.true_tip.push(serde_json::from_slice(raw)?),
         topics::LOAD => data.load.push(serde_json::from_slice(raw)?),
+        topics::TRUE_LOAD => data.true_load.push(serde_json::from_slice(raw)?),
         topics::BACKBONE => {
             let v: Value = serde_json::from_slice(raw)?;
             data.last_backbone_points = v["entities"][0]["lines"][0]["points"]

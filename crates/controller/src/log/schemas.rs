@@ -108,11 +108,12 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
                 &["time_s", "sigma_m"],
             ),
         ),
-        topics::LOAD => (
+        topics::LOAD | topics::TRUE_LOAD => (
             "smarod.Load",
             object(
                 "smarod.Load",
-                json!({"time_s": time_s, "load_kg": {"type": "number", "description": "carried mass, kg"}}),
+                json!({"time_s": time_s, "load_kg": {"type": "number", "description": "carried mass, kg"},
+                       "sigma_kg": {"type": "number", "description": "1σ of an online estimate, kg"}}),
                 &["time_s", "load_kg"],
             ),
         ),

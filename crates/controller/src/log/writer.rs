@@ -202,8 +202,21 @@ impl RunLog {
             &LoadMsg {
                 time_s: t,
                 load_kg: c.load_kg,
+                sigma_kg: c.load_sigma_kg,
             },
         )?;
+        if let Some(true_kg) = c.true_load_kg {
+            self.ensure_channel(topics::TRUE_LOAD)?;
+            self.write_json(
+                topics::TRUE_LOAD,
+                t,
+                &LoadMsg {
+                    time_s: t,
+                    load_kg: true_kg,
+                    sigma_kg: None,
+                },
+            )?;
+        }
         if self.cycles % u64::from(self.options.scene_every.max(1)) == 0 {
             let scene = backbone_scene(t, c.backbone_m);
             self.write_json(topics::BACKBONE, t, &scene)?;

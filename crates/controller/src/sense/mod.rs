@@ -66,8 +66,10 @@
 //! ```
 
 mod filter;
+mod load;
 
 pub use filter::TensionFilter;
+pub use load::{LoadObserver, LoadObserverConfig, LoadObserverError};
 
 use serde::Serialize;
 use smarod_cosserat::{BACKBONE_POINTS, FkInput, FkSolution, Friction, Gravity, Guess, Robot};
@@ -628,6 +630,48 @@ impl Sensor {
         self.bound_checks += 1;
     }
 
+    /// Sets the carried mass the forward kinematics uses from the next reading on, kg.
+    pub fn set_load_kg(&mut self, load_kg: f64) {
+        self.config.load_kg = load_kg;
+    }
+
+    /// The load-cell tensions' elastic answer to the carried mass at the last estimate's shape
+    /// and friction state, N/kg: `h = (I − k·∂ℓ/∂F)⁻¹·k·∂ℓ/∂w` for springs of stiffness
+    /// `spring_stiffness_n_per_m` at constant heating ([`LoadObserver`]); `None` before the
+    /// first estimate or when a probe fails.
+    pub fn load_response(&self, spring_stiffness_n_per_m: f64) -> Option<[f64; 3]> {
+        let (last, est, j) = (self.last_solve?, self.last.as_ref()?, self.jacobian?);
+        let k = spring_stiffness_n_per_m;
+        let mut input = self.input(last.effective_n);
+        let base = self
+            .fk_robot
+            .forward(&input, &mut self.guess.clone())
+            .ok()?;
+        input.load_kg += LOAD_STEP_KG;
+        let probe = self
+            .fk_robot
+            .forward(&input, &mut self.guess.clone())
+            .ok()?;
+        let dl_dw = [0, 1, 2]
+            .map(|a| (probe.tendon_lengths_m[a] - base.tendon_lengths_m[a]) / LOAD_STEP_KG);
+        // ∂ℓ/∂F through the friction factor of each tendon (T_eff = F·factor).
+        let factor = [0, 1, 2].map(|i| {
+            if est.tensions_n[i] > 1e-9 {
+                last.effective_n[i] / est.tensions_n[i]
+            } else {
+                1.0
+            }
+        });
+        let mut a = [[0.0; 3]; 3];
+        for (r, row) in a.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = f64::from(u8::from(r == c)) - k * j.lengths[r][c] * factor[c];
+            }
+        }
+        let h = solve3(a, dl_dw.map(|d| k * d))?;
+        h.iter().all(|v| v.is_finite()).then_some(h)
+    }
+
     fn input(&self, effective_n: [f64; 3]) -> FkInput {
         let mut input = FkInput::new(effective_n);
         input.load_kg = self.config.load_kg;
@@ -738,6 +782,29 @@ impl Sensor {
             lengths: jl,
         })
     }
+}
+
+/// Load step of the load response's finite difference, kg.
+const LOAD_STEP_KG: f64 = 1e-3;
+
+/// `a·x = b` for a 3×3 `a` (Cramer's rule); `None` when `a` is singular.
+fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(a);
+    if !(d.is_finite() && d.abs() > 1e-12) {
+        return None;
+    }
+    Some([0, 1, 2].map(|c| {
+        let mut m = a;
+        for r in 0..3 {
+            m[r][c] = b[r];
+        }
+        det(m) / d
+    }))
 }
 
 fn dist3(a: [f64; 3], b: [f64; 3]) -> f64 {

@@ -1,0 +1,141 @@
+//! `smarod track --load-profile`: the plant's load changes during the drawing (hidden from the
+//! controller), and `--online-load` follows it from the tensions alone (docs/load-and-identify.md).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::process::{Command, Output};
+
+fn smarod(dir: &std::path::Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_smarod"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("run smarod")
+}
+
+fn track_json(args: &[&str]) -> serde_json::Value {
+    let dir = tempfile::tempdir().unwrap();
+    let mut all = vec!["track", "--calibrate", "off", "--no-log", "--json"];
+    all.extend_from_slice(args);
+    let out = smarod(dir.path(), &all);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn bad_load_profiles_exit_2_with_one_line_naming_the_value_and_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    for (profile, want) in [
+        (
+            "-5:0",
+            "time -5 s is out of range: must be finite and >= 0 s",
+        ),
+        (
+            "0:0,60:-3",
+            "'60:-3': -3 g is out of range: must be within 0..=500 g",
+        ),
+        (
+            "0:0,60:501",
+            "'60:501': 501 g is out of range: must be within 0..=500 g",
+        ),
+        (
+            "60:0,30:5",
+            "'30:5': time 30 s comes after 60 s: times must not decrease",
+        ),
+        ("60-5", "'60-5' is not a T:G pair"),
+        ("0:x", "'0:x': mass 'x' is not a number"),
+    ] {
+        let out = smarod(
+            dir.path(),
+            &[
+                "track",
+                "--trajectory",
+                "circle",
+                "--no-log",
+                "--load-profile",
+                profile,
+            ],
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{profile}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{profile}: {err}");
+        assert!(
+            err.contains("--load-profile") && err.contains(want),
+            "{profile}: {err}"
+        );
+    }
+    // With --load-g (the profile is the load), and --online-load without a spring stiffness.
+    for args in [
+        &["--load-profile", "0:0,10:5", "--load-g", "5"][..],
+        &["--load-profile", "0:0,10:5", "--online-load"][..],
+    ] {
+        let mut all = vec!["track", "--trajectory", "circle", "--no-log"];
+        all.extend_from_slice(args);
+        let out = smarod(dir.path(), &all);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+    }
+}
+
+#[test]
+fn a_profile_on_the_plant_is_scored_and_the_controller_that_is_not_told_misses_it() {
+    // The controller believes the first value (0 g) the whole run: the error is the step.
+    let v = track_json(&[
+        "--trajectory",
+        "circle",
+        "--max-speed-mm-s",
+        "4",
+        "--load-profile",
+        "0:0,10:0,10:10",
+    ]);
+    assert_eq!(v["load_belief"], "fixed");
+    assert_eq!(v["load_true_g"].as_f64().unwrap(), 10.0);
+    assert_eq!(v["load_estimate_g"].as_f64().unwrap(), 0.0);
+    assert_eq!(v["load_max_error_g"].as_f64().unwrap(), 10.0);
+    assert!(v["load_lag_s"].is_null());
+    // Told the truth every cycle: no error at all.
+    let told = track_json(&[
+        "--trajectory",
+        "circle",
+        "--max-speed-mm-s",
+        "4",
+        "--load-profile",
+        "0:0,10:0,10:10",
+        "--told-load-profile",
+    ]);
+    assert_eq!(told["load_max_error_g"].as_f64().unwrap(), 0.0);
+    assert_eq!(told["load_lag_s"].as_f64().unwrap(), 0.0);
+}
+
+/// The step bar on seed 0: 0 → 10 g at 60 s and back to 0 g at 120 s of the circle,
+/// each detected (the estimate past 5 g) within 5 s, from the tensions alone; the springs'
+/// stiffness is what `cargo run --release -p smarod-jobs --example spring_stiffness -- 0`
+/// identified (30.9 N/m).
+#[test]
+fn online_load_detects_a_10_g_step_on_and_off_within_5_s() {
+    let v = track_json(&[
+        "--trajectory",
+        "circle",
+        "--seed",
+        "0",
+        "--load-profile",
+        "0:0,60:0,60:10,120:10,120:0",
+        "--online-load",
+        "--spring-stiffness-n-per-m",
+        "30.9",
+    ]);
+    let changes = v["load_changes"].as_array().unwrap();
+    assert_eq!(changes.len(), 2);
+    for c in changes {
+        let halfway = c["halfway_after_s"].as_f64();
+        assert!(
+            halfway.is_some_and(|t| t <= 5.0),
+            "{} -> {} g: {c}",
+            c["from_g"],
+            c["to_g"]
+        );
+    }
+    assert!(v["load_sigma_g"].as_f64().unwrap() > 0.0);
+}
