@@ -17,14 +17,14 @@
 //! after, and the innovation `ν` is the mean after minus the line there; its variance `r` is
 //! the line's residual variance (the cells' noise and the heating's wiggle, measured in that
 //! very window) times `1/M + 1/N + (x̄_after − x̄_before)²/Sxx`. The least-squares step
-//! `Δŵ = hᵀR⁻¹ν / hᵀR⁻¹h` (σ_Δ² = 1/hᵀR⁻¹h) is a candidate when it stands out,
-//! `|Δŵ|/σ_Δ > detect_sigmas`, and the three innovations agree with a load (the misfit `χ²` of
-//! `ν − h·Δŵ` over its two degrees of freedom at most [`LoadObserverConfig::max_misfit`]), its
-//! σ_Δ is at most [`LoadObserverConfig::max_step_sigma_kg`] (a pose where the tensions barely
-//! answer a load gives no evidence), and what the loop asked for ran straight through the
-//! windows (a corner of the drawing turns it, and the loop's lag is no load); the candidate
-//! is taken at its peak (the first cycle its statistic falls: the step then sits at
-//! the windows' boundary), and the windows start afresh. Otherwise the mass holds. The carried
+//! `Δŵ = hᵀR⁻¹ν / hᵀR⁻¹h` (σ_Δ² = 1/hᵀR⁻¹h) is followed while it stands out,
+//! `|Δŵ|/σ_Δ > detect_sigmas`, to its peak (the first cycle its statistic falls: the step then
+//! sits at the windows' boundary); the step at the peak is taken when the three innovations
+//! agree with a load (the misfit `χ²` of `ν − h·Δŵ` over its two degrees of freedom at most
+//! [`LoadObserverConfig::max_misfit`]), its σ_Δ is at most
+//! [`LoadObserverConfig::max_step_sigma_kg`] (a pose where the tensions barely answer a load
+//! gives no evidence), and what the loop asked for ran straight through the windows (a corner
+//! of the drawing turns it, and the loop's lag is no load); then the windows start afresh. Otherwise the mass holds. The carried
 //! mass is a random walk: its variance grows by `drift²·dt` every cycle (a load that changes
 //! too slowly to show as a step is not seen, and the 1σ says so), and by
 //! `σ_Δ² + (model·Δŵ)²` at every step taken (the model's load response is not the robot's:
@@ -260,26 +260,32 @@ impl LoadObserver {
         let (Some(h), true) = (self.response, self.history_n.len() == n + m) else {
             return;
         };
-        let now = self.step_test(h);
+        // The peak is the statistic's, whether or not that window may take a step: a window
+        // refused on the way up must not end the rise early with a part of the step.
+        let now = self
+            .step_test(h)
+            .filter(|x| x.sigmas > self.config.detect_sigmas);
         match (self.candidate, now) {
             (Some(c), Some(x)) if x.sigmas > c.sigmas => self.candidate = Some(x),
             (Some(c), _) => {
-                self.take_step(c);
                 self.candidate = None;
-                self.history_n.clear();
-                self.desired_history_n.clear();
+                if c.eligible {
+                    self.take_step(c);
+                    self.history_n.clear();
+                    self.desired_history_n.clear();
+                }
             }
             (None, x) => self.candidate = x,
         }
     }
 
-    /// The step at the windows' boundary when it stands out and fits a load (response `h`,
-    /// N/kg).
+    /// The step at the windows' boundary (response `h`, N/kg), and whether it may be taken.
     fn step_test(&self, h: [f64; 3]) -> Option<Candidate> {
         let n = self.config.before_cycles;
         let m = self.config.after_cycles;
         let mut nu = [0.0; 3];
         let mut r = [0.0; 3];
+        let mut straight = true;
         for i in 0..3 {
             let (innovation, variance) = innovation(
                 self.history_n.iter().map(|f| f[i]).take(n),
@@ -295,9 +301,7 @@ impl LoadObserver {
                 n,
                 m,
             );
-            if turn.abs() > SMOOTH_SIGMAS * variance.sqrt() {
-                return None;
-            }
+            straight &= turn.abs() <= SMOOTH_SIGMAS * variance.sqrt();
             nu[i] = innovation;
             r[i] = variance;
         }
@@ -314,12 +318,12 @@ impl LoadObserver {
             .sum::<f64>()
             / 2.0;
         let informative = var_step_kg2.sqrt() <= self.config.max_step_sigma_kg;
-        (informative && sigmas > self.config.detect_sigmas && misfit <= self.config.max_misfit)
-            .then_some(Candidate {
-                step_kg,
-                var_step_kg2,
-                sigmas,
-            })
+        Some(Candidate {
+            step_kg,
+            var_step_kg2,
+            sigmas,
+            eligible: informative && straight && misfit <= self.config.max_misfit,
+        })
     }
 
     fn take_step(&mut self, c: Candidate) {
@@ -382,6 +386,8 @@ struct Candidate {
     step_kg: f64,
     var_step_kg2: f64,
     sigmas: f64,
+    /// It fits a load, is informative and the desired tensions ran straight.
+    eligible: bool,
 }
 
 /// The mean of the `m` readings `after` minus the line through the `n` readings `before`
