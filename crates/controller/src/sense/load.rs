@@ -413,3 +413,75 @@ fn innovation(
     let variance = residual2 * (1.0 / m as f64 + 1.0 / nf + (x_after - x_mean).powi(2) / sxx);
     (variance > 0.0 && variance.is_finite()).then_some((mean_after - predicted, variance))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sense::SenseConfig;
+
+    /// A hanging paper robot held at one pose, readings with a deterministic 3 mN scatter; the
+    /// load-cell tensions jump by the model's own response to `step_kg` at cycle 150.
+    fn run(step_kg: f64) -> LoadObserver {
+        let robot = smarod_cosserat::Robot::paper();
+        let config = SenseConfig {
+            noise_n: Some(0.003),
+            ..SenseConfig::default()
+        };
+        let mut sensor = Sensor::new(&robot, config).unwrap();
+        let observer_config = LoadObserverConfig {
+            spring_stiffness_n_per_m: 30.0,
+            ..LoadObserverConfig::default()
+        };
+        let mut observer = LoadObserver::new(observer_config, 0.0).unwrap();
+        let desired_n = [1.2, 0.5, 0.5];
+        let mut seed: u64 = 7;
+        let mut scatter = || {
+            // A uniform scatter of 3 mN rms from a linear congruential generator.
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.003 * 12f64.sqrt()
+        };
+        let mut jump_n = [0.0; 3];
+        for k in 0..300 {
+            let t = f64::from(k) * 0.02;
+            if k == 150 {
+                let h = sensor.load_response(30.0).unwrap();
+                jump_n = h.map(|v| v * step_kg);
+            }
+            let measured_n = [0, 1, 2].map(|i| desired_n[i] + jump_n[i] + scatter());
+            sensor.update(t, measured_n).unwrap();
+            observer.update(t, measured_n, desired_n, &sensor);
+        }
+        observer
+    }
+
+    #[test]
+    fn a_10_g_step_in_the_tensions_is_taken_as_one_step_of_about_10_g() {
+        let o = run(0.010);
+        assert_eq!(o.steps(), 1);
+        assert!((o.mass_kg() - 0.010).abs() < 1.5e-3, "{}", o.mass_kg());
+        // Its 1σ carries the model's 20 % of the step besides the step's own.
+        assert!(
+            o.sigma_kg() > 0.2 * o.mass_kg() && o.sigma_kg() < 4e-3,
+            "{}",
+            o.sigma_kg()
+        );
+    }
+
+    #[test]
+    fn steady_tensions_take_no_step_and_the_sigma_grows_by_the_drift() {
+        let o = run(0.0);
+        assert_eq!(o.steps(), 0);
+        assert_eq!(o.mass_kg(), 0.0);
+        // 0.5 g at the start, (0.05 g)²/s over the 6 s.
+        let want = (0.5e-3f64.powi(2) + 0.05e-3f64.powi(2) * 5.98).sqrt();
+        assert!((o.sigma_kg() - want).abs() < 1e-6, "{}", o.sigma_kg());
+    }
+
+    #[test]
+    fn an_unidentified_spring_stiffness_is_refused() {
+        let e = LoadObserver::new(LoadObserverConfig::default(), 0.0).unwrap_err();
+        assert!(e.to_string().contains("spring stiffness"), "{e}");
+    }
+}
