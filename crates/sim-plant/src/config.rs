@@ -692,18 +692,21 @@ impl Default for TrueRobot {
     }
 }
 
+/// Largest carried load the plant accepts, kg (the cosserat model's limit).
+pub const MAX_LOAD_KG: f64 = 0.5;
+
 impl TrueRobot {
     /// The parsed `load_profile`, if any.
     pub fn load_profile(&self) -> Result<Option<crate::load_profile::LoadProfile>, PlantError> {
         self.load_profile
             .as_deref()
             .map(|text| {
-                crate::load_profile::LoadProfile::parse(text, crate::plant::MAX_LOAD_KG).map_err(
-                    |e| PlantError::BadConfig {
+                crate::load_profile::LoadProfile::parse(text, MAX_LOAD_KG).map_err(|e| {
+                    PlantError::BadConfig {
                         key: "robot.load_profile",
                         reason: e.to_string(),
-                    },
-                )
+                    }
+                })
             })
             .transpose()
     }

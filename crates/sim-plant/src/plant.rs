@@ -32,8 +32,7 @@ use crate::rng::Rng;
 use crate::rod::{RodSample, TendonPath};
 use crate::sma::{SmaSpring, SpringSolution};
 
-/// Largest carried load the plant accepts, kg (the cosserat model's limit).
-pub const MAX_LOAD_KG: f64 = 0.5;
+pub use crate::config::MAX_LOAD_KG;
 
 /// Longest single `wait_until` ahead of the present time, s (a guard against absurd times).
 pub const MAX_WAIT_S: f64 = 1e6;
