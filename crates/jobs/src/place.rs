@@ -34,10 +34,10 @@ use smarod_controller::log::RunStatus;
 use smarod_controller::plan::{self, Obstacle, PlanOptions, Shape};
 use smarod_controller::trajectory::{Trajectory, Waypoint};
 use smarod_cosserat::Robot;
-use smarod_sim_plant::{Collision, ObstacleShape, PlantObstacle};
+use smarod_sim_plant::{Collision, ObstacleShape, PlantObstacle, SimPlant};
 
 use crate::plant::{PlantRod, plant_error};
-use crate::scene::{Scene, SourceKind};
+use crate::scene::{Scene, SceneObject, SceneRobot, SceneTarget, SimulatorSource, SourceKind};
 use crate::track::{
     TrackHooks, TrackOptions, controllers, pre_run_calibration, prepare_with, run_identified,
 };
@@ -80,8 +80,12 @@ impl Default for PlaceOptions {
 /// One phase of the task.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Phase {
-    /// `check`, `identify`, `rest`, `approach`, `grip_and_weigh`, `plan`, `carry`.
+    /// `check`, `identify`, `rest`, `approach`, `grip_and_weigh`, `plan`, `carry` (the
+    /// handover's own in `smarod_jobs::handover`).
     pub name: &'static str,
+    /// The robot it ran on (a task of more than one robot; left out of the JSON without).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<String>,
     /// Plant time at its start, s.
     pub start_s: f64,
     /// Plant time at its end, s.
@@ -184,7 +188,7 @@ impl PlaceOutcome {
 }
 
 /// The obstacles as the plant takes them (its own shapes).
-fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
+pub(crate) fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
     obstacles
         .iter()
         .map(|o| PlantObstacle {
@@ -203,7 +207,7 @@ fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
 }
 
 /// `a` then `b` (which starts where `a` ends), `b`'s times after `a`'s.
-fn joined(a: &Trajectory, b: &Trajectory) -> Trajectory {
+pub(crate) fn joined(a: &Trajectory, b: &Trajectory) -> Trajectory {
     let t0 = a.points.last().map_or(0.0, |w| w.time_s);
     let mut points = a.points.clone();
     for w in b.points.iter().skip(1) {
@@ -222,7 +226,7 @@ fn joined(a: &Trajectory, b: &Trajectory) -> Trajectory {
 }
 
 /// The plan's error as the job's: `bad` before anything moved (exit 2), else runtime.
-fn plan_error(scene: &Scene, what: &str, e: plan::PlanError, moved: bool) -> JobError {
+pub(crate) fn plan_error(scene: &Scene, what: &str, e: plan::PlanError, moved: bool) -> JobError {
     let name = if scene.name.is_empty() {
         "scene"
     } else {
@@ -234,6 +238,217 @@ fn plan_error(scene: &Scene, what: &str, e: plan::PlanError, moved: bool) -> Job
     } else {
         JobError::BadInput(m)
     }
+}
+
+/// The simulator of robot `r`: a robot file or a serial port is refused ("not yet") for
+/// `task`.
+pub(crate) fn simulator_of(r: &SceneRobot, task: &str) -> JobResult<SimulatorSource> {
+    let kind = match r.source() {
+        SourceKind::Simulator => return Ok(r.simulator.clone().unwrap_or_default()),
+        SourceKind::RobotFile => "robot_file",
+        SourceKind::Port => "port",
+    };
+    Err(JobError::BadInput(format!(
+        "robot '{}': {kind} is not yet supported by {task} (only simulator)",
+        r.name
+    )))
+}
+
+/// The scene's first target and its object.
+pub(crate) fn first_task(scene: &Scene, task: &str) -> JobResult<(SceneTarget, SceneObject)> {
+    let target = scene.targets.first().ok_or_else(|| {
+        JobError::BadInput(format!("the scene has no [[targets]]: nothing to {task}"))
+    })?;
+    let object = scene
+        .object(&target.object)
+        .ok_or_else(|| JobError::BadInput(format!("no object '{}'", target.object)))?;
+    Ok((target.clone(), object.clone()))
+}
+
+/// The planner's options of robot `robot` carrying `load_g` (the ball of `ball_mm` radius
+/// under the cup is part of the body: 0 for none).
+pub(crate) fn plan_options(
+    scene: &Scene,
+    robot: usize,
+    max_speed_mm_s: f64,
+    load_g: f64,
+    pretension_n: f64,
+    ball_mm: f64,
+) -> PlanOptions {
+    let mut o = PlanOptions {
+        max_speed_m_per_s: max_speed_mm_s * 1e-3,
+        pretension_n,
+        ..scene.plan_options(robot, load_g)
+    };
+    o.body.payload_radius_m = ball_mm * 1e-3;
+    o
+}
+
+/// The tracking options of a task's runs: no calibration of their own, no shakedown, no log.
+pub(crate) fn task_run_options(max_speed_mm_s: f64, robot: Robot) -> TrackOptions {
+    TrackOptions {
+        calibrate: false,
+        shakedown: ShakedownChoice::Off,
+        log: LogChoice::Off,
+        max_speed_mm_s,
+        robot,
+        ..TrackOptions::default()
+    }
+}
+
+/// A fresh plant of robot `sim` with `seed`, `object_kg` and `object_radius_mm` behind its
+/// pump (0 for none: the object is not in its cup).
+pub(crate) fn scene_plant(
+    scene: &Scene,
+    sim: &SimulatorSource,
+    seed: u64,
+    object_kg: f64,
+    object_radius_mm: f64,
+) -> JobResult<SimPlant> {
+    let plant_config = sim.plant_config.as_ref().map(|p| scene.folder.join(p));
+    let plant = PlantSpec::load(plant_config.as_deref())?;
+    let mut sim_plant = plant.plant(seed)?;
+    sim_plant
+        .set_pump_object_kg(object_kg)
+        .map_err(plant_error)?;
+    sim_plant
+        .set_pump_object_radius_m(object_radius_mm * 1e-3)
+        .map_err(plant_error)?;
+    Ok(sim_plant)
+}
+
+/// The phases of a task, as they end.
+#[derive(Debug, Default)]
+pub(crate) struct Phases(pub(crate) Vec<Phase>);
+
+impl Phases {
+    /// A phase that began at plant time `start_s` and wall time `since`, ended at `end_s`.
+    pub(crate) fn add(&mut self, name: &'static str, start_s: f64, end_s: f64, since: Instant) {
+        self.0.push(Phase {
+            name,
+            robot: None,
+            start_s,
+            end_s,
+            wall_s: since.elapsed().as_secs_f64(),
+        });
+    }
+}
+
+/// Every heater off for [`REST_AFTER_IDENTIFY_S`]: the springs cool back to the straight
+/// rod. `after` names what it follows in an error.
+pub(crate) fn rest<H: Hardware>(hw: &mut Guarded<'_, H>, after: &str) -> JobResult<()> {
+    hw.set_duties([0.0; 3])
+        .map_err(|e| hw.error(format!("resting after the {after}: {e}")))?;
+    let rest_until_s = hw.now_s() + REST_AFTER_IDENTIFY_S;
+    hw.wait_until(rest_until_s)
+        .map_err(|e| hw.error(format!("resting after the {after}: {e}")))
+}
+
+/// The identification of a task, unloaded, on the poses of `path` (the nominal plans), in
+/// free space; then a rest, then the robot is placed among `obstacles`. Adds the phases
+/// `identify` and `rest`.
+pub(crate) fn identify_in_free_space(
+    run_options: &TrackOptions,
+    path: Trajectory,
+    hw: &mut Guarded<'_, SimPlant>,
+    ctl: &mut [Box<dyn smarod_controller::tension::TensionController>; 3],
+    obstacles: &[Obstacle],
+    phases: &mut Phases,
+) -> JobResult<crate::track::Identified> {
+    let prepared = prepare_with(run_options, Some((path, "pick-and-place")))?;
+    let t = (hw.now_s(), Instant::now());
+    let id = pre_run_calibration(run_options, &prepared, hw, ctl)?.ok_or_else(|| {
+        JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
+    })?;
+    phases.add("identify", t.0, hw.now_s(), t.1);
+    // Let the springs cool to rest, then place the robot among the obstacles.
+    let t = (hw.now_s(), Instant::now());
+    rest(hw, "identification")?;
+    hw.inner()
+        .set_obstacles(plant_obstacles(obstacles))
+        .map_err(plant_error)?;
+    phases.add("rest", t.0, hw.now_s(), t.1);
+    Ok(id)
+}
+
+/// The ball's mass and the identified robot a planned move is tracked with.
+pub(crate) struct Move<'a> {
+    /// Its phase's name (`approach`, `carry`).
+    pub(crate) name: &'static str,
+    /// The identification.
+    pub(crate) id: &'a crate::track::Identified,
+    /// The weighed mass and its weighing (none before it).
+    pub(crate) weighed: Option<(f64, crate::weigh::Weighing)>,
+}
+
+/// Tracks `trajectory` as the phase `mv.name` (added to `phases`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn tracked_move(
+    options: &TrackOptions,
+    trajectory: &Trajectory,
+    mv: Move<'_>,
+    hw: &mut Guarded<'_, SimPlant>,
+    ctl: &mut [Box<dyn smarod_controller::tension::TensionController>; 3],
+    hooks: &mut TrackHooks<'_>,
+    phases: &mut Phases,
+) -> JobResult<crate::TrackOutcome> {
+    let t = (hw.now_s(), Instant::now());
+    let out = track_plan(
+        options, trajectory, mv.name, mv.id, hw, ctl, hooks, mv.weighed,
+    )?;
+    phases.add(mv.name, t.0, hw.now_s(), t.1);
+    Ok(out)
+}
+
+/// An error unless the move `name` completed (stopped: [`JobError::Stopped`]).
+pub(crate) fn completed<H: Hardware>(
+    hw: &Guarded<'_, H>,
+    out: &crate::TrackOutcome,
+    name: &str,
+) -> JobResult<()> {
+    if out.report.status == RunStatus::Completed {
+        Ok(())
+    } else {
+        Err(hw.error(format!(
+            "the {name} ended {}",
+            smarod_controller::track::status_str(out.report.status)
+        )))
+    }
+}
+
+/// Grips and weighs the object (the phase `grip_and_weigh`), tensions only, after a rest
+/// from the approach's hot springs (a phase `rest`): the weighed mass, kg, and the weighing.
+pub(crate) fn grip_and_weigh(
+    hw: &mut Guarded<'_, SimPlant>,
+    phases: &mut Phases,
+) -> JobResult<(f64, crate::weigh::Weighing)> {
+    // The springs cool back to rest before the weighing heats spring 1: starting from the
+    // approach's hot springs its first move swung the tip 13 mm sideways into a wall.
+    let t = (hw.now_s(), Instant::now());
+    rest(hw, "approach")?;
+    phases.add("rest", t.0, hw.now_s(), t.1);
+    let t = (hw.now_s(), Instant::now());
+    let weighed = crate::weigh::weigh_pick(hw)?;
+    phases.add("grip_and_weigh", t.0, hw.now_s(), t.1);
+    Ok(weighed)
+}
+
+/// The plant's record of its body against the obstacles: the smallest clearance (mm, the
+/// obstacle's name, when) and the collisions.
+pub(crate) type BodyRecord = (Option<(f64, String, f64)>, Vec<Collision>);
+
+/// Robot's body record from its plant.
+pub(crate) fn body_record(plant: &SimPlant, obstacles: &[Obstacle]) -> BodyRecord {
+    let min = plant.min_body_clearance().map(|c| {
+        (
+            c.clearance_m * 1e3,
+            obstacles
+                .get(c.obstacle)
+                .map_or_else(String::new, |o| o.name.clone()),
+            c.time_s,
+        )
+    });
+    (min, plant.collisions().to_vec())
 }
 
 /// Picks the object of the scene's first target with its first robot and places it there, on
@@ -262,45 +477,24 @@ pub fn pick_and_place_simulated(
             message: e,
         })?;
     }
-    let r = &scene.robots[0];
-    let sim = match r.source() {
-        SourceKind::Simulator => r.simulator.clone().unwrap_or_default(),
-        SourceKind::RobotFile => {
-            return Err(JobError::BadInput(format!(
-                "robot '{}': robot_file is not yet supported by pick-and-place (only simulator)",
-                r.name
-            )));
-        }
-        SourceKind::Port => {
-            return Err(JobError::BadInput(format!(
-                "robot '{}': port is not yet supported by pick-and-place (only simulator)",
-                r.name
-            )));
-        }
-    };
-    let target = scene.targets.first().ok_or_else(|| {
-        JobError::BadInput("the scene has no [[targets]]: nothing to pick and place".into())
-    })?;
-    let object = scene
-        .object(&target.object)
-        .ok_or_else(|| JobError::BadInput(format!("no object '{}'", target.object)))?
-        .clone();
+    let sim = simulator_of(&scene.robots[0], "pick-and-place")?;
+    let (target, object) = first_task(scene, "pick and place")?;
     let obstacles = scene
         .obstacles_in_base(0)
         .map_err(|e| JobError::BadInput(e.to_string()))?;
     let rest_m = [0.0, 0.0];
     let pick_m = scene.to_base_xy_m(0, object.at_mm);
     let goal_m = scene.to_base_xy_m(0, target.at_mm);
-    let speed = options.max_speed_mm_s * 1e-3;
     // Carrying the object, the ball under the cup is part of the body.
     let opts = |load_g: f64, pretension_n: f64, ball_mm: f64| {
-        let mut o = PlanOptions {
-            max_speed_m_per_s: speed,
+        plan_options(
+            scene,
+            0,
+            options.max_speed_mm_s,
+            load_g,
             pretension_n,
-            ..scene.plan_options(0, load_g)
-        };
-        o.body.payload_radius_m = ball_mm * 1e-3;
-        o
+            ball_mm,
+        )
     };
     let nominal = options.robot;
     let pre = crate::scene::CHECK_PRETENSION_N;
@@ -314,59 +508,26 @@ pub fn pick_and_place_simulated(
         &opts(object.mass_g, pre, object.radius_mm),
     )
     .map_err(|e| plan_error(scene, "object to the target", e, false))?;
-    let plant_config = sim.plant_config.as_ref().map(|p| scene.folder.join(p));
-    let plant = PlantSpec::load(plant_config.as_deref())?;
     let seed = options.seed.or(sim.seed).unwrap_or(0);
-    let run_options = TrackOptions {
-        calibrate: false,
-        shakedown: ShakedownChoice::Off,
-        log: LogChoice::Off,
-        max_speed_mm_s: options.max_speed_mm_s,
-        robot: nominal,
-        ..TrackOptions::default()
-    };
+    let run_options = task_run_options(options.max_speed_mm_s, nominal);
     let identify_path = joined(&approach0.trajectory, &carry0.trajectory);
-    let prepared = prepare_with(&run_options, Some((identify_path, "pick-and-place")))?;
-    let mut sim_plant = plant.plant(seed)?;
-    sim_plant
-        .set_pump_object_kg(object.mass_g * 1e-3)
-        .map_err(plant_error)?;
-    sim_plant
-        .set_pump_object_radius_m(object.radius_mm * 1e-3)
-        .map_err(plant_error)?;
+    let mut sim_plant = scene_plant(scene, &sim, seed, object.mass_g * 1e-3, object.radius_mm)?;
     let mut hw = Guarded::new(&mut sim_plant, hooks.stop.clone());
     let mut ctl = controllers(run_options.controller)?;
-    let mut phases = Vec::new();
-    let mut phase = |name: &'static str, start_s: f64, end_s: f64, since: Instant| {
-        phases.push(Phase {
-            name,
-            start_s,
-            end_s,
-            wall_s: since.elapsed().as_secs_f64(),
-        });
-    };
-    phase("check", 0.0, 0.0, wall);
-    // 2. Identify, unloaded.
-    let t = (hw.now_s(), Instant::now());
-    let id = pre_run_calibration(&run_options, &prepared, &mut hw, &mut ctl)?.ok_or_else(|| {
-        JobError::Runtime("the simulated plant has no tip tracker to identify with".into())
-    })?;
-    phase("identify", t.0, hw.now_s(), t.1);
-    // Let the springs cool to rest, then place the robot among the obstacles.
-    let t = (hw.now_s(), Instant::now());
-    hw.set_duties([0.0; 3])
-        .map_err(|e| hw.error(format!("resting after the identification: {e}")))?;
-    let rest_until_s = hw.now_s() + REST_AFTER_IDENTIFY_S;
-    hw.wait_until(rest_until_s)
-        .map_err(|e| hw.error(format!("resting after the identification: {e}")))?;
-    hw.inner()
-        .set_obstacles(plant_obstacles(&obstacles))
-        .map_err(plant_error)?;
-    phase("rest", t.0, hw.now_s(), t.1);
+    let mut phases = Phases::default();
+    phases.add("check", 0.0, 0.0, wall);
+    // 2. Identify, unloaded, in free space; rest; then among the obstacles.
+    let id = identify_in_free_space(
+        &run_options,
+        identify_path,
+        &mut hw,
+        &mut ctl,
+        &obstacles,
+        &mut phases,
+    )?;
     let fitted = id.robot;
     let pretension_n = id.pretension_n;
     // 3. Approach: replanned on the identified robot.
-    let t = (hw.now_s(), Instant::now());
     let approach = plan::plan(
         &fitted,
         &obstacles,
@@ -375,36 +536,23 @@ pub fn pick_and_place_simulated(
         &opts(0.0, pretension_n, 0.0),
     )
     .map_err(|e| plan_error(scene, "rest to the object (identified robot)", e, true))?;
-    let approach_out = track_plan(
+    let mv = Move {
+        name: "approach",
+        id: &id,
+        weighed: None,
+    };
+    let approach_out = tracked_move(
         &run_options,
         &approach.trajectory,
-        "approach",
-        &id,
+        mv,
         &mut hw,
         &mut ctl,
         hooks,
-        None,
+        &mut phases,
     )?;
-    phase("approach", t.0, hw.now_s(), t.1);
-    if approach_out.report.status != RunStatus::Completed {
-        return Err(hw.error(format!(
-            "the approach ended {}",
-            smarod_controller::track::status_str(approach_out.report.status)
-        )));
-    }
-    // The springs cool back to rest before the weighing heats spring 1: starting from the
-    // approach's hot springs its first move swung the tip 13 mm sideways into a wall.
-    let t = (hw.now_s(), Instant::now());
-    hw.set_duties([0.0; 3])
-        .map_err(|e| hw.error(format!("resting after the approach: {e}")))?;
-    let rest_until_s = hw.now_s() + REST_AFTER_IDENTIFY_S;
-    hw.wait_until(rest_until_s)
-        .map_err(|e| hw.error(format!("resting after the approach: {e}")))?;
-    phase("rest", t.0, hw.now_s(), t.1);
+    completed(&hw, &approach_out, "approach")?;
     // 4. Grip and weigh, tensions only.
-    let t = (hw.now_s(), Instant::now());
-    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw)?;
-    phase("grip_and_weigh", t.0, hw.now_s(), t.1);
+    let (estimate_kg, weighing) = grip_and_weigh(&mut hw, &mut phases)?;
     let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
     // 5. Plan with the weighed mass, carry.
     let t = (hw.now_s(), Instant::now());
@@ -413,26 +561,28 @@ pub fn pick_and_place_simulated(
         .map_err(|e| plan_error(scene, "rest to the object, carrying it", e, true))?;
     let carry = plan::plan(&fitted, &obstacles, pick_m, goal_m, &weighed_opts)
         .map_err(|e| plan_error(scene, "object to the target, carrying it", e, true))?;
-    phase("plan", t.0, hw.now_s(), t.1);
-    let t = (hw.now_s(), Instant::now());
+    phases.add("plan", t.0, hw.now_s(), t.1);
     let whole = joined(&back.trajectory, &carry.trajectory);
     let carry_options = TrackOptions {
         log: carry_log.map_or(LogChoice::Off, LogChoice::File),
         ..run_options.clone()
     };
-    let carry_out = track_plan(
+    let mv = Move {
+        name: "carry",
+        id: &id,
+        weighed: Some((estimate_kg, weighing)),
+    };
+    let carry_out = tracked_move(
         &carry_options,
         &whole,
-        "carry",
-        &id,
+        mv,
         &mut hw,
         &mut ctl,
         hooks,
-        Some((estimate_kg, weighing)),
+        &mut phases,
     )?;
     // The loop's end switched every output off: the object is let go here.
     let tip_m = hw.inner().state().tip_m;
-    phase("carry", t.0, hw.now_s(), t.1);
     hw.set_pump(false)
         .map_err(|e| JobError::Runtime(format!("releasing the object: {e}")))?;
     let placed_at_mm = scene.to_world_mm(0, tip_m);
@@ -440,8 +590,7 @@ pub fn pick_and_place_simulated(
         (placed_at_mm[0] - target.at_mm[0]).hypot(placed_at_mm[1] - target.at_mm[1]);
     let plant_time_s = hw.now_s();
     let plant_rod = PlantRod::of(hw.inner());
-    let min = hw.inner().min_body_clearance();
-    let collisions = hw.inner().collisions().to_vec();
+    let (min, collisions) = body_record(hw.inner(), &obstacles);
     drop(hw);
     Ok(PlaceOutcome {
         scene: scene.name.clone(),
@@ -453,9 +602,9 @@ pub fn pick_and_place_simulated(
         placed_at_mm,
         target_mm: target.at_mm,
         placed_error_mm,
-        min_clearance_mm: min.map(|c| c.clearance_m * 1e3),
-        min_clearance_obstacle: min.and_then(|c| obstacles.get(c.obstacle).map(|o| o.name.clone())),
-        min_clearance_at_s: min.map(|c| c.time_s),
+        min_clearance_mm: min.as_ref().map(|c| c.0),
+        min_clearance_obstacle: min.as_ref().map(|c| c.1.clone()),
+        min_clearance_at_s: min.as_ref().map(|c| c.2),
         planned_min_clearance_mm: back
             .min_clearance
             .clearance_m
@@ -467,7 +616,7 @@ pub fn pick_and_place_simulated(
         status: carry_out.report.status,
         log: carry_out.report.log.clone(),
         plant_time_s,
-        phases,
+        phases: phases.0,
         plant_rod,
     })
 }
@@ -480,7 +629,7 @@ fn track_plan(
     trajectory: &Trajectory,
     name: &str,
     id: &crate::track::Identified,
-    hw: &mut Guarded<'_, smarod_sim_plant::SimPlant>,
+    hw: &mut Guarded<'_, SimPlant>,
     ctl: &mut [Box<dyn smarod_controller::tension::TensionController>; 3],
     hooks: &mut TrackHooks<'_>,
     weighed: Option<(f64, crate::weigh::Weighing)>,

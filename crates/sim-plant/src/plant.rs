@@ -355,14 +355,14 @@ impl SimPlant {
     }
 
     fn check_body(&mut self) {
+        if self.body.is_none() {
+            return;
+        }
+        // A model that does not give its backbone: the chord from the base to the tip.
+        let points = self.body_points_m();
         let Some(body) = self.body.as_mut() else {
             return;
         };
-        let mut points = self.rod.backbone_m();
-        if points.len() < 2 {
-            // A model that does not give its backbone: the chord from the base to the tip.
-            points = vec![[0.0; 3], self.rod_sample.tip_m];
-        }
         let gripped = self.pump_on && self.config.robot.pump_object_kg > 0.0;
         body.check(
             &points,
@@ -375,6 +375,18 @@ impl SimPlant {
             },
             self.time_s,
         );
+    }
+
+    /// The true robot's body now: its backbone through the disk centres of the last rod solve,
+    /// base plate to tip disk, base frame, m (the points the body check inflates by
+    /// `robot.disk_radius_m`).
+    pub fn body_points_m(&self) -> Vec<[f64; 3]> {
+        let points = self.rod.backbone_m();
+        if points.len() < 2 {
+            vec![[0.0; 3], self.rod_sample.tip_m]
+        } else {
+            points
+        }
     }
 
     /// Sets the load carried at the tip (not counting an object gripped by the pump), kg.
