@@ -25,6 +25,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use smarod_controller::fault::{MonitorConfig, Supervised, SupervisedError};
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement};
 
+mod handover;
 mod place;
 mod plant;
 pub mod scene;
@@ -32,6 +33,10 @@ mod task;
 mod track;
 mod weigh;
 
+pub use handover::{
+    HANDOVER_CHECK_G, HANDOVER_SEAL_MM, HandoverOptions, HandoverOutcome, HandoverRobot,
+    handover_simulated,
+};
 pub use place::{PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, pick_and_place_simulated};
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
@@ -162,6 +167,11 @@ pub(crate) struct Guarded<'a, H: Hardware> {
     /// Whether the stop flag turns reads and waits into errors (off while the tracker runs:
     /// it has its own flag and ends cleanly with a report).
     pub(crate) armed: bool,
+    /// Whether [`Hardware::outputs_off`] keeps the duties and the pump as they are (a
+    /// handover: a tracking run's end hands the robot to a hold at constant heating with the
+    /// object still in its cup). A stop or a fault still switches them off, and so does the
+    /// drop.
+    pub(crate) hold_outputs: bool,
 }
 
 impl<'a, H: Hardware> Guarded<'a, H> {
@@ -178,6 +188,7 @@ impl<'a, H: Hardware> Guarded<'a, H> {
             sup: Supervised::new(hw, monitor),
             stop,
             armed: true,
+            hold_outputs: false,
         }
     }
 
@@ -264,6 +275,9 @@ impl<H: Hardware> Hardware for Guarded<'_, H> {
     }
 
     fn outputs_off(&mut self) -> Result<(), Self::Error> {
+        if self.hold_outputs && !self.stopped() && self.sup.stopping_fault().is_none() {
+            return Ok(());
+        }
         self.sup.outputs_off().map_err(GuardError::Hardware)
     }
 }

@@ -26,6 +26,30 @@ pub enum Task {
     /// from the tensions, plan a clear path for the whole body with the weighed mass, carry it
     /// there and let go at the target (the scene's first robot, simulated plant).
     PickAndPlace(PlaceArgs),
+    /// The paper's Figure 11B on a scene file: robot a (the first) picks and weighs the
+    /// object and carries it to the point midway between the bases; robot b (the second)
+    /// comes there and switches its pump on; the handover is confirmed from both robots'
+    /// tensions before a's pump goes off; b places it at the target (two simulated plants on
+    /// one clock).
+    Handover(HandoverArgs),
+}
+
+/// `smarod task handover`.
+#[derive(Debug, clap::Args)]
+pub struct HandoverArgs {
+    /// The scene (TOML; docs/tasks.md, docs/scenes/fig11b.toml).
+    #[arg(long, value_name = "FILE")]
+    pub scene: PathBuf,
+    /// The plants' noise seeds: robot i gets SEED + i (default: each robot's
+    /// `simulator.seed`, else its index).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Largest tip speed of the planned paths, mm/s.
+    #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
+    pub max_speed_mm_s: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `smarod task pick-and-place`.
@@ -89,7 +113,121 @@ pub fn run(args: Args) -> CliResult {
     match args.task {
         Task::PickAndTrack(a) => pick_and_track(a),
         Task::PickAndPlace(a) => pick_and_place(a),
+        Task::Handover(a) => handover(a),
     }
+}
+
+fn handover(args: HandoverArgs) -> CliResult {
+    let scene = smarod_jobs::scene::Scene::load(&args.scene)
+        .map_err(|e| CliError::BadInput(format!("--scene {}: {e}", args.scene.display())))?;
+    let options = smarod_jobs::HandoverOptions {
+        seed: args.seed,
+        max_speed_mm_s: args.max_speed_mm_s,
+        ..smarod_jobs::HandoverOptions::default()
+    };
+    let mut hooks = TrackHooks {
+        stop: Some(super::stop_on_ctrl_c()),
+        ..TrackHooks::default()
+    };
+    let outcome = smarod_jobs::handover_simulated(&scene, &options, &mut hooks)
+        .map_err(scene_error(&args.scene, args.json))?;
+    let v = outcome.json();
+    if args.json {
+        print_json(&v)?;
+    } else {
+        print_handover_table(&v)?;
+    }
+    if outcome.status == Some(smarod_controller::log::RunStatus::Stopped) {
+        return Err(CliError::Stopped);
+    }
+    match outcome.failure_line() {
+        Some(line) => Err(CliError::Runtime(line)),
+        None => Ok(()),
+    }
+}
+
+/// A task's error: a bad scene names the file (exit 2), the others as the jobs' errors.
+fn scene_error(
+    scene: &std::path::Path,
+    json: bool,
+) -> impl Fn(smarod_jobs::JobError) -> CliError + '_ {
+    move |e| match e {
+        smarod_jobs::JobError::BadInput(m) => {
+            CliError::BadInput(format!("--scene {}: {m}", scene.display()))
+        }
+        other => super::job_error_json(json)(other),
+    }
+}
+
+fn print_handover_table(v: &serde_json::Value) -> CliResult {
+    let n = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    say!(
+        "scene           {} (seeds {})",
+        v["scene"].as_str().unwrap_or("-"),
+        v["seeds"]
+    );
+    say!(
+        "object          {} of {:.1} g; handover at {} mm",
+        v["object"].as_str().unwrap_or("-"),
+        n("object_g"),
+        v["handover_point_mm"]
+    );
+    if let Some(robots) = v["robots"].as_array() {
+        for r in robots {
+            let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+            let pick = r["pick_weighed_g"]
+                .as_f64()
+                .map_or_else(|| "-".to_string(), |g| format!("{g:.2} g"));
+            say!(
+                "robot {:<9} pick weighing {pick}, handover weighing {:.2} g; body min clearance {:.2} mm ({}), {} collision(s)",
+                r["name"].as_str().unwrap_or("-"),
+                f("handover_weighed_g"),
+                f("min_clearance_mm"),
+                r["min_clearance_obstacle"].as_str().unwrap_or("-"),
+                r["collisions"]
+            );
+        }
+    }
+    say!(
+        "handover        b's tip {:.2} mm from the ball (sealed: {}), confirmed from the tensions: {}; bodies {:.2} mm apart at least",
+        n("seal_gap_mm"),
+        v["sealed"],
+        v["confirmed"],
+        n("bodies_min_distance_mm")
+    );
+    say!(
+        "placed          {:.2} mm from the target (tolerance {} mm)",
+        n("placed_error_mm"),
+        n("place_tolerance_mm")
+    );
+    print_phases(v)?;
+    say!(
+        "{:.1} s of plant time, {}",
+        n("plant_time_s"),
+        if v["success"] == true {
+            "success"
+        } else {
+            "FAILED"
+        }
+    );
+    Ok(())
+}
+
+fn print_phases(v: &serde_json::Value) -> CliResult {
+    if let Some(phases) = v["phases"].as_array() {
+        for p in phases {
+            let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
+            say!(
+                "  {:<3} {:<15} plant {:>8.1} .. {:>8.1} s, wall {:.1} s",
+                p["robot"].as_str().unwrap_or(""),
+                p["name"].as_str().unwrap_or("-"),
+                f("start_s"),
+                f("end_s"),
+                f("wall_s")
+            );
+        }
+    }
+    Ok(())
 }
 
 fn pick_and_place(args: PlaceArgs) -> CliResult {
@@ -105,14 +243,8 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
         stop: Some(super::stop_on_ctrl_c()),
         ..TrackHooks::default()
     };
-    let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks).map_err(
-        |e| match e {
-            smarod_jobs::JobError::BadInput(m) => {
-                CliError::BadInput(format!("--scene {}: {m}", args.scene.display()))
-            }
-            other => super::job_error_json(args.json)(other),
-        },
-    )?;
+    let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks)
+        .map_err(scene_error(&args.scene, args.json))?;
     let v = outcome.json();
     if args.json {
         print_json(&v)?;
@@ -160,18 +292,7 @@ fn print_place_table(v: &serde_json::Value) -> CliResult {
         n("planned_min_clearance_mm"),
         v["collisions"].as_array().map_or(0, Vec::len)
     );
-    if let Some(phases) = v["phases"].as_array() {
-        for p in phases {
-            let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
-            say!(
-                "  {:<15} plant {:>8.1} .. {:>8.1} s, wall {:.1} s",
-                p["name"].as_str().unwrap_or("-"),
-                f("start_s"),
-                f("end_s"),
-                f("wall_s")
-            );
-        }
-    }
+    print_phases(v)?;
     say!(
         "{:.1} s of plant time, {}",
         n("plant_time_s"),
