@@ -530,3 +530,59 @@ pub fn pick_and_track<'py>(
     let text = outcome.json(seed).to_string();
     py.import("json")?.call_method1("loads", (text,))
 }
+
+/// A scene file for a task: its path, read and checked as the CLI's `--scene`.
+fn scene_of(scene: &Bound<'_, PyAny>) -> PyResult<smarod_jobs::scene::Scene> {
+    let path: std::path::PathBuf = scene.extract()?;
+    smarod_jobs::scene::Scene::load(&path)
+        .map_err(|e| bad_input(format!("scene {}: {e}", path.display())))
+}
+
+/// `smarod task pick-and-place --scene S --json` as a dict (Figure 11A): the scene's first
+/// robot identifies itself, grips and weighs the object, carries it on a clear path to the
+/// target (simulated plant). `seed`: the plant's (default: the scene's).
+#[pyfunction]
+#[pyo3(signature = (scene, seed=None, *, max_speed_mm_s=0.8))]
+pub fn pick_and_place<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    seed: Option<u64>,
+    max_speed_mm_s: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let scene = scene_of(scene)?;
+    let options = smarod_jobs::PlaceOptions {
+        seed,
+        max_speed_mm_s,
+        ..smarod_jobs::PlaceOptions::default()
+    };
+    let outcome = py
+        .detach(|| smarod_jobs::pick_and_place_simulated(&scene, &options, &mut Default::default()))
+        .map_err(job_err)?;
+    let text = outcome.json().to_string();
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// `smarod task handover --scene S --json` as a dict (Figure 11B): robot a picks, weighs and
+/// brings the object, robot b takes it, the handover confirmed from both robots' tensions, b
+/// places it (two simulated plants). `seed`: robot i gets `seed + i` (default: the scene's).
+/// A handover that failed is a dict with `success` false and `failure` saying why.
+#[pyfunction]
+#[pyo3(signature = (scene, seed=None, *, max_speed_mm_s=0.8))]
+pub fn handover<'py>(
+    py: Python<'py>,
+    scene: &Bound<'py, PyAny>,
+    seed: Option<u64>,
+    max_speed_mm_s: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let scene = scene_of(scene)?;
+    let options = smarod_jobs::HandoverOptions {
+        seed,
+        max_speed_mm_s,
+        ..smarod_jobs::HandoverOptions::default()
+    };
+    let outcome = py
+        .detach(|| smarod_jobs::handover_simulated(&scene, &options, &mut Default::default()))
+        .map_err(job_err)?;
+    let text = outcome.json().to_string();
+    py.import("json")?.call_method1("loads", (text,))
+}

@@ -29,7 +29,9 @@ mod _native {
     #[pymodule_export]
     use crate::errors::SolveError;
     #[pymodule_export]
-    use crate::jobs::{PyTrackReport, PyWeighReport, pick_and_track, track, weigh};
+    use crate::jobs::{
+        PyTrackReport, PyWeighReport, handover, pick_and_place, pick_and_track, track, weigh,
+    };
     #[pymodule_export]
     use crate::robot::{ForwardBatch, ForwardResult, InverseBatch, InverseResult, PyRobot};
     #[pymodule_export]

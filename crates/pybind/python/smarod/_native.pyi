@@ -21,6 +21,8 @@ __all__ = [
     "Measurement",
     "TrackReport",
     "WeighReport",
+    "handover",
+    "pick_and_place",
     "pick_and_track",
     "track",
     "weigh",
@@ -300,4 +302,18 @@ def pick_and_track(
     seed: int = 0,
     *,
     shakedown: str = "auto",
+) -> dict[str, object]: ...
+
+def pick_and_place(
+    scene: str | os.PathLike[str],
+    seed: int | None = None,
+    *,
+    max_speed_mm_s: float = 0.8,
+) -> dict[str, object]: ...
+
+def handover(
+    scene: str | os.PathLike[str],
+    seed: int | None = None,
+    *,
+    max_speed_mm_s: float = 0.8,
 ) -> dict[str, object]: ...
