@@ -17,23 +17,35 @@ def without_wall_times(v):
 
 
 def cli_task(*args):
-    out = subprocess.run([cli_path(), "task", *args, "--json"], capture_output=True, text=True,
-                         check=True)
-    return json.loads(out.stdout)
+    """Starts the CLI's task in the background (the test runs the Python call meanwhile: each
+    task is a minute of one core); `.result()` waits for its JSON."""
+    p = subprocess.Popen([cli_path(), "task", *args, "--json"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+
+    class Running:
+        @staticmethod
+        def result():
+            out, err = p.communicate()
+            assert p.returncode == 0, err
+            return json.loads(out)
+
+    return Running
 
 
 def test_pick_and_place_matches_the_cli_json():
     scene = ROOT / "docs" / "scenes" / "fig11a.toml"
-    want = cli_task("pick-and-place", "--scene", str(scene), "--seed", "0")
+    cli = cli_task("pick-and-place", "--scene", str(scene), "--seed", "0")
     got = smarod.pick_and_place(scene, seed=0)
+    want = cli.result()
     assert without_wall_times(got) == without_wall_times(want)
     assert got["success"] is True
 
 
 def test_handover_matches_the_cli_json():
     scene = ROOT / "docs" / "scenes" / "fig11b.toml"
-    want = cli_task("handover", "--scene", str(scene), "--seed", "0")
+    cli = cli_task("handover", "--scene", str(scene), "--seed", "0")
     got = smarod.handover(str(scene), seed=0)
+    want = cli.result()
     assert without_wall_times(got) == without_wall_times(want)
     assert got["success"] is True and got["confirmed"] is True
     assert abs(got["weighed_g"]["b"]["handover_rise_g"] - 10.0) <= 5.0
