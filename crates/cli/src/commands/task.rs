@@ -117,17 +117,26 @@ pub fn run(args: Args) -> CliResult {
     }
 }
 
+/// The scene of `--scene` (a bad one is bad input naming the file) and the task's hooks (Ctrl-C
+/// stops it).
+fn scene_and_hooks(
+    path: &std::path::Path,
+) -> CliResult<(smarod_jobs::scene::Scene, TrackHooks<'static>)> {
+    let scene = smarod_jobs::scene::Scene::load(path)
+        .map_err(|e| CliError::BadInput(format!("--scene {}: {e}", path.display())))?;
+    let hooks = TrackHooks {
+        stop: Some(super::stop_on_ctrl_c()),
+        ..TrackHooks::default()
+    };
+    Ok((scene, hooks))
+}
+
 fn handover(args: HandoverArgs) -> CliResult {
-    let scene = smarod_jobs::scene::Scene::load(&args.scene)
-        .map_err(|e| CliError::BadInput(format!("--scene {}: {e}", args.scene.display())))?;
+    let (scene, mut hooks) = scene_and_hooks(&args.scene)?;
     let options = smarod_jobs::HandoverOptions {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
         ..smarod_jobs::HandoverOptions::default()
-    };
-    let mut hooks = TrackHooks {
-        stop: Some(super::stop_on_ctrl_c()),
-        ..TrackHooks::default()
     };
     let outcome = smarod_jobs::handover_simulated(&scene, &options, &mut hooks)
         .map_err(scene_error(&args.scene, args.json))?;
@@ -231,17 +240,12 @@ fn print_phases(v: &serde_json::Value) -> CliResult {
 }
 
 fn pick_and_place(args: PlaceArgs) -> CliResult {
-    let scene = smarod_jobs::scene::Scene::load(&args.scene)
-        .map_err(|e| CliError::BadInput(format!("--scene {}: {e}", args.scene.display())))?;
+    let (scene, mut hooks) = scene_and_hooks(&args.scene)?;
     let options = smarod_jobs::PlaceOptions {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
         log: args.log.clone().map_or(LogChoice::Off, LogChoice::File),
         ..smarod_jobs::PlaceOptions::default()
-    };
-    let mut hooks = TrackHooks {
-        stop: Some(super::stop_on_ctrl_c()),
-        ..TrackHooks::default()
     };
     let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks)
         .map_err(scene_error(&args.scene, args.json))?;
