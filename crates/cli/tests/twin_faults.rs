@@ -178,7 +178,17 @@ fn a_pulled_usb_link_has_every_output_off_within_the_watchdog() {
         (off - hangup_at) * 1e3
     );
     assert!(off > hangup_at);
-    assert!(off - hangup_at <= 0.25, "{:.0} ms", (off - hangup_at) * 1e3);
+    // The firmware's watchdog counts 250 ms from the last byte it received, and at the pull
+    // the emulated UART may still hold bytes the host wrote before it: simavr's receive FIFO
+    // (64 entries) drains at 117 647 baud, 10 bits a byte, 5.4 ms when full (a host on a
+    // loaded machine writes its frames in bursts; 252 ms measured so, docs/faults.md).
+    let fifo_s = 64.0 * 10.0 / 117_647.0;
+    assert!(
+        off - hangup_at <= 0.25 + fifo_s,
+        "{:.1} ms after the pull (watchdog 250 ms + a full UART FIFO {:.1} ms)",
+        (off - hangup_at) * 1e3,
+        fifo_s * 1e3
+    );
 }
 
 #[test]
