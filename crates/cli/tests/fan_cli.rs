@@ -118,3 +118,35 @@ fn fan_on_without_a_fan_is_refused_and_auto_without_one_changes_nothing() {
     assert_eq!(auto.stdout, off.stdout);
     assert!(json(&auto).get("fan").is_none());
 }
+
+/// Issue #24: with a fan the shakedown cools every spring twice, fan off and (heated again)
+/// fan on. On the simulated plant with the documented fan (seed 0) the fan-on fall is 5.35,
+/// 5.36 and 5.65 times the still-air one (docs/plant-and-tension.md); held to 5.45 ± 0.5.
+/// Without a fan the output has none of it (its bytes: `shakedown_cli.rs`).
+#[test]
+fn the_shakedown_measures_the_fall_speed_with_and_without_the_fan() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fan_plant(dir.path());
+    let plant = plant.to_str().unwrap();
+    let s = json(&smarod(&["shakedown", "--json", "--plant-config", plant]));
+    for p in s["springs"].as_array().unwrap() {
+        let still = p["fall_n_per_s"].as_f64().unwrap();
+        let fan = p["fan_fall_n_per_s"].as_f64().unwrap();
+        let k = p["fan_speedup"].as_f64().unwrap();
+        assert!(still > 0.0 && fan > still, "{p}");
+        assert!((k - fan / still).abs() < 1e-12, "{p}");
+        assert!((k - 5.45).abs() <= 0.5, "fan speed-up {k}: {p}");
+        assert_eq!(p["fan_cooling_curve_s_n"].as_array().unwrap().len(), 90);
+        // Heated to the same target both times.
+        assert!((p["fan_reach_n"].as_f64().unwrap() - p["reach_n"].as_f64().unwrap()).abs() < 0.1);
+    }
+    let table = String::from_utf8(smarod(&["shakedown", "--plant-config", plant]).stdout).unwrap();
+    assert!(table.contains("fan-on fall N/s  fan speed-up"), "{table}");
+    let none = json(&smarod(&["shakedown", "--json"]));
+    assert!(
+        none["springs"][0].get("fan_fall_n_per_s").is_none(),
+        "{none}"
+    );
+    let table = String::from_utf8(smarod(&["shakedown"]).stdout).unwrap();
+    assert!(!table.contains("fan"), "{table}");
+}

@@ -9,7 +9,8 @@ use smarod_controller::fault::{MonitorConfig, Supervised};
 use smarod_controller::tension::{Shakedown, ShakedownConfig, ShakedownError, run_shakedown};
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
 
-/// Measure each spring's cold rest, reach, rise and fall speed, and warm floor.
+/// Measure each spring's cold rest, reach, rise and fall speed, and warm floor (with a fan:
+/// the fall speed with it on too).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Tension at which each spring's heating stops, N.
@@ -86,16 +87,38 @@ fn report(
         out["faults"] = serde_json::json!(faults);
         return print_json(&out);
     }
+    let fan = s.springs.iter().any(|p| p.fan.is_some());
     say!(
-        "shakedown on the {backend}: each spring heated to {} N, then cooled {} s ({:.0} s in all)",
+        "shakedown on the {backend}: each spring heated to {} N, then cooled {} s{} ({:.0} s in all)",
         s.config.target_n,
         s.config.cool_s,
+        if fan {
+            ", twice: fan off, then (heated again) fan on"
+        } else {
+            ""
+        },
         s.duration_s
     );
-    say!("spring  cold rest N  reach N  heat s  rise N/s  fall N/s  warm floor N");
+    say!(
+        "spring  cold rest N  reach N  heat s  rise N/s  fall N/s  warm floor N{}",
+        if fan {
+            "  fan-on fall N/s  fan speed-up"
+        } else {
+            ""
+        }
+    );
     for (i, p) in s.springs.iter().enumerate() {
+        let fan_columns = match &p.fan {
+            Some(f) => format!(
+                "  {:>15.3}  {:>12}",
+                f.fall_n_per_s,
+                p.fan_speedup()
+                    .map_or_else(|| "-".to_string(), |k| format!("{k:.2}"))
+            ),
+            None => String::new(),
+        };
         say!(
-            "{:>6}  {:>11.3}  {:>7.3}{} {:>6.1}  {:>8.3}  {:>8.3}  {:>12.3}",
+            "{:>6}  {:>11.3}  {:>7.3}{} {:>6.1}  {:>8.3}  {:>8.3}  {:>12.3}{fan_columns}",
             i + 1,
             p.cold_rest_n,
             p.reach_n,

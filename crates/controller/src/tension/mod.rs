@@ -28,8 +28,8 @@ pub use drive::{
 pub use pid::{Pid, PidConfig};
 pub use rbf_smc::{FeedForward, RbfSmc, RbfSmcConfig};
 pub use shakedown::{
-    AtRest, FLOOR_TOLERANCE_SIGMAS, Shakedown, ShakedownConfig, ShakedownError, SpringShakedown,
-    raised_floor_n, run_shakedown,
+    AtRest, FLOOR_TOLERANCE_SIGMAS, FanCooling, Shakedown, ShakedownConfig, ShakedownError,
+    SpringShakedown, raised_floor_n, run_shakedown,
 };
 pub use track::{
     TensionTrackConfig, TensionTrackError, TensionTrackResult, TensionTrackSample, Warmup,

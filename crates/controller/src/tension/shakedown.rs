@@ -11,6 +11,11 @@
 //! warm room, or one that rests high after its first heating, cools back slowly and not far:
 //! the run that follows must not ask it for less.
 //!
+//! On a robot with a fan ([`Hardware::has_fan`]) each spring is heated a second time to the
+//! same target and cools for `cool_s` again with the fan at full: its **fan-on cooling curve**
+//! and fall speed, and so the fan's **speed-up** of that spring's cooling (fan-on over fan-off
+//! fall speed, [`SpringShakedown::fan_speedup`]). Without a fan nothing of this runs.
+//!
 //! Nothing here knows a plant: it is the routine an operator would run on the robot.
 
 use smarod_hal::Hardware;
@@ -73,6 +78,21 @@ pub struct SpringShakedown {
     pub fall_n_per_s: f64,
     /// The cooling curve: (time since the heater went off in s, tension in N).
     pub cooling_curve: Vec<(f64, f64)>,
+    /// The second heating's cooling with the fan at full, on a robot with a fan.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fan: Option<FanCooling>,
+}
+
+/// One spring's cooling with the fan at full (after a second heating to the same target).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FanCooling {
+    /// Highest tension of the second heating, N.
+    pub reach_n: f64,
+    /// Mean fall over the first half of the excursion back from the reach towards the cold
+    /// rest, N/s (as [`SpringShakedown::fall_n_per_s`]; 0 when it never got that far).
+    pub fall_n_per_s: f64,
+    /// The cooling curve with the fan on: (time since the heater went off in s, tension in N).
+    pub cooling_curve: Vec<(f64, f64)>,
 }
 
 impl SpringShakedown {
@@ -91,6 +111,15 @@ impl SpringShakedown {
             let ((t0, f0), (t1, f1)) = (w[0], w[1]);
             (after_s <= t1).then(|| f0 + (f1 - f0) * (after_s - t0) / (t1 - t0).max(1e-12))
         })
+    }
+
+    /// How many times faster the spring falls with the fan at full than in still air (fan-on
+    /// over fan-off fall speed); `None` without a fan or when either cooling did not get half
+    /// way back to the cold rest.
+    pub fn fan_speedup(&self) -> Option<f64> {
+        let fan = self.fan.as_ref()?;
+        (fan.fall_n_per_s > 0.0 && self.fall_n_per_s > 0.0)
+            .then(|| fan.fall_n_per_s / self.fall_n_per_s)
     }
 
     /// The tension at the end of the recorded cooling, N.
@@ -201,7 +230,7 @@ impl Shakedown {
             .springs
             .iter()
             .map(|s| {
-                serde_json::json!({
+                let mut j = serde_json::json!({
                     "cold_rest_n": s.cold_rest_n,
                     "noise_n": s.noise_n,
                     "reach_n": s.reach_n,
@@ -211,7 +240,14 @@ impl Shakedown {
                     "fall_n_per_s": s.fall_n_per_s,
                     "warm_floor_n": s.warm_floor_n(),
                     "cooling_curve_s_n": s.cooling_curve,
-                })
+                });
+                if let Some(fan) = &s.fan {
+                    j["fan_reach_n"] = fan.reach_n.into();
+                    j["fan_fall_n_per_s"] = fan.fall_n_per_s.into();
+                    j["fan_speedup"] = s.fan_speedup().into();
+                    j["fan_cooling_curve_s_n"] = serde_json::json!(fan.cooling_curve);
+                }
+                j
             })
             .collect();
         serde_json::json!({
@@ -400,17 +436,66 @@ fn shake_one<H: Hardware>(
     i: usize,
     (cold_rest_n, noise_n): (f64, f64),
 ) -> Result<SpringShakedown, ShakedownError<H::Error>> {
+    let heated = heat(hw, config, clock, i)?;
+    let (cooling_curve, peak_n) = cool(hw, config, clock, i)?;
+    let fall_n_per_s = fall_speed_n_per_s(&cooling_curve, cold_rest_n, clock.dt_s);
+    let fan = if hw.has_fan() {
+        // The same heating again, then the same cooling with the fan at full; the fan goes
+        // off after it (and with every output if anything fails: `run_shakedown`).
+        let again = heat(hw, config, clock, i)?;
+        hw.set_fan(1.0).map_err(ShakedownError::Hardware)?;
+        let (curve, peak) = cool(hw, config, clock, i)?;
+        hw.set_fan(0.0).map_err(ShakedownError::Hardware)?;
+        Some(FanCooling {
+            reach_n: again.reach_n.max(peak),
+            fall_n_per_s: fall_speed_n_per_s(&curve, cold_rest_n, clock.dt_s),
+            cooling_curve: curve,
+        })
+    } else {
+        None
+    };
+    Ok(SpringShakedown {
+        cold_rest_n,
+        noise_n,
+        heat_start_n: heated.start_n,
+        reach_n: heated.reach_n.max(peak_n),
+        reached_target: heated.reached_target,
+        heat_s: heated.heat_s,
+        rise_n_per_s: heated.rise_n_per_s,
+        fall_n_per_s,
+        cooling_curve,
+        fan,
+    })
+}
+
+/// What one heating of one spring showed.
+struct Heated {
+    start_n: f64,
+    reach_n: f64,
+    reached_target: bool,
+    heat_s: f64,
+    rise_n_per_s: f64,
+}
+
+/// Heats spring `i` at `heat_duty` from its present tension until a short mean reads
+/// `target_n` or `heat_max_s` passes; the heater is off when it returns.
+fn heat<H: Hardware>(
+    hw: &mut H,
+    config: &ShakedownConfig,
+    clock: &mut Clock,
+    i: usize,
+) -> Result<Heated, ShakedownError<H::Error>> {
     // Start from the spring's present tension, averaged like the cold rest.
     let n_mean = (config.rate_hz * 0.2).round().max(1.0) as u64;
-    let mut heat_start_n = 0.0;
+    let mut start_n = 0.0;
     for _ in 0..n_mean {
-        heat_start_n += clock.tick(hw)?.1[i] / n_mean as f64;
+        start_n += clock.tick(hw)?.1[i] / n_mean as f64;
     }
     let mut duties = [0.0; 3];
     duties[i] = config.heat_duty;
     hw.set_duties(duties).map_err(ShakedownError::Hardware)?;
     let t_on = clock.k as f64 * clock.dt_s;
-    let mut reach_n = heat_start_n;
+    let mut reach_n = start_n;
     let mut reached_target = false;
     let mut heat_s = 0.0;
     // The readings are noisy: the target counts as reached when a short mean reads it.
@@ -430,12 +515,28 @@ fn shake_one<H: Hardware>(
         }
     }
     hw.set_duties([0.0; 3]).map_err(ShakedownError::Hardware)?;
-    let rise_n_per_s = (reach_n - heat_start_n) / heat_s.max(clock.dt_s);
-    // The cooling curve, one point per `curve_step_s`, each the mean of its readings.
+    Ok(Heated {
+        start_n,
+        reach_n,
+        reached_target,
+        heat_s,
+        rise_n_per_s: (reach_n - start_n) / heat_s.max(clock.dt_s),
+    })
+}
+
+/// Records spring `i`'s cooling for `cool_s`, one point per `curve_step_s`, each the mean of
+/// its readings; returns the curve and its highest point, N.
+fn cool<H: Hardware>(
+    hw: &mut H,
+    config: &ShakedownConfig,
+    clock: &mut Clock,
+    i: usize,
+) -> Result<(Vec<(f64, f64)>, f64), ShakedownError<H::Error>> {
     let t_off = clock.k as f64 * clock.dt_s;
     let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
     let n_points = (config.cool_s / config.curve_step_s).round().max(1.0) as u64;
-    let mut cooling_curve = Vec::with_capacity(n_points as usize);
+    let mut curve = Vec::with_capacity(n_points as usize);
+    let mut peak_n = f64::NEG_INFINITY;
     for _ in 0..n_points {
         let (mut sum, mut t_sum) = (0.0, 0.0);
         for _ in 0..per_point {
@@ -444,33 +545,29 @@ fn shake_one<H: Hardware>(
             t_sum += t - t_off;
         }
         let f = sum / per_point as f64;
-        reach_n = reach_n.max(f);
-        cooling_curve.push((t_sum / per_point as f64, f));
+        peak_n = peak_n.max(f);
+        curve.push((t_sum / per_point as f64, f));
     }
-    // Fall speed: from the peak of the curve to half-way back to the cold rest.
+    Ok((curve, peak_n))
+}
+
+/// Fall speed of a cooling curve: from its peak to half-way back to the cold rest, N/s (0
+/// when it never gets there).
+fn fall_speed_n_per_s(curve: &[(f64, f64)], cold_rest_n: f64, dt_s: f64) -> f64 {
     let (i_peak, peak) =
-        cooling_curve
+        curve
             .iter()
             .enumerate()
             .fold((0, (0.0, f64::NEG_INFINITY)), |best, (k, p)| {
                 if p.1 > best.1.1 { (k, *p) } else { best }
             });
     let half = 0.5 * (peak.1 + cold_rest_n);
-    let fall_n_per_s = cooling_curve[i_peak..]
+    curve
+        .get(i_peak..)
+        .unwrap_or_default()
         .iter()
         .find(|p| p.1 <= half)
-        .map_or(0.0, |p| (peak.1 - p.1) / (p.0 - peak.0).max(clock.dt_s));
-    Ok(SpringShakedown {
-        cold_rest_n,
-        noise_n,
-        heat_start_n,
-        reach_n,
-        reached_target,
-        heat_s,
-        rise_n_per_s,
-        fall_n_per_s,
-        cooling_curve,
-    })
+        .map_or(0.0, |p| (peak.1 - p.1) / (p.0 - peak.0).max(dt_s))
 }
 
 #[cfg(test)]
@@ -501,6 +598,9 @@ mod tests {
         gain_n: [f64; 3],
         tau_s: f64,
         nan_after_s: Option<f64>,
+        /// A fan: the time constant with it at full (None: no fan), and its duty.
+        fan_tau_s: Option<f64>,
+        fan_duty: f64,
     }
 
     impl Springs {
@@ -514,6 +614,8 @@ mod tests {
                 gain_n: [6.0, 6.0, 2.0],
                 tau_s: 5.0,
                 nan_after_s: None,
+                fan_tau_s: None,
+                fan_duty: 0.0,
             }
         }
     }
@@ -551,6 +653,18 @@ mod tests {
             Ok(())
         }
 
+        fn has_fan(&self) -> bool {
+            self.fan_tau_s.is_some()
+        }
+
+        fn set_fan(&mut self, duty: f64) -> Result<(), Fault> {
+            if !(0.0..=1.0).contains(&duty) || (self.fan_tau_s.is_none() && duty > 0.0) {
+                return Err(Fault(ErrorKind::OutOfRange));
+            }
+            self.fan_duty = duty;
+            Ok(())
+        }
+
         fn tare(&mut self) -> Result<(), Fault> {
             Ok(())
         }
@@ -562,7 +676,11 @@ mod tests {
         fn wait_until(&mut self, time_s: f64) -> Result<(), Fault> {
             let dt = time_s - self.time_s;
             if dt > 0.0 {
-                let decay = (-dt / self.tau_s).exp();
+                let tau_s = match self.fan_tau_s {
+                    Some(fan_s) if self.fan_duty > 0.0 => fan_s,
+                    _ => self.tau_s,
+                };
+                let decay = (-dt / tau_s).exp();
                 for i in 0..3 {
                     let target = self.rest_n[i] + self.gain_n[i] * self.duty[i];
                     self.tension_n[i] = target + (self.tension_n[i] - target) * decay;
@@ -619,6 +737,45 @@ mod tests {
         let j = s.json();
         assert_eq!(j["springs"][1]["reached_target"], true);
         assert!(j["springs"][2]["reach_n"].as_f64().unwrap() < 2.25);
+    }
+
+    #[test]
+    fn a_fan_gets_a_second_cooling_per_spring_and_its_speed_up() {
+        let config = ShakedownConfig {
+            heat_max_s: 20.0,
+            cool_s: 30.0,
+            ..ShakedownConfig::default()
+        };
+        let without = run_shakedown(&mut Springs::new(), &config).unwrap();
+        assert!(without.springs.iter().all(|p| p.fan.is_none()));
+        assert!(
+            without.json()["springs"][0]
+                .get("fan_fall_n_per_s")
+                .is_none()
+        );
+        let mut hw = Springs::new();
+        hw.fan_tau_s = Some(1.25);
+        let s = run_shakedown(&mut hw, &config).unwrap();
+        assert_eq!(
+            (hw.duty, hw.fan_duty),
+            ([0.0; 3], 0.0),
+            "all off at the end"
+        );
+        // The fan-off part is the same measurement as without a fan.
+        assert_eq!(s.springs[0].fall_n_per_s, without.springs[0].fall_n_per_s);
+        for p in &s.springs[..2] {
+            // First order: the fall to half-way takes τ ln 2, so the speed-up is the ratio of
+            // the time constants (5 / 1.25), within the curve's 0.5 s steps.
+            let k = p.fan_speedup().unwrap();
+            assert!((k - 4.0).abs() < 0.8, "{k} {p:?}");
+            assert!(p.fan.as_ref().unwrap().cooling_curve.len() == 60);
+        }
+        // Spring 3 never gets near the target, yet both its falls are measured.
+        assert!(s.springs[2].fan_speedup().unwrap() > 3.0);
+        let j = s.json();
+        assert!(j["springs"][1]["fan_fall_n_per_s"].as_f64().unwrap() > 0.0);
+        assert!(j["springs"][1]["fan_speedup"].as_f64().unwrap() > 3.0);
+        assert!(s.duration_s > 6.0 * 30.0);
     }
 
     #[test]
