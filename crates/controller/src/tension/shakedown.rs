@@ -524,6 +524,9 @@ fn heat<H: Hardware>(
     })
 }
 
+/// A cooling curve: (time since the heater went off in s, tension in N).
+type CoolingCurve = Vec<(f64, f64)>;
+
 /// Records spring `i`'s cooling for `cool_s`, one point per `curve_step_s`, each the mean of
 /// its readings; returns the curve and its highest point, N.
 fn cool<H: Hardware>(
@@ -531,7 +534,7 @@ fn cool<H: Hardware>(
     config: &ShakedownConfig,
     clock: &mut Clock,
     i: usize,
-) -> Result<(Vec<(f64, f64)>, f64), ShakedownError<H::Error>> {
+) -> Result<(CoolingCurve, f64), ShakedownError<H::Error>> {
     let t_off = clock.k as f64 * clock.dt_s;
     let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
     let n_points = (config.cool_s / config.curve_step_s).round().max(1.0) as u64;
