@@ -948,7 +948,12 @@ fn run<H: Hardware>(
 ) -> JobResult<TrackOutcome> {
     let mut ctl = controllers(options.controller)?;
     let logged = |e| logged_fault(p.log.as_deref(), run_config, e);
-    let early = if options.shakedown == ShakedownChoice::On {
+    // A run that uses a fan needs what the fan does to each spring (the shakedown's fan-on
+    // fall, `run_identified`): `auto` runs the shakedown then too, first, as `on` does.
+    let fan_used = options.fan.resolve(hw.has_fan())?.is_some();
+    let early = if options.shakedown == ShakedownChoice::On
+        || (options.shakedown == ShakedownChoice::Auto && fan_used)
+    {
         Some(shake(hw).map_err(logged)?)
     } else {
         None
@@ -1144,6 +1149,17 @@ pub(crate) fn run_identified<H: Hardware>(
         // Its last spring is still warm: the same time to cool as after a calibration.
         cool_down_lead_in(&mut config);
         run_config["shakedown"] = s.json();
+        // With the fan in use, each spring's controller adapts as many times faster as the
+        // fan made that spring fall in the shakedown ([`TensionController::speed_up`]).
+        if config.fan.is_some() {
+            let speedups = s.springs.each_ref().map(|p| p.fan_speedup());
+            for (c, k) in ctl.iter_mut().zip(speedups) {
+                if let Some(k) = k {
+                    c.speed_up(k);
+                }
+            }
+            run_config["fan_learning_speedup"] = serde_json::json!(speedups);
+        }
     }
     let run_config = &run_config;
     let projected = project(&p.trajectory, &robot, &projection)

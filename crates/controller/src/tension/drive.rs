@@ -52,6 +52,10 @@ impl<T: TensionController + ?Sized> TensionController for Box<T> {
         (**self).reset();
     }
 
+    fn speed_up(&mut self, factor: f64) {
+        (**self).speed_up(factor);
+    }
+
     fn name(&self) -> &'static str {
         (**self).name()
     }

@@ -157,6 +157,14 @@ pub trait TensionController: core::fmt::Debug + Send {
     /// Forgets all state (integrators, learned weights, filters).
     fn reset(&mut self);
 
+    /// Makes the controller's adaptation (its integral action) `factor` times faster, for a
+    /// spring measured to cool `factor` times faster than in still air (the shakedown's fan
+    /// speed-up, [`SpringShakedown::fan_speedup`]). A factor that is not finite or below 1 is
+    /// taken as 1. Default: a controller without such a gain does nothing.
+    fn speed_up(&mut self, factor: f64) {
+        let _ = factor;
+    }
+
     /// A short name for tables and logs (`rbf-smc`, `pid`).
     fn name(&self) -> &'static str;
 }

@@ -270,6 +270,17 @@ impl TensionController for RbfSmc {
         self.last_clamp = Clamp::None;
     }
 
+    /// The learning rate × `factor`: the network's learning is the loop's integral action,
+    /// and the paper's rate suits springs that cool in still air. A faster one only winds the
+    /// duty down to 0 on the falling side, where passive cooling cannot follow; with a fan the
+    /// falling side is `factor` times faster and the learning can be too. [`Self::reset`] keeps
+    /// the new rate.
+    fn speed_up(&mut self, factor: f64) {
+        if factor.is_finite() && factor > 1.0 {
+            self.config.learning_rate *= factor;
+        }
+    }
+
     fn name(&self) -> &'static str {
         "rbf-smc"
     }
