@@ -150,3 +150,38 @@ fn the_shakedown_measures_the_fall_speed_with_and_without_the_fan() {
     let table = String::from_utf8(smarod(&["shakedown"]).stdout).unwrap();
     assert!(!table.contains("fan"), "{table}");
 }
+
+/// Issue #24's heart bar: at twice the default speed with the fan (seed 0) within the paper's
+/// 3.1 / 0.72 % of L (true tip). The run's shakedown measured the fan's speed-up of every
+/// spring's fall, and each spring's controller learns that many times faster
+/// (docs/plant-and-tension.md: 2.046 / 0.601 %, the estimated tip 2.393 / 0.424 %).
+#[test]
+fn the_fast_heart_with_the_fan_is_within_the_papers_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = fan_plant(dir.path());
+    let v = json(&smarod(&[
+        "track",
+        "--trajectory",
+        "heart",
+        "--max-speed-mm-s",
+        "1.6",
+        "--plant-config",
+        plant.to_str().unwrap(),
+        "--json",
+        "--seed",
+        "0",
+        "--no-log",
+    ]));
+    assert_eq!(v["status"], "completed");
+    let (max, mean) = (
+        v["max_error_pct"].as_f64().unwrap(),
+        v["mean_error_pct"].as_f64().unwrap(),
+    );
+    assert!(
+        max <= 3.1 && mean <= 0.72,
+        "fast fan heart: {max} / {mean} % of L"
+    );
+    for s in v["shakedown"]["springs"].as_array().unwrap() {
+        assert!(s["fan_speedup"].as_f64().unwrap() > 1.0, "{s}");
+    }
+}
