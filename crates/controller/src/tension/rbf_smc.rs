@@ -291,6 +291,30 @@ mod tests {
     use super::*;
 
     #[test]
+    fn speed_up_scales_the_learning_and_nothing_else() {
+        let mut c = RbfSmc::new(RbfSmcConfig::default()).unwrap();
+        for bad in [f64::NAN, f64::INFINITY, 0.5, 1.0, -3.0] {
+            c.speed_up(bad);
+            assert_eq!(c.config().learning_rate, 0.05, "{bad}");
+        }
+        c.speed_up(4.0);
+        assert!((c.config().learning_rate - 0.2).abs() < 1e-15);
+        c.reset();
+        assert!(
+            (c.config().learning_rate - 0.2).abs() < 1e-15,
+            "kept by reset"
+        );
+        // The same error (too little tension: heat, not clamped) moves the weights four times
+        // as far in one cycle.
+        let mut slow = RbfSmc::new(RbfSmcConfig::default()).unwrap();
+        slow.update(1.0, 0.9, 0.02).unwrap();
+        c.update(1.0, 0.9, 0.02).unwrap();
+        let (a, b) = (slow.weights_v()[0], c.weights_v()[0]);
+        assert!(a > 0.0 && (b - 4.0 * a).abs() < 1e-12, "{a} {b}");
+        assert_eq!(c.config().switching_gain_v, slow.config().switching_gain_v);
+    }
+
+    #[test]
     fn paper_defaults_are_the_defaults() {
         let c = RbfSmcConfig::default();
         assert_eq!(c.centres.len(), 5);
