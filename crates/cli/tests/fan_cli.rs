@@ -152,7 +152,7 @@ fn the_shakedown_measures_the_fall_speed_with_and_without_the_fan() {
 }
 
 /// Issue #24's heart bar: at twice the default speed with the fan (seed 0) within the paper's
-/// 3.1 / 0.72 % of L (true tip). The run's shakedown measured the fan's speed-up of every
+/// 3.1 / 0.72 % of L (true tip), and within README's 2.05 / 0.601 + 10 %. The run's shakedown measured the fan's speed-up of every
 /// spring's fall, and each spring's controller learns that many times faster
 /// (docs/plant-and-tension.md: 2.046 / 0.601 %, the estimated tip 2.393 / 0.424 %).
 #[test]
@@ -179,6 +179,11 @@ fn the_fast_heart_with_the_fan_is_within_the_papers_errors() {
     );
     assert!(
         max <= 3.1 && mean <= 0.72,
+        "fast fan heart: {max} / {mean} % of L"
+    );
+    // And within README's numbers + 10 % (the results table's rule, results.rs).
+    assert!(
+        max <= 2.046 * 1.1 && mean <= 0.601 * 1.1,
         "fast fan heart: {max} / {mean} % of L"
     );
     for s in v["shakedown"]["springs"].as_array().unwrap() {
