@@ -180,15 +180,21 @@ pub fn run(args: Args) -> CliResult {
     }
     if let Some(s) = &shakedown {
         let p = s.springs.get(config.spring - 1);
+        // With the fan in use, the spring can fall as fast as the shakedown's fan-on cooling.
+        let fan_fall = p
+            .and_then(|p| p.fan.as_ref())
+            .filter(|_| config.fan.is_some())
+            .map(|f| f.fall_n_per_s);
         say!(
-            "shakedown: spring {} cools back to {:.3} N (cold rest {:.3} N), falls at {:.3} N/s",
+            "shakedown: spring {} cools back to {:.3} N (cold rest {:.3} N), falls at {:.3} N/s{}",
             config.spring,
             s.warm_floor_n(&[config.spring]),
             p.map_or(f64::NAN, |p| p.cold_rest_n),
-            p.map_or(f64::NAN, |p| p.fall_n_per_s)
+            p.map_or(f64::NAN, |p| p.fall_n_per_s),
+            fan_fall.map_or_else(String::new, |f| format!(", {f:.3} N/s with the fan"))
         );
         let needed = core::f64::consts::TAU * config.freq_hz * config.amplitude_n;
-        if p.is_some_and(|p| needed > p.fall_n_per_s) {
+        if p.is_some_and(|p| needed > fan_fall.unwrap_or(p.fall_n_per_s)) {
             say!(
                 "note: the reference falls at up to {needed:.3} N/s, faster than the spring cools: it lags on the way down"
             );
