@@ -270,6 +270,17 @@ impl TensionController for RbfSmc {
         self.last_clamp = Clamp::None;
     }
 
+    /// The learning rate × `factor`: the network's learning is the loop's integral action,
+    /// and the paper's rate suits springs that cool in still air. A faster one only winds the
+    /// duty down to 0 on the falling side, where passive cooling cannot follow; with a fan the
+    /// falling side is `factor` times faster and the learning can be too. [`Self::reset`] keeps
+    /// the new rate.
+    fn speed_up(&mut self, factor: f64) {
+        if factor.is_finite() && factor > 1.0 {
+            self.config.learning_rate *= factor;
+        }
+    }
+
     fn name(&self) -> &'static str {
         "rbf-smc"
     }
@@ -278,6 +289,30 @@ impl TensionController for RbfSmc {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn speed_up_scales_the_learning_and_nothing_else() {
+        let mut c = RbfSmc::new(RbfSmcConfig::default()).unwrap();
+        for bad in [f64::NAN, f64::INFINITY, 0.5, 1.0, -3.0] {
+            c.speed_up(bad);
+            assert_eq!(c.config().learning_rate, 0.05, "{bad}");
+        }
+        c.speed_up(4.0);
+        assert!((c.config().learning_rate - 0.2).abs() < 1e-15);
+        c.reset();
+        assert!(
+            (c.config().learning_rate - 0.2).abs() < 1e-15,
+            "kept by reset"
+        );
+        // The same error (too little tension: heat, not clamped) moves the weights four times
+        // as far in one cycle.
+        let mut slow = RbfSmc::new(RbfSmcConfig::default()).unwrap();
+        slow.update(1.0, 0.9, 0.02).unwrap();
+        c.update(1.0, 0.9, 0.02).unwrap();
+        let (a, b) = (slow.weights_v()[0], c.weights_v()[0]);
+        assert!(a > 0.0 && (b - 4.0 * a).abs() < 1e-12, "{a} {b}");
+        assert_eq!(c.config().switching_gain_v, slow.config().switching_gain_v);
+    }
 
     #[test]
     fn paper_defaults_are_the_defaults() {
