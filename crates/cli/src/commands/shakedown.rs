@@ -8,6 +8,7 @@ use crate::error::{CliError, CliResult};
 use smarod_controller::fault::{MonitorConfig, Supervised};
 use smarod_controller::tension::{Shakedown, ShakedownConfig, ShakedownError, run_shakedown};
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
+use std::path::PathBuf;
 
 /// Measure each spring's cold rest, reach, rise and fall speed, and warm floor.
 #[derive(Debug, clap::Args)]
@@ -23,6 +24,11 @@ pub struct Args {
     pub port: Option<String>,
     #[command(flatten)]
     pub plant: PlantArgs,
+    /// Write the whole measurement (every spring's cooling curve, rest, speeds) as JSON, for
+    /// `smarod sense --shakedown FILE`: the fault monitor then judges each spring's cooling
+    /// against its own curve.
+    #[arg(long, value_name = "FILE")]
+    pub write: Option<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -40,6 +46,9 @@ fn config_error<E: std::error::Error>(e: ShakedownError<E>) -> CliError {
 
 /// Runs `smarod shakedown`.
 pub fn run(args: Args) -> CliResult {
+    if let Some(path) = &args.write {
+        crate::args::check_output("--write", path)?;
+    }
     let config = ShakedownConfig {
         target_n: args.target_n,
         cool_s: args.cool_s,
@@ -70,7 +79,30 @@ pub fn run(args: Args) -> CliResult {
             (s.map_err(config_error)?, "robot", faults)
         }
     };
+    if let Some(path) = &args.write {
+        write(path, &s)?;
+    }
     report(&args, &s, backend, &faults)
+}
+
+/// Writes the shakedown `s` to `path` as JSON (what [`read`] reads back).
+fn write(path: &std::path::Path, s: &Shakedown) -> CliResult {
+    let text = serde_json::to_string_pretty(s).map_err(|e| CliError::Runtime(e.to_string()))?;
+    std::fs::write(path, text + "\n")
+        .map_err(|e| CliError::Runtime(format!("--write {}: {e}", path.display())))
+}
+
+/// Reads a shakedown written by `smarod shakedown --write`; `flag` names the option in the
+/// error.
+pub fn read(flag: &str, path: &std::path::Path) -> CliResult<Shakedown> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::BadInput(format!("{flag} {}: {e}", path.display())))?;
+    serde_json::from_str(&text).map_err(|e| {
+        CliError::BadInput(format!(
+            "{flag} {}: not a shakedown written by `smarod shakedown --write` ({e})",
+            path.display()
+        ))
+    })
 }
 
 fn report(

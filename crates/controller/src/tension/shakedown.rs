@@ -73,6 +73,11 @@ pub struct SpringShakedown {
     pub fall_n_per_s: f64,
     /// The cooling curve: (time since the heater went off in s, tension in N).
     pub cooling_curve: Vec<(f64, f64)>,
+    /// The heating curve: (time since the heater went on in s, tension in N), one point per
+    /// `curve_step_s` (each the mean of its readings; empty in a file written before it was
+    /// recorded).
+    #[serde(default)]
+    pub heating_curve: Vec<(f64, f64)>,
 }
 
 impl SpringShakedown {
@@ -415,9 +420,19 @@ fn shake_one<H: Hardware>(
     let mut heat_s = 0.0;
     // The readings are noisy: the target counts as reached when a short mean reads it.
     let mut window: Vec<f64> = Vec::with_capacity(n_mean as usize);
+    let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
+    let mut heating_curve = Vec::new();
+    let (mut sum, mut t_sum, mut count) = (0.0, 0.0, 0u64);
     while heat_s < config.heat_max_s {
         let (t, tensions) = clock.tick(hw)?;
         heat_s = t - t_on;
+        sum += tensions[i];
+        t_sum += heat_s;
+        count += 1;
+        if count == per_point {
+            heating_curve.push((t_sum / count as f64, sum / count as f64));
+            (sum, t_sum, count) = (0.0, 0.0, 0);
+        }
         if window.len() == n_mean as usize {
             window.remove(0);
         }
@@ -429,11 +444,13 @@ fn shake_one<H: Hardware>(
             break;
         }
     }
+    if count > 0 {
+        heating_curve.push((t_sum / count as f64, sum / count as f64));
+    }
     hw.set_duties([0.0; 3]).map_err(ShakedownError::Hardware)?;
     let rise_n_per_s = (reach_n - heat_start_n) / heat_s.max(clock.dt_s);
     // The cooling curve, one point per `curve_step_s`, each the mean of its readings.
     let t_off = clock.k as f64 * clock.dt_s;
-    let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
     let n_points = (config.cool_s / config.curve_step_s).round().max(1.0) as u64;
     let mut cooling_curve = Vec::with_capacity(n_points as usize);
     for _ in 0..n_points {
@@ -470,6 +487,7 @@ fn shake_one<H: Hardware>(
         rise_n_per_s,
         fall_n_per_s,
         cooling_curve,
+        heating_curve,
     })
 }
 
