@@ -26,6 +26,7 @@
 //! | `cell-frozen` | a reading that repeats exactly for more than three times the cell's usual run of equal readings (a live cell's noise changes it every sample) while another cell's changed (a stale frame repeats all three) | stop |
 //! | `slack-tendon` | a step down of more than two margins within 0.2 s to below the spring's lowest reading and to about what a tendon pulling nothing reads (within two margins or a quarter of its lowest of it) | stop |
 //! | `no-heat-response` | a spring warming (its duty [`WARMING_DUTY`] above its duty filtered with every one of [`THERMAL_TAUS_S`]: a first-order thermal lag of any time constant in that span) whose tension falls steadily over [`WARMING_FALL_WINDOW_S`] by [`WARMING_FALL_MARGINS`] margins plus [`COUPLING`] of the other springs' mean fall | stop |
+//! | `no-heat-response` | with the shakedown's cooling curves given ([`Supervised::with_passive_cooling`]): a spring whose duty stayed at least [`PassiveCooling::lowest_duty`] of its tension over [`PASSIVE_FALL_WINDOW_S`] and whose tension fell steadily by at least [`PASSIVE_FALL_FRACTION`] of what the spring falls from that tension in that time with its heater off (less [`COUPLING`] of the other springs' mean fall), where that passive fall is at least [`PASSIVE_FALL_MIN_MARGINS`] margins | stop |
 //! | `no-heat-response` | a spring at [`ALL_DUTY`] whose tension falls by one and a half margins over [`FALL_WINDOW_S`] (no healthy spring cools at full heat) | stop |
 //! | `no-heat-response` | a spring commanded at least [`HEAT_DUTY`] for as long as [`FIRST_HEAT_DUTY_S`] of duty takes (the heat a cold spring needs to start pulling) whose tension stayed within a margin of its lowest | stop |
 //! | `no-heat-response` | a spring held at one duty of at least [`STEADY_DUTY`] for [`SETTLE_S`] whose tension falls steadily (a margin in each half of [`STEADY_FALL_WINDOW_S`]) | stop |
@@ -108,6 +109,300 @@ pub const COUPLING: f64 = 0.25;
 pub const RAISE_DUTY: f64 = 0.02;
 /// How long the raises of a spring's duty are kept, s.
 pub const RAISES_KEPT_S: f64 = 120.0;
+/// The fraction of its passive fall (heater off, from the same tension over the same time, as
+/// the shakedown measured it) at which a heated spring is not being heated. An open heater
+/// leaves the spring cooling at its passive rate (after the first second or so, while the heat
+/// already in the wire spreads); a healthy spring under duty `u` cools, by the first-order thermal
+/// lag, at most `1 − u / u_hold` of it ([`PassiveCooling::hold_duty`] at its tension), so at
+/// most half of it at [`PassiveCooling::lowest_duty`] or more; the SMA's hysteresis makes it
+/// cool less (see docs/faults.md for what the clean `sense` runs showed).
+pub const PASSIVE_FALL_FRACTION: f64 = 0.5;
+/// The window over which the fall is compared with the passive fall, s (at 2.7 N the
+/// shakedown's springs fall 0.45 N in it with the heater off: many margins).
+pub const PASSIVE_FALL_WINDOW_S: f64 = 2.0;
+/// The passive fall over the window must be at least this many margins for the test to judge
+/// (near the warm floor a spring cools too little to tell from the noise).
+pub const PASSIVE_FALL_MIN_MARGINS: f64 = 4.0;
+/// The readings of this long at each end of the window are averaged, s.
+const PASSIVE_FALL_MEAN_S: f64 = 0.2;
+
+/// The passive-cooling test on spring `i` over `recent` ((time, tensions, applied duties),
+/// oldest first, the last [`PASSIVE_FALL_WINDOW_S`]): what it saw, when the spring's tension
+/// fell as an unheated spring's does (see the module docs).
+fn passive_fall(
+    recent: &VecDeque<(f64, [f64; 3], [f64; 3])>,
+    cooling: &PassiveCooling,
+    i: usize,
+    margin: f64,
+) -> Option<String> {
+    let (t_first, t_last) = (recent.front()?.0, recent.back()?.0);
+    if t_last - t_first < PASSIVE_FALL_WINDOW_S - 0.05 {
+        return None;
+    }
+    // Mean time and tensions of the readings within `PASSIVE_FALL_MEAN_S` of either end.
+    let mean = |at_start: bool| {
+        let picked: Vec<&(f64, [f64; 3], [f64; 3])> = recent
+            .iter()
+            .filter(|r| {
+                if at_start {
+                    r.0 <= t_first + PASSIVE_FALL_MEAN_S
+                } else {
+                    r.0 >= t_last - PASSIVE_FALL_MEAN_S
+                }
+            })
+            .collect();
+        let n = picked.len() as f64;
+        let t = picked.iter().map(|r| r.0).sum::<f64>() / n;
+        let f = [0, 1, 2].map(|j| picked.iter().map(|r| r.1[j]).sum::<f64>() / n);
+        (picked.len(), t, f)
+    };
+    let (n0, t0, f0) = mean(true);
+    let (n1, t1, f1) = mean(false);
+    if n0 < 5 || n1 < 5 || recent.len() < 3 * n0.max(n1) {
+        return None;
+    }
+    let hold = cooling.hold_duty(f0[i])?;
+    let lowest_duty = (1.0 - PASSIVE_FALL_FRACTION) * hold;
+    if recent.iter().any(|r| r.2[i] < lowest_duty) {
+        return None;
+    }
+    let passive = cooling.fall_n(f0[i], t1 - t0)?;
+    if passive < PASSIVE_FALL_MIN_MARGINS * margin {
+        return None;
+    }
+    let others_fall = (0..3)
+        .filter(|&j| j != i)
+        .map(|j| f0[j] - f1[j])
+        .sum::<f64>()
+        / 2.0;
+    let fall = f0[i] - f1[i] - COUPLING * others_fall.max(0.0);
+    if fall < PASSIVE_FALL_FRACTION * passive {
+        return None;
+    }
+    // A steady fall, not one step (a load taken off): some of it in each half, no one
+    // reading-to-reading drop of half of it.
+    let t_mid = 0.5 * (t_first + t_last);
+    let mid_readings: Vec<f64> = recent
+        .iter()
+        .filter(|r| (r.0 - t_mid).abs() <= 0.5 * PASSIVE_FALL_MEAN_S)
+        .map(|r| r.1[i])
+        .collect();
+    if mid_readings.is_empty() {
+        return None;
+    }
+    let mid = mid_readings.iter().sum::<f64>() / mid_readings.len() as f64;
+    let total = f0[i] - f1[i];
+    let largest_drop = recent
+        .iter()
+        .zip(recent.iter().skip(1))
+        .map(|(a, b)| a.1[i] - b.1[i])
+        .fold(0.0, f64::max);
+    if !(mid < f0[i] - 0.25 * total && f1[i] < mid - 0.25 * total && largest_drop < 0.5 * total) {
+        return None;
+    }
+    let duty_min = recent.iter().map(|r| r.2[i]).fold(f64::INFINITY, f64::min);
+    Some(format!(
+        "spring {} at duty {:.0} % or more (it holds its tension at about {:.0} %) cools like an unheated one: tension {:.3} -> {mid:.3} -> {:.3} N in {:.1} s, {:.0} % of the {:.3} N its shakedown fell from there with the heater off; it does not answer heat (an open heater)",
+        i + 1,
+        duty_min * 100.0,
+        hold * 100.0,
+        f0[i],
+        f1[i],
+        t1 - t0,
+        100.0 * fall / passive,
+        passive
+    ))
+}
+
+/// Why a spring's shakedown cannot be used for the passive-cooling test.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("spring {spring}'s shakedown: {reason}")]
+pub struct CoolingError {
+    /// The spring, 1–3.
+    pub spring: usize,
+    /// What is wrong with its measurement.
+    pub reason: String,
+}
+
+/// The half-width of the span over which a curve's slope is read, s.
+const CURVE_SLOPE_HALF_S: f64 = 1.0;
+
+/// A monotone curve (time s, tension N), times increasing: non-increasing for a cooling,
+/// non-decreasing for a heating.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+struct Curve {
+    points: Vec<(f64, f64)>,
+    falling: bool,
+}
+
+impl Curve {
+    /// `points` made monotone in the direction `falling` (each point at most,
+    /// or at least, every one before it); `None` with fewer than two points or no change.
+    fn new(points: &[(f64, f64)], falling: bool) -> Option<Self> {
+        let mut out: Vec<(f64, f64)> = Vec::with_capacity(points.len());
+        for &(t, f) in points {
+            let f = match out.last() {
+                Some(l) if falling => l.1.min(f),
+                Some(l) => l.1.max(f),
+                None => f,
+            };
+            out.push((t, f));
+        }
+        let (first, last) = (out.first()?, out.last()?);
+        let change = if falling {
+            first.1 - last.1
+        } else {
+            last.1 - first.1
+        };
+        (out.len() >= 2 && change > 0.0).then_some(Self {
+            points: out,
+            falling,
+        })
+    }
+
+    /// The tension at `t_s` (linear between points, held beyond the ends).
+    fn value_at(&self, t_s: f64) -> f64 {
+        let p = &self.points;
+        match p.iter().position(|q| q.0 >= t_s) {
+            Some(0) => p[0].1,
+            Some(j) => {
+                let ((ta, fa), (tb, fb)) = (p[j - 1], p[j]);
+                fa + (fb - fa) * (t_s - ta) / (tb - ta)
+            }
+            None => p[p.len() - 1].1,
+        }
+    }
+
+    /// The first time the curve reads `f_n`; `None` outside its range.
+    fn time_at(&self, f_n: f64) -> Option<f64> {
+        let p = &self.points;
+        let (first, last) = (p.first()?, p.last()?);
+        let (lo, hi) = if self.falling {
+            (last.1, first.1)
+        } else {
+            (first.1, last.1)
+        };
+        if !(f_n.is_finite() && (lo..=hi).contains(&f_n)) {
+            return None;
+        }
+        let past = |v: f64| if self.falling { v <= f_n } else { v >= f_n };
+        let k = p.iter().position(|q| past(q.1))?;
+        if k == 0 {
+            return Some(first.0);
+        }
+        let ((ta, fa), (tb, fb)) = (p[k - 1], p[k]);
+        Some(if fa == fb {
+            tb
+        } else {
+            ta + (tb - ta) * (f_n - fa) / (fb - fa)
+        })
+    }
+
+    /// How fast the tension changes where the curve reads `f_n`, N/s (positive: the way the
+    /// curve goes), over [`CURVE_SLOPE_HALF_S`] either side (less at the ends).
+    fn speed_at(&self, f_n: f64) -> Option<f64> {
+        let t = self.time_at(f_n)?;
+        let (t0, t1) = (self.points.first()?.0, self.points.last()?.0);
+        let (a, b) = (
+            (t - CURVE_SLOPE_HALF_S).max(t0),
+            (t + CURVE_SLOPE_HALF_S).min(t1),
+        );
+        if b - a <= 0.0 {
+            return None;
+        }
+        let d = self.value_at(b) - self.value_at(a);
+        Some(if self.falling { -d } else { d } / (b - a))
+    }
+}
+
+/// How one spring cools with its heater off and heats under its shakedown's duty, as its
+/// shakedown measured it on the robot: the cooling curve from its peak on and the heating
+/// curve, each made monotone (so the time a tension is reached is one).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PassiveCooling {
+    cooling: Curve,
+    heating: Curve,
+    heat_duty: f64,
+}
+
+impl PassiveCooling {
+    /// From spring `spring` (1–3) of a shakedown that heated it at `heat_duty`.
+    pub fn from_shakedown(
+        spring: usize,
+        s: &crate::tension::SpringShakedown,
+        heat_duty: f64,
+    ) -> Result<Self, CoolingError> {
+        let bad = |reason: &str| CoolingError {
+            spring,
+            reason: reason.to_string(),
+        };
+        for (name, c) in [("cooling", &s.cooling_curve), ("heating", &s.heating_curve)] {
+            if c.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) {
+                return Err(bad(&format!(
+                    "its {name} curve has a value that is not finite"
+                )));
+            }
+            if c.windows(2).any(|w| w[1].0 <= w[0].0) {
+                return Err(bad(&format!("its {name} curve's times do not increase")));
+            }
+        }
+        if !(heat_duty.is_finite() && heat_duty > 0.0 && heat_duty <= 1.0) {
+            return Err(bad(&format!("its heat duty {heat_duty} is not in (0, 1]")));
+        }
+        let peak = s
+            .cooling_curve
+            .iter()
+            .enumerate()
+            .fold(None, |best: Option<(usize, f64)>, (k, p)| match best {
+                Some((_, b)) if b >= p.1 => best,
+                _ => Some((k, p.1)),
+            })
+            .map_or(0, |b| b.0);
+        let cooling = Curve::new(&s.cooling_curve[peak.min(s.cooling_curve.len())..], true)
+            .ok_or_else(|| bad("its tension did not fall after the heating"))?;
+        let heating = Curve::new(&s.heating_curve, false).ok_or_else(|| {
+            bad("its tension did not rise while heating (a file written before the shakedown recorded its heating curve has none: run `smarod shakedown --write` again)")
+        })?;
+        Ok(Self {
+            cooling,
+            heating,
+            heat_duty,
+        })
+    }
+
+    /// The duty that holds the spring at `tension_n` against its cooling, by a first-order
+    /// thermal lag on the shakedown's two curves: where they read `tension_n`, the heating
+    /// (under `heat_duty`) rises at `r_h` and the cooling (heater off) falls at `r_c`, so the
+    /// duty at which it does neither is `heat_duty × r_c / (r_h + r_c)`; `None` where either
+    /// curve does not reach `tension_n` or does not move there.
+    pub fn hold_duty(&self, tension_n: f64) -> Option<f64> {
+        let (r_h, r_c) = (
+            self.heating.speed_at(tension_n)?,
+            self.cooling.speed_at(tension_n)?,
+        );
+        (r_h > 0.0 && r_c > 0.0).then(|| self.heat_duty * r_c / (r_h + r_c))
+    }
+
+    /// The lowest duty at which the test judges a spring at `tension_n`: under it a healthy
+    /// spring cools at most [`PASSIVE_FALL_FRACTION`] of its passive rate,
+    /// `(1 − PASSIVE_FALL_FRACTION) × hold_duty`.
+    pub fn lowest_duty(&self, tension_n: f64) -> Option<f64> {
+        self.hold_duty(tension_n)
+            .map(|u| (1.0 - PASSIVE_FALL_FRACTION) * u)
+    }
+
+    /// How far the spring falls from `from_n` in `over_s` with its heater off, N: along its
+    /// cooling curve from where the curve reads `from_n`; `None` outside the curve (above its
+    /// peak, below its end, or past its end in time).
+    pub fn fall_n(&self, from_n: f64, over_s: f64) -> Option<f64> {
+        if !(over_s.is_finite() && over_s >= 0.0) {
+            return None;
+        }
+        let t1 = self.cooling.time_at(from_n)? + over_s;
+        let end = self.cooling.points.last()?.0;
+        (t1 <= end + 1e-9).then(|| from_n - self.cooling.value_at(t1))
+    }
+}
 
 /// What went wrong.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
@@ -454,6 +749,10 @@ struct Watch {
     /// When each spring's duty was raised (see [`RAISE_DUTY`]), and its lowest since.
     raises: [VecDeque<f64>; 3],
     raise_floor: [f64; 3],
+    /// Each spring's passive cooling, when the job gave the shakedown's curves.
+    cooling: Option<[PassiveCooling; 3]>,
+    /// The last readings for the passive-cooling test: (time, tensions, applied duties).
+    recent: VecDeque<(f64, [f64; 3], [f64; 3])>,
 }
 
 /// A [`Hardware`] that acts on every flag and watches the physics (see the module docs).
@@ -483,8 +782,17 @@ impl<H: Hardware> Supervised<H> {
                 rearm_pending: false,
                 raises: Default::default(),
                 raise_floor: [0.0; 3],
+                cooling: None,
+                recent: VecDeque::new(),
             },
         }
+    }
+
+    /// Turns on the passive-cooling test (see the module docs) with each spring's cooling as
+    /// its shakedown measured it on this robot.
+    pub fn with_passive_cooling(mut self, cooling: [PassiveCooling; 3]) -> Self {
+        self.w.cooling = Some(cooling);
+        self
     }
 
     /// The wrapped hardware.
@@ -743,6 +1051,12 @@ impl Watch {
         // went on changing is frozen alone (a stale frame from the link or the firmware freezes
         // all three, and is the firmware's stale flag's to call).
         let changes = self.channels.each_ref().map(|c| c.changes);
+        if self.cooling.is_some() {
+            let cut = m.status.contains(StatusFlags::WATCHDOG_TRIPPED) || heat_limited || capped;
+            let applied = if cut { [0.0; 3] } else { self.duties };
+            self.recent.push_back((t, m.tensions_n, applied));
+            keep_since(&mut self.recent, t - PASSIVE_FALL_WINDOW_S, |e| e.0);
+        }
         for i in 0..3 {
             let x = m.tensions_n[i];
             let max_n = self.config.max_tension_n;
@@ -881,6 +1195,13 @@ impl Watch {
             } else {
                 ch.warming_since_s = None;
                 ch.warming.clear();
+            }
+            // Heated at a duty that holds it, and cooling as fast as its shakedown showed it
+            // cooling with the heater off (the rule needs the shakedown's curves).
+            if let Some(cooling) = self.cooling.as_ref().map(|c| &c[i])
+                && let Some(d) = passive_fall(&self.recent, cooling, i, margin)
+            {
+                return Err(self.stop(FaultKind::NoHeatResponse, Some(i + 1), t, d));
             }
             // Held at one duty long enough to have settled, and cooling steadily: the heat
             // does not arrive (a healthy spring at a constant duty settles within a few of its
@@ -1064,6 +1385,7 @@ impl<H: Hardware> Hardware for Supervised<H> {
         for ch in &mut self.w.channels {
             ch.rebase();
         }
+        self.w.recent.clear();
         Ok(())
     }
 

@@ -5,7 +5,7 @@
 
 use super::common::fault_exit;
 use super::common::say;
-use smarod_controller::fault::{MonitorConfig, Supervised};
+use smarod_controller::fault::{MonitorConfig, PassiveCooling, Supervised};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -68,6 +68,11 @@ pub struct Args {
     /// Do not write a log.
     #[arg(long, conflicts_with = "out")]
     pub no_log: bool,
+    /// A shakedown of this robot (`smarod shakedown --write FILE`): the fault monitor then
+    /// also judges each spring's cooling against its own measured cooling with the heater off,
+    /// which catches an open heater while the script lowers that spring's duty.
+    #[arg(long, value_name = "FILE", conflicts_with = "replay")]
+    pub shakedown: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantArgs,
     #[command(flatten)]
@@ -92,6 +97,10 @@ pub fn run(args: Args) -> CliResult {
     if let (Some(out), false) = (&args.out, args.no_log) {
         crate::args::check_output("--out", out)?;
     }
+    let cooling = match &args.shakedown {
+        Some(path) => Some(passive_cooling(path)?),
+        None => None,
+    };
     let robot = args.model.robot()?;
     let gravity = args.model.gravity()?;
     let load_kg = args.model.load_kg()?;
@@ -147,7 +156,7 @@ pub fn run(args: Args) -> CliResult {
                 .unwrap_or_else(|| PathBuf::from("sense.mcap")),
         )
     };
-    let run_config = json!({
+    let mut run_config = json!({
         "command": "sense",
         "replay": args.replay.as_ref().map(|p| p.display().to_string()),
         "port": args.port,
@@ -159,6 +168,9 @@ pub fn run(args: Args) -> CliResult {
         "plant_config": args.plant.plant_config.as_ref().map(|p| p.display().to_string()),
         "sense": config,
     });
+    if let Some(path) = &args.shakedown {
+        run_config["shakedown"] = path.display().to_string().into();
+    }
     let mut log = match &out {
         Some(path) => Some(
             RunLog::create(path, &run_config, LogOptions::default())
@@ -179,7 +191,7 @@ pub fn run(args: Args) -> CliResult {
             smarod_hal_arduino::ArduinoConfig::default(),
         )
         .map_err(|e| CliError::Runtime(format!("--port {port}: {e}")))?;
-        let mut sup = Supervised::new(&mut hw, MonitorConfig::default());
+        let mut sup = supervise_with(Supervised::new(&mut hw, MonitorConfig::default()), &cooling);
         let r = drive(&mut sup, &args, &mut session, log.as_mut(), &stop, false);
         fault = fault_exit(&sup, args.json, &[]).map(|e| (e, sup.faults().to_vec()));
         r
@@ -187,7 +199,10 @@ pub fn run(args: Args) -> CliResult {
         let mut plant = args.plant.plant()?;
         plant.set_load_kg(load_kg).map_err(plant_error)?;
         let injected = plant.config().faults.clone();
-        let mut sup = Supervised::new(&mut plant, MonitorConfig::default());
+        let mut sup = supervise_with(
+            Supervised::new(&mut plant, MonitorConfig::default()),
+            &cooling,
+        );
         let r = drive(&mut sup, &args, &mut session, log.as_mut(), &stop, true);
         fault = fault_exit(&sup, args.json, &injected).map(|e| {
             let mut f = sup.faults().to_vec();
@@ -228,6 +243,27 @@ pub fn run(args: Args) -> CliResult {
         return Err(CliError::Stopped);
     }
     Ok(())
+}
+
+/// Each spring's passive cooling from the shakedown file at `path` (`--shakedown`).
+fn passive_cooling(path: &std::path::Path) -> CliResult<[PassiveCooling; 3]> {
+    let s = super::shakedown::read("--shakedown", path)?;
+    let one = |i: usize| {
+        PassiveCooling::from_shakedown(i + 1, &s.springs[i], s.config.heat_duty)
+            .map_err(|e| CliError::BadInput(format!("--shakedown {}: {e}", path.display())))
+    };
+    Ok([one(0)?, one(1)?, one(2)?])
+}
+
+/// `sup` with the passive-cooling test on when a shakedown was given.
+fn supervise_with<H: Hardware>(
+    sup: Supervised<H>,
+    cooling: &Option<[PassiveCooling; 3]>,
+) -> Supervised<H> {
+    match cooling {
+        Some(c) => sup.with_passive_cooling(c.clone()),
+        None => sup,
+    }
 }
 
 /// The estimator with its scores while a run goes.
