@@ -295,3 +295,131 @@ fn a_fault_before_the_tracking_run_still_finishes_its_log() {
         );
     }
 }
+
+/// `smarod shakedown --write` on the healthy plant of `seed` (as a user runs it on the robot
+/// before the job); returns the file.
+fn shakedown_file(dir: &Path, seed: u64, plant_config: Option<&str>) -> String {
+    let path = dir.join(format!("shakedown-{seed}.json"));
+    let path_s = path.display().to_string();
+    let seed_s = seed.to_string();
+    let mut args = vec!["shakedown", "--write", &path_s, "--seed", &seed_s, "--json"];
+    if let Some(c) = plant_config {
+        args.extend(["--plant-config", c]);
+    }
+    let out = smarod(dir, &args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    path_s
+}
+
+/// Issue #20's sense cell: spring 1's heater opens at 30 s while the script lowers its duty
+/// (0.40 → 0.25 by 35 s). Given the shakedown, the monitor sees it cool as its shakedown
+/// showed it cooling with the heater off, within 5 s of the onset (without it: 12.5 s).
+#[test]
+fn sense_with_the_shakedown_catches_an_open_heater_within_5_s_of_the_onset() {
+    let dir = tempfile::tempdir().unwrap();
+    let sd = shakedown_file(dir.path(), 0, None);
+    let log = dir.path().join("sense.mcap");
+    let log_s = log.display().to_string();
+    let c = caught(
+        dir.path(),
+        &[
+            "sense",
+            "--duration-s",
+            "60",
+            "--shakedown",
+            &sd,
+            "--out",
+            &log_s,
+            "--json",
+        ],
+        "heater-open",
+        1,
+        30.0,
+        0,
+    );
+    assert_eq!(
+        (c.kind.as_str(), c.spring),
+        ("no-heat-response", Some(1)),
+        "{}",
+        c.json
+    );
+    assert!(
+        (0.0..=5.0).contains(&c.off_after_onset_s),
+        "outputs off {:.3} s after the onset (bar 5 s): {}",
+        c.off_after_onset_s,
+        c.json
+    );
+    let data = smarod_controller::log::read_log(&log).unwrap();
+    assert!(data.complete, "the log is not finished");
+    assert_eq!(data.metadata["outcome"]["status"], "fault");
+    assert_eq!(data.counts.get("/faults"), Some(&1), "{:?}", data.counts);
+}
+
+/// The same sense runs on healthy plants, given their shakedowns, raise no fault: the default
+/// plant on seeds 0 and 1, and a 15 °C room (its springs cool fastest) on seed 2.
+#[test]
+fn sense_with_the_shakedown_raises_no_fault_on_a_healthy_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = smarod(dir.path(), &["plant-config"]);
+    let cold = String::from_utf8_lossy(&base.stdout)
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("ambient_c = ") {
+                "ambient_c = 15.0".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    assert!(cold.contains("ambient_c = 15.0"), "{cold}");
+    let cold_path = dir.path().join("cold.toml");
+    std::fs::write(&cold_path, cold + "\n").unwrap();
+    let cold_s = cold_path.display().to_string();
+    for (seed, plant) in [(0, None), (1, None), (2, Some(cold_s.as_str()))] {
+        let sd = shakedown_file(dir.path(), seed, plant);
+        let seed_s = seed.to_string();
+        let mut args = vec![
+            "sense",
+            "--duration-s",
+            "60",
+            "--shakedown",
+            &sd,
+            "--no-log",
+            "--json",
+            "--seed",
+            &seed_s,
+        ];
+        if let Some(p) = plant {
+            args.extend(["--plant-config", p]);
+        }
+        let out = smarod(dir.path(), &args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "seed {seed} {plant:?}: {err}");
+        assert!(!err.contains("fault"), "seed {seed} {plant:?}: {err}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert!(v["cycles"].as_u64().unwrap() > 2900, "{v}");
+    }
+}
+
+#[test]
+fn a_file_that_is_not_a_shakedown_is_refused_by_sense() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad.json");
+    std::fs::write(&path, "{\"springs\": []}\n").unwrap();
+    let out = smarod(
+        dir.path(),
+        &["sense", "--shakedown", path.to_str().unwrap(), "--no-log"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--shakedown") && err.contains("bad.json"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}

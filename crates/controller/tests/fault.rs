@@ -2,7 +2,10 @@
 //! call; a healthy robot raises none.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)] // tests may unwrap
 
-use smarod_controller::fault::{FaultKind, MonitorConfig, Supervised, WatchdogRule};
+use smarod_controller::fault::{
+    FaultKind, MonitorConfig, PassiveCooling, Supervised, WatchdogRule,
+};
+use smarod_controller::tension::{ShakedownConfig, run_shakedown};
 use smarod_controller::{ErrorKind, Hardware, HardwareError, Measurement, StatusFlags};
 
 #[derive(Debug, thiserror::Error)]
@@ -589,4 +592,122 @@ fn a_stale_frame_of_all_three_cells_is_not_a_frozen_cell() {
     let (kind, spring, detected, _) = caught(Break::Frozen, 2, 30.0);
     assert_eq!((kind, spring), (FaultKind::CellFrozen, 3));
     assert!(detected <= 0.1, "{detected}");
+}
+
+/// Each spring's passive cooling, from the shakedown run on a healthy fake (as on the robot
+/// before a run), heating each spring to 4 N.
+fn fake_cooling() -> [PassiveCooling; 3] {
+    let config = ShakedownConfig {
+        target_n: 4.0,
+        ..ShakedownConfig::default()
+    };
+    let s = run_shakedown(&mut Fake::new(None), &config).unwrap();
+    [0, 1, 2]
+        .map(|i| PassiveCooling::from_shakedown(i + 1, &s.springs[i], config.heat_duty).unwrap())
+}
+
+/// Drives the springs open-loop at `duties(t)` at 50 Hz (as `smarod sense` does); returns
+/// the time a fault ended the run, if one did.
+fn drive(
+    sup: &mut Supervised<Fake>,
+    duration_s: f64,
+    duties: impl Fn(f64) -> [f64; 3],
+) -> Option<f64> {
+    let dt = 0.02;
+    for k in 0..(duration_s / dt) as usize {
+        let t = k as f64 * dt;
+        let step = sup
+            .wait_until(t)
+            .and_then(|()| sup.read())
+            .and_then(|_| sup.set_duties(duties(t)));
+        if let Err(e) = step {
+            assert_eq!(e.kind(), ErrorKind::Fault, "{e}");
+            return Some(t);
+        }
+    }
+    None
+}
+
+/// Each spring in turn on a raised sine, 0.25–0.85, a third of a turn apart (spring 1's duty
+/// falls from 0.55 at 30 s to 0.25 at 35 s).
+fn script(t: f64) -> [f64; 3] {
+    [0.0, 1.0, 2.0].map(|i: f64| 0.55 + 0.3 * (std::f64::consts::TAU * (t / 20.0 - i / 3.0)).sin())
+}
+
+#[test]
+fn the_fakes_hold_duty_is_read_off_its_shakedown_curves() {
+    // The fake's tension settles at 0.2 + 4 u: it holds 2.2 N at 0.5 (within 0.03: the
+    // curves' slopes are read over 2 s of a curving exponential).
+    let c = fake_cooling();
+    for (f, u) in [(1.0, 0.2), (2.2, 0.5), (3.4, 0.8)] {
+        let hold = c[0].hold_duty(f).unwrap();
+        assert!((hold - u).abs() < 0.03, "{f} N: {hold}");
+        assert!((c[0].lowest_duty(f).unwrap() - 0.5 * hold).abs() < 1e-12);
+    }
+    // With the heater off it falls towards 0.2 N with τ = 3 s: from 2.2 N, 2 N·(1 − e^(−2/3)).
+    let fall = c[1].fall_n(2.2, 2.0).unwrap();
+    assert!(
+        (fall - 2.0 * (1.0 - (-2.0f64 / 3.0).exp())).abs() < 0.03,
+        "{fall}"
+    );
+    // Outside what the shakedown measured, nothing is judged.
+    assert_eq!(c[0].fall_n(4.5, 1.0), None);
+    assert_eq!(c[0].hold_duty(4.5), None);
+    assert_eq!(c[0].fall_n(2.2, 1000.0), None);
+}
+
+#[test]
+fn an_open_heater_whose_duty_is_lowered_is_caught_by_its_passive_cooling() {
+    // Spring 1's heater opens at 30 s, as the script lowers its duty.
+    let broken = Some((Break::HeaterOpen, 0, 30.0));
+    let mut sup = Supervised::new(Fake::new(broken), MonitorConfig::default())
+        .with_passive_cooling(fake_cooling());
+    let ended = drive(&mut sup, 60.0, script).expect("caught");
+    let f = sup.stopping_fault().expect("fault");
+    assert_eq!(
+        (f.kind, f.spring),
+        (FaultKind::NoHeatResponse, Some(1)),
+        "{}",
+        f.line()
+    );
+    assert!(
+        f.detail.contains("cools like an unheated one"),
+        "{}",
+        f.line()
+    );
+    assert!(ended - 30.0 <= 5.0, "{}", f.line());
+    // Without the shakedown's curves the same fault is not seen within 5 s.
+    let mut sup = Supervised::new(Fake::new(broken), MonitorConfig::default());
+    let ended = drive(&mut sup, 35.0, script);
+    assert_eq!(ended, None, "{:?}", sup.faults());
+}
+
+#[test]
+fn a_healthy_spring_whose_duty_is_lowered_is_not_an_open_heater() {
+    let mut sup = Supervised::new(Fake::new(None), MonitorConfig::default())
+        .with_passive_cooling(fake_cooling());
+    assert_eq!(drive(&mut sup, 200.0, script), None, "{:?}", sup.faults());
+    // Held at 0.9 (3.8 N, which 0.9 holds), then lowered to 0.55: it cools at 1 − 0.55/0.9 of
+    // its passive rate, under half. Lowered to 0.3, below half of what holds it, it cools at
+    // two thirds of it: not judged (nothing tells it from an open heater).
+    for low in [0.55, 0.3] {
+        let mut sup = Supervised::new(Fake::new(None), MonitorConfig::default())
+            .with_passive_cooling(fake_cooling());
+        let steps = |t: f64| [if t < 30.0 { 0.9 } else { low }, 0.3, 0.3];
+        assert_eq!(
+            drive(&mut sup, 60.0, steps),
+            None,
+            "{low}: {:?}",
+            sup.faults()
+        );
+    }
+    // The same step with the heater open at it is caught.
+    let mut sup = Supervised::new(
+        Fake::new(Some((Break::HeaterOpen, 0, 30.0))),
+        MonitorConfig::default(),
+    )
+    .with_passive_cooling(fake_cooling());
+    let steps = |t: f64| [if t < 30.0 { 0.9 } else { 0.55 }, 0.3, 0.3];
+    let ended = drive(&mut sup, 60.0, steps).expect("caught");
+    assert!(ended - 30.0 <= 5.0, "{ended}");
 }

@@ -623,6 +623,15 @@ mod tests {
         // The curve starts near the reach and falls.
         let c = &s.springs[0].cooling_curve;
         assert!(c[0].1 > 3.0 && c.last().unwrap().1 < c[0].1);
+        // The heating curve: one point per 0.5 s of the 4.1 s heating, rising from the rest
+        // to the target.
+        let h = &s.springs[0].heating_curve;
+        assert_eq!(h.len(), 9, "{h:?}");
+        assert!(h[0].1 < 0.6 && h.last().unwrap().1 > 3.2, "{h:?}");
+        assert!(
+            h.windows(2).all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1),
+            "{h:?}"
+        );
         let mid = s.springs[0].cooled_to_n(5.0).unwrap();
         assert!((mid - (0.2 + 3.3 * (-1.0f64).exp())).abs() < 0.05, "{mid}");
         assert_eq!(s.springs[0].cooled_to_n(31.0), None);
