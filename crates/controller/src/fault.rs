@@ -111,14 +111,14 @@ pub const RAISE_DUTY: f64 = 0.02;
 pub const RAISES_KEPT_S: f64 = 120.0;
 /// The fraction of its passive fall (heater off, from the same tension over the same time, as
 /// the shakedown measured it) at which a heated spring is not being heated. An open heater
-/// leaves the spring cooling at its passive rate (after the first second or so, while the heat
-/// already in the wire spreads); a healthy spring under duty `u` cools, by the first-order thermal
-/// lag, at most `1 − u / u_hold` of it ([`PassiveCooling::hold_duty`] at its tension), so at
+/// leaves the spring on its passive cooling (the matrix's open heaters in `sense` reach half of
+/// it 1.8–3.2 s after the onset); a healthy spring under duty `u` cools, by the first-order
+/// thermal lag, at most `1 − u / u_hold` of it ([`PassiveCooling::hold_duty`] at its tension), so at
 /// most half of it at [`PassiveCooling::lowest_duty`] or more; the SMA's hysteresis makes it
 /// cool less (see docs/faults.md for what the clean `sense` runs showed).
 pub const PASSIVE_FALL_FRACTION: f64 = 0.5;
-/// The window over which the fall is compared with the passive fall, s (at 2.7 N the
-/// shakedown's springs fall 0.45 N in it with the heater off: many margins).
+/// The window over which the fall is compared with the passive fall, s (from 2.1–2.8 N the
+/// default plant's springs fall 0.29–0.40 N in it with the heater off: many margins).
 pub const PASSIVE_FALL_WINDOW_S: f64 = 2.0;
 /// The passive fall over the window must be at least this many margins for the test to judge
 /// (near the warm floor a spring cools too little to tell from the noise).
