@@ -78,6 +78,11 @@ pub struct SpringShakedown {
     pub fall_n_per_s: f64,
     /// The cooling curve: (time since the heater went off in s, tension in N).
     pub cooling_curve: Vec<(f64, f64)>,
+    /// The heating curve: (time since the heater went on in s, tension in N), one point per
+    /// `curve_step_s` (each the mean of its readings; empty in a file written before it was
+    /// recorded).
+    #[serde(default)]
+    pub heating_curve: Vec<(f64, f64)>,
     /// The second heating's cooling with the fan at full, on a robot with a fan.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fan: Option<FanCooling>,
@@ -464,6 +469,7 @@ fn shake_one<H: Hardware>(
         rise_n_per_s: heated.rise_n_per_s,
         fall_n_per_s,
         cooling_curve,
+        heating_curve: heated.curve,
         fan,
     })
 }
@@ -475,6 +481,8 @@ struct Heated {
     reached_target: bool,
     heat_s: f64,
     rise_n_per_s: f64,
+    /// (time since the heater went on in s, tension in N), one point per `curve_step_s`.
+    curve: Vec<(f64, f64)>,
 }
 
 /// Heats spring `i` at `heat_duty` from its present tension until a short mean reads
@@ -500,9 +508,19 @@ fn heat<H: Hardware>(
     let mut heat_s = 0.0;
     // The readings are noisy: the target counts as reached when a short mean reads it.
     let mut window: Vec<f64> = Vec::with_capacity(n_mean as usize);
+    let per_point = (config.curve_step_s * config.rate_hz).round().max(1.0) as u64;
+    let mut curve = Vec::new();
+    let (mut sum, mut t_sum, mut count) = (0.0, 0.0, 0u64);
     while heat_s < config.heat_max_s {
         let (t, tensions) = clock.tick(hw)?;
         heat_s = t - t_on;
+        sum += tensions[i];
+        t_sum += heat_s;
+        count += 1;
+        if count == per_point {
+            curve.push((t_sum / count as f64, sum / count as f64));
+            (sum, t_sum, count) = (0.0, 0.0, 0);
+        }
         if window.len() == n_mean as usize {
             window.remove(0);
         }
@@ -514,6 +532,9 @@ fn heat<H: Hardware>(
             break;
         }
     }
+    if count > 0 {
+        curve.push((t_sum / count as f64, sum / count as f64));
+    }
     hw.set_duties([0.0; 3]).map_err(ShakedownError::Hardware)?;
     Ok(Heated {
         start_n,
@@ -521,6 +542,7 @@ fn heat<H: Hardware>(
         reached_target,
         heat_s,
         rise_n_per_s: (reach_n - start_n) / heat_s.max(clock.dt_s),
+        curve,
     })
 }
 
@@ -726,6 +748,15 @@ mod tests {
         // The curve starts near the reach and falls.
         let c = &s.springs[0].cooling_curve;
         assert!(c[0].1 > 3.0 && c.last().unwrap().1 < c[0].1);
+        // The heating curve: one point per 0.5 s of the 4.1 s heating, rising from the rest
+        // to the target.
+        let h = &s.springs[0].heating_curve;
+        assert_eq!(h.len(), 9, "{h:?}");
+        assert!(h[0].1 < 0.6 && h.last().unwrap().1 > 3.2, "{h:?}");
+        assert!(
+            h.windows(2).all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1),
+            "{h:?}"
+        );
         let mid = s.springs[0].cooled_to_n(5.0).unwrap();
         assert!((mid - (0.2 + 3.3 * (-1.0f64).exp())).abs() < 0.05, "{mid}");
         assert_eq!(s.springs[0].cooled_to_n(31.0), None);
