@@ -97,6 +97,33 @@ fn the_fan_doubles_the_springs_bandwidth_in_tension_tracking() {
     }
 }
 
+/// Issue #24's warm-room bar: at 35 °C the 55.2 s sine with the fan (fixed 1.5 + sin) within
+/// 1.5 × the default plant's errors without one (docs/plant-and-tension.md, seed 0: 0.141 /
+/// 0.036 N against 0.133 / 0.028 N; without the fan at 35 °C even `--offset-n auto` reaches only
+/// 0.219 / 0.047 N).
+#[test]
+fn at_35_c_the_slow_sine_with_the_fan_is_within_1_5x_of_the_default_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let fan = fan_plant(dir.path());
+    let text = std::fs::read_to_string(&fan).unwrap();
+    assert!(text.contains("ambient_c = 22.0"));
+    let warm = dir.path().join("warm_fan.toml");
+    std::fs::write(&warm, text.replace("ambient_c = 22.0", "ambient_c = 35.0")).unwrap();
+    let default = dir.path().join("default.toml");
+    std::fs::write(&default, smarod(&["plant-config"]).stdout).unwrap();
+    let base = tension_track(55.2, &default, "auto");
+    assert!(base["fan"].is_null(), "the default plant has no fan");
+    let hot = tension_track(55.2, &warm, "on");
+    assert!(hot["fan"]["mean_duty"].as_f64().unwrap() > 0.0);
+    for key in ["max_error_n", "mean_error_n"] {
+        let (a, b) = (hot[key].as_f64().unwrap(), base[key].as_f64().unwrap());
+        assert!(
+            a <= 1.5 * b,
+            "55.2 s {key}: {a} N at 35 °C with the fan, {b} N on the default plant"
+        );
+    }
+}
+
 #[test]
 fn fan_on_without_a_fan_is_refused_and_auto_without_one_changes_nothing() {
     let out = smarod(&["tension-track", "--freq-hz", "0.036", "--fan", "on"]);

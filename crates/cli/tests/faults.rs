@@ -403,6 +403,9 @@ fn sense_with_the_shakedown_raises_no_fault_on_a_healthy_plant() {
         assert!(!err.contains("fault"), "seed {seed} {plant:?}: {err}");
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert!(v["cycles"].as_u64().unwrap() > 2900, "{v}");
+        // Every run's JSON says what the monitor reported and counted (docs/faults.md).
+        assert_eq!(v["faults"], serde_json::json!([]), "{v}");
+        assert_eq!(v["fault_counters"]["watchdog_trips"], 0, "{v}");
     }
 }
 

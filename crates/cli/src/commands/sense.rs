@@ -183,6 +183,8 @@ pub fn run(args: Args) -> CliResult {
 
     // A fault that ended the run: its exit, and the faults for the log.
     let mut fault: Option<(CliError, Vec<smarod_controller::fault::Fault>)> = None;
+    // What the monitor reported and counted (a robot or the simulator; not a replay).
+    let mut watched = None;
     let outcome = if let Some(path) = &args.replay {
         replay(path, &mut session, log.as_mut(), &stop)
     } else if let Some(port) = &args.port {
@@ -194,6 +196,7 @@ pub fn run(args: Args) -> CliResult {
         let mut sup = supervise_with(Supervised::new(&mut hw, MonitorConfig::default()), &cooling);
         let r = drive(&mut sup, &args, &mut session, log.as_mut(), &stop, false);
         fault = fault_exit(&sup, args.json, &[]).map(|e| (e, sup.faults().to_vec()));
+        watched = Some((sup.faults().to_vec(), sup.counters()));
         r
     } else {
         let mut plant = args.plant.plant()?;
@@ -204,6 +207,7 @@ pub fn run(args: Args) -> CliResult {
             &cooling,
         );
         let r = drive(&mut sup, &args, &mut session, log.as_mut(), &stop, true);
+        watched = Some((sup.faults().to_vec(), sup.counters()));
         fault = fault_exit(&sup, args.json, &injected).map(|e| {
             let mut f = sup.faults().to_vec();
             smarod_jobs::onsets(&mut f, &injected);
@@ -214,7 +218,13 @@ pub fn run(args: Args) -> CliResult {
     if session.printed_line {
         eprintln!();
     }
-    let summary = session.summary(&args);
+    let mut summary = session.summary(&args);
+    // As every run's JSON (docs/faults.md): the faults reported (none when the run completed:
+    // a fault stops it) and the flags counted; a replay watches nothing.
+    if let Some((faults, counters)) = watched {
+        summary["faults"] = json!(faults);
+        summary["fault_counters"] = json!(counters);
+    }
     if let Some(mut log) = log {
         let status = match &outcome {
             _ if fault.is_some() => RunStatus::Fault,
