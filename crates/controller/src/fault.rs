@@ -326,17 +326,20 @@ pub struct PassiveCooling {
 }
 
 impl PassiveCooling {
-    /// From spring `spring` (1–3) of a shakedown that heated it at `heat_duty`.
-    pub fn from_shakedown(
+    /// From spring `spring` (1–3)'s shakedown curves, (time s, tension N) each: its cooling with
+    /// the heater off and its heating at `heat_duty`
+    /// ([`crate::tension::SpringShakedown::passive_cooling`] reads them off a shakedown).
+    pub fn from_curves(
         spring: usize,
-        s: &crate::tension::SpringShakedown,
+        cooling_curve: &[(f64, f64)],
+        heating_curve: &[(f64, f64)],
         heat_duty: f64,
     ) -> Result<Self, CoolingError> {
         let bad = |reason: &str| CoolingError {
             spring,
             reason: reason.to_string(),
         };
-        for (name, c) in [("cooling", &s.cooling_curve), ("heating", &s.heating_curve)] {
+        for (name, c) in [("cooling", cooling_curve), ("heating", heating_curve)] {
             if c.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) {
                 return Err(bad(&format!(
                     "its {name} curve has a value that is not finite"
@@ -349,8 +352,7 @@ impl PassiveCooling {
         if !(heat_duty.is_finite() && heat_duty > 0.0 && heat_duty <= 1.0) {
             return Err(bad(&format!("its heat duty {heat_duty} is not in (0, 1]")));
         }
-        let peak = s
-            .cooling_curve
+        let peak = cooling_curve
             .iter()
             .enumerate()
             .fold(None, |best: Option<(usize, f64)>, (k, p)| match best {
@@ -358,9 +360,9 @@ impl PassiveCooling {
                 _ => Some((k, p.1)),
             })
             .map_or(0, |b| b.0);
-        let cooling = Curve::new(&s.cooling_curve[peak.min(s.cooling_curve.len())..], true)
+        let cooling = Curve::new(&cooling_curve[peak.min(cooling_curve.len())..], true)
             .ok_or_else(|| bad("its tension did not fall after the heating"))?;
-        let heating = Curve::new(&s.heating_curve, false).ok_or_else(|| {
+        let heating = Curve::new(heating_curve, false).ok_or_else(|| {
             bad("its tension did not rise while heating (a file written before the shakedown recorded its heating curve has none: run `smarod shakedown --write` again)")
         })?;
         Ok(Self {

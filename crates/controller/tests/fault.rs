@@ -602,8 +602,11 @@ fn fake_cooling() -> [PassiveCooling; 3] {
         ..ShakedownConfig::default()
     };
     let s = run_shakedown(&mut Fake::new(None), &config).unwrap();
-    [0, 1, 2]
-        .map(|i| PassiveCooling::from_shakedown(i + 1, &s.springs[i], config.heat_duty).unwrap())
+    [0, 1, 2].map(|i| {
+        s.springs[i]
+            .passive_cooling(i + 1, config.heat_duty)
+            .unwrap()
+    })
 }
 
 /// Drives the springs open-loop at `duties(t)` at 50 Hz (as `smarod sense` does); returns

@@ -259,7 +259,8 @@ pub fn run(args: Args) -> CliResult {
 fn passive_cooling(path: &std::path::Path) -> CliResult<[PassiveCooling; 3]> {
     let s = super::shakedown::read("--shakedown", path)?;
     let one = |i: usize| {
-        PassiveCooling::from_shakedown(i + 1, &s.springs[i], s.config.heat_duty)
+        s.springs[i]
+            .passive_cooling(i + 1, s.config.heat_duty)
             .map_err(|e| CliError::BadInput(format!("--shakedown {}: {e}", path.display())))
     };
     Ok([one(0)?, one(1)?, one(2)?])

@@ -101,6 +101,22 @@ pub struct FanCooling {
 }
 
 impl SpringShakedown {
+    /// The spring's passive cooling for the fault monitor's test of a heated spring that cools
+    /// like an unheated one ([`crate::fault::Supervised::with_passive_cooling`]): this spring
+    /// (`spring`, 1–3) heated at `heat_duty` (the shakedown's [`ShakedownConfig::heat_duty`]).
+    pub fn passive_cooling(
+        &self,
+        spring: usize,
+        heat_duty: f64,
+    ) -> Result<crate::fault::PassiveCooling, crate::fault::CoolingError> {
+        crate::fault::PassiveCooling::from_curves(
+            spring,
+            &self.cooling_curve,
+            &self.heating_curve,
+            heat_duty,
+        )
+    }
+
     /// The tension the spring had cooled back to `after_s` seconds after its heater went off
     /// (linear between the curve's points), N; `None` beyond the recorded cooling.
     pub fn cooled_to_n(&self, after_s: f64) -> Option<f64> {
