@@ -88,6 +88,19 @@ fn unusable_scenes_are_refused_with_exit_2_and_one_line() {
         "{err}"
     );
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    // `--fan on` where the scene's plants have none: refused before anything moves, in both
+    // scene tasks (the handover's scene has two such robots).
+    let scene_b = format!("{ROOT}/docs/scenes/fig11b.toml");
+    for (task, scene) in [("pick-and-place", &scene), ("handover", &scene_b)] {
+        let out = smarod(&["task", task, "--scene", scene, "--fan", "on"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{task}: {err}");
+        assert!(
+            err.starts_with("error: --fan on: the robot has no fan"),
+            "{task}: {err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{task}: {err}");
+    }
     let out = smarod(&[
         "task",
         "pick-and-place",

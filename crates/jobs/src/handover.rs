@@ -94,6 +94,8 @@ pub struct HandoverOptions {
     pub max_speed_mm_s: f64,
     /// The controllers' model before the identification (both robots).
     pub robot: Robot,
+    /// The robots' fans on the springs' falling side (a scene's plant may have one).
+    pub fan: crate::FanChoice,
 }
 
 impl Default for HandoverOptions {
@@ -102,6 +104,7 @@ impl Default for HandoverOptions {
             seed: None,
             max_speed_mm_s: 0.8,
             robot: Robot::paper(),
+            fan: crate::FanChoice::Auto,
         }
     }
 }
@@ -726,10 +729,14 @@ pub fn handover_simulated(
             .or(sims[i].seed)
             .unwrap_or(i as u64)
     });
-    let run_options = task_run_options(options.max_speed_mm_s, nominal);
+    let run_options = task_run_options(options.max_speed_mm_s, nominal, options.fan);
     // A holds the object behind its pump; b's cup gets it at the handover.
     let mut plant_a = scene_plant(scene, &sims[0], seeds[0], m_g * 1e-3, r_mm)?;
     let mut plant_b = scene_plant(scene, &sims[1], seeds[1], 0.0, 0.0)?;
+    // `--fan on` for a plant without one is refused here, before anything moves.
+    for p in [&plant_a, &plant_b] {
+        options.fan.resolve(p.has_fan())?;
+    }
     let mut a = Guarded::new(&mut plant_a, hooks.stop.clone());
     let mut b = Guarded::new(&mut plant_b, hooks.stop.clone());
     let mut ctl_a = controllers(run_options.controller)?;

@@ -41,7 +41,7 @@ use crate::scene::{Scene, SceneObject, SceneRobot, SceneTarget, SimulatorSource,
 use crate::track::{
     TrackHooks, TrackOptions, controllers, pre_run_calibration, prepare_with, run_identified,
 };
-use crate::{Guarded, JobError, JobResult, LogChoice, PlantSpec, ShakedownChoice};
+use crate::{FanChoice, Guarded, JobError, JobResult, LogChoice, PlantSpec, ShakedownChoice};
 
 /// The largest distance from the target at which an object counts as placed, mm.
 pub const PLACE_TOLERANCE_MM: f64 = 5.0;
@@ -64,6 +64,8 @@ pub struct PlaceOptions {
     /// The run log (MCAP) of the carry: the robot moving, the planned path as the reference
     /// ([`LogChoice::Default`] is `track-pick-and-place.mcap`).
     pub log: LogChoice,
+    /// The robot's fan on the springs' falling side (a scene's plant may have one).
+    pub fan: FanChoice,
 }
 
 impl Default for PlaceOptions {
@@ -73,6 +75,7 @@ impl Default for PlaceOptions {
             max_speed_mm_s: 0.8,
             robot: Robot::paper(),
             log: LogChoice::Off,
+            fan: FanChoice::Auto,
         }
     }
 }
@@ -285,13 +288,14 @@ pub(crate) fn plan_options(
 }
 
 /// The tracking options of a task's runs: no calibration of their own, no shakedown, no log.
-pub(crate) fn task_run_options(max_speed_mm_s: f64, robot: Robot) -> TrackOptions {
+pub(crate) fn task_run_options(max_speed_mm_s: f64, robot: Robot, fan: FanChoice) -> TrackOptions {
     TrackOptions {
         calibrate: false,
         shakedown: ShakedownChoice::Off,
         log: LogChoice::Off,
         max_speed_mm_s,
         robot,
+        fan,
         ..TrackOptions::default()
     }
 }
@@ -509,9 +513,11 @@ pub fn pick_and_place_simulated(
     )
     .map_err(|e| plan_error(scene, "object to the target", e, false))?;
     let seed = options.seed.or(sim.seed).unwrap_or(0);
-    let run_options = task_run_options(options.max_speed_mm_s, nominal);
+    let run_options = task_run_options(options.max_speed_mm_s, nominal, options.fan);
     let identify_path = joined(&approach0.trajectory, &carry0.trajectory);
     let mut sim_plant = scene_plant(scene, &sim, seed, object.mass_g * 1e-3, object.radius_mm)?;
+    // `--fan on` for a plant without one is refused here, before anything moves.
+    options.fan.resolve(sim_plant.has_fan())?;
     let mut hw = Guarded::new(&mut sim_plant, hooks.stop.clone());
     let mut ctl = controllers(run_options.controller)?;
     let mut phases = Phases::default();

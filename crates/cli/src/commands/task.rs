@@ -47,6 +47,9 @@ pub struct HandoverArgs {
     /// Largest tip speed of the planned paths, mm/s.
     #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
+    /// Both robots' fans on the springs' falling side: `auto` when the scene's plant has one.
+    #[arg(long, value_enum, default_value_t = super::common::FanArg::Auto)]
+    pub fan: super::common::FanArg,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -64,6 +67,9 @@ pub struct PlaceArgs {
     /// Largest tip speed of the planned paths, mm/s.
     #[arg(long, default_value_t = 0.8, allow_hyphen_values = true)]
     pub max_speed_mm_s: f64,
+    /// The robot's fan on the springs' falling side: `auto` when the scene's plant has one.
+    #[arg(long, value_enum, default_value_t = super::common::FanArg::Auto)]
+    pub fan: super::common::FanArg,
     /// Run log (MCAP) of the carry (the robot moving, the planned path as its reference).
     /// Default: none.
     #[arg(long, value_name = "FILE")]
@@ -136,6 +142,7 @@ fn handover(args: HandoverArgs) -> CliResult {
     let options = smarod_jobs::HandoverOptions {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
+        fan: args.fan.choice(),
         ..smarod_jobs::HandoverOptions::default()
     };
     let outcome = smarod_jobs::handover_simulated(&scene, &options, &mut hooks)
@@ -245,6 +252,7 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
         log: args.log.clone().map_or(LogChoice::Off, LogChoice::File),
+        fan: args.fan.choice(),
         ..smarod_jobs::PlaceOptions::default()
     };
     let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks)
