@@ -27,6 +27,8 @@
 //! | `/tip/path` | `foxglove.PosesInFrame` | every [`LogOptions::path_period_s`], and at the end (at most [`MAX_PATH_POSES`] poses) |
 //! | `/reference/path` | `foxglove.PosesInFrame` | once, at the start |
 //! | `/tf` | `foxglove.FrameTransform` | once: `world` → `base`, turned so the hanging robot hangs |
+//! | `/scene/world` | `foxglove.SceneUpdate` | once, a task's obstacles, objects and targets ([`RunLog::set_scene`]) |
+//! | `/body/clearance` | `smarod.Clearance` | with every backbone, a run with a scene |
 //!
 //! Metadata records: `run` (`version`, `config` as JSON) at the start, `outcome` (`status`:
 //! `completed`, `stopped`, `error` or `aborted`, and `result` as JSON) at the end.
@@ -36,10 +38,12 @@
 //! channels' JSON Schemas (`schemas.rs`) and the reader ([`read_log`], `reader.rs`).
 
 mod reader;
+mod scene;
 mod schemas;
 mod writer;
 
 pub use reader::{LogData, read_log, read_log_bytes};
+pub use scene::{ClearanceMsg, LogScene, SceneMarker};
 pub use schemas::schema;
 pub use writer::{MAX_PATH_POSES, RunLog};
 
@@ -79,6 +83,12 @@ pub mod topics {
     /// Faults (a firmware flag acted on, a broken part seen): one message each. Its channel is
     /// created with the first fault, so a fault-free log is what it was before faults existed.
     pub const FAULTS: &str = "/faults";
+    /// A task's world (obstacles, objects, targets) as a Foxglove scene, once
+    /// ([`super::RunLog::set_scene`]); no channel without one.
+    pub const SCENE: &str = "/scene/world";
+    /// The estimated body's smallest clearance to the scene's obstacles, with every backbone
+    /// (a run with a scene only).
+    pub const CLEARANCE: &str = "/body/clearance";
     /// Every topic, in the order the channels are created.
     pub const ALL: [&str; 11] = [
         DESIRED_TENSIONS,

@@ -1,6 +1,6 @@
 //! Reading a run log back ([`read_log`]), also from a file cut short.
 
-use super::{DutiesMsg, LoadMsg, LogError, MeasuredMsg, TensionsMsg, TipMsg, topics};
+use super::{ClearanceMsg, DutiesMsg, LoadMsg, LogError, MeasuredMsg, TensionsMsg, TipMsg, topics};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -36,6 +36,11 @@ pub struct LogData {
     pub true_load: Vec<LoadMsg>,
     /// Number of backbone points of the last `/robot/backbone` scene.
     pub last_backbone_points: usize,
+    /// The entity ids of the last `/scene/world` (a task's world: `obstacle/NAME`,
+    /// `object/NAME`, `target/NAME`).
+    pub scene_entities: Vec<String>,
+    /// `/body/clearance`.
+    pub clearance: Vec<ClearanceMsg>,
 }
 
 impl LogData {
@@ -131,6 +136,18 @@ fn add_message(data: &mut LogData, topic: &str, raw: &[u8]) -> Result<(), serde_
                 .as_array()
                 .map_or(0, Vec::len);
         }
+        topics::SCENE => {
+            let v: Value = serde_json::from_slice(raw)?;
+            data.scene_entities = v["entities"]
+                .as_array()
+                .map(|es| {
+                    es.iter()
+                        .filter_map(|e| e["id"].as_str().map(str::to_string))
+                        .collect()
+                })
+                .unwrap_or_default();
+        }
+        topics::CLEARANCE => data.clearance.push(serde_json::from_slice(raw)?),
         _ => {}
     }
     Ok(())

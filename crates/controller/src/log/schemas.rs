@@ -117,49 +117,18 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
                 &["time_s", "load_kg"],
             ),
         ),
-        topics::BACKBONE => {
-            let line = object(
-                "foxglove.LinePrimitive",
-                json!({"type": {"type": "integer", "description": "0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"},
-                       "pose": pose_schema(), "thickness": number(), "scale_invariant": {"type": "boolean"},
-                       "points": {"type": "array", "items": xyz_schema()}, "color": color_schema(),
-                       "colors": {"type": "array", "items": color_schema()},
-                       "indices": {"type": "array", "items": {"type": "integer"}}}),
-                &[
-                    "type",
-                    "pose",
-                    "thickness",
-                    "scale_invariant",
-                    "points",
-                    "color",
-                    "colors",
-                    "indices",
-                ],
-            );
-            let sphere = object(
-                "foxglove.SpherePrimitive",
-                json!({"pose": pose_schema(), "size": xyz_schema(), "color": color_schema()}),
-                &["pose", "size", "color"],
-            );
-            let entity = object(
-                "foxglove.SceneEntity",
-                json!({"timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
-                       "lifetime": time_schema(), "frame_locked": {"type": "boolean"},
-                       "metadata": {"type": "array"}, "arrows": {"type": "array"}, "cubes": {"type": "array"},
-                       "spheres": {"type": "array", "items": sphere}, "cylinders": {"type": "array"},
-                       "lines": {"type": "array", "items": line}, "triangles": {"type": "array"},
-                       "texts": {"type": "array"}, "models": {"type": "array"}}),
-                &["timestamp", "frame_id", "id", "lines"],
-            );
-            (
-                "foxglove.SceneUpdate",
-                object(
-                    "foxglove.SceneUpdate",
-                    json!({"deletions": {"type": "array"}, "entities": {"type": "array", "items": entity}}),
-                    &["deletions", "entities"],
-                ),
-            )
-        }
+        topics::BACKBONE => scene_update_schema(false),
+        topics::SCENE => scene_update_schema(true),
+        topics::CLEARANCE => (
+            "smarod.Clearance",
+            object(
+                "smarod.Clearance",
+                json!({"time_s": time_s,
+                       "clearance_m": {"type": "number", "description": "estimated body (backbone inflated by the disks, and the carried ball) to the nearest obstacle, m; negative: overlapping"},
+                       "obstacle": {"type": "string", "description": "that obstacle's name"}}),
+                &["time_s", "clearance_m", "obstacle"],
+            ),
+        ),
         topics::TF => (
             "foxglove.FrameTransform",
             object(
@@ -201,4 +170,67 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
             ),
         ),
     }
+}
+
+/// `foxglove.SceneUpdate`: the backbone's (a line strip and a sphere) or, with `solids`, the
+/// world's as well (cubes and cylinders).
+fn scene_update_schema(solids: bool) -> (&'static str, Value) {
+    let line = object(
+        "foxglove.LinePrimitive",
+        json!({"type": {"type": "integer", "description": "0 LINE_STRIP, 1 LINE_LOOP, 2 LINE_LIST"},
+               "pose": pose_schema(), "thickness": number(), "scale_invariant": {"type": "boolean"},
+               "points": {"type": "array", "items": xyz_schema()}, "color": color_schema(),
+               "colors": {"type": "array", "items": color_schema()},
+               "indices": {"type": "array", "items": {"type": "integer"}}}),
+        &[
+            "type",
+            "pose",
+            "thickness",
+            "scale_invariant",
+            "points",
+            "color",
+            "colors",
+            "indices",
+        ],
+    );
+    let sphere = object(
+        "foxglove.SpherePrimitive",
+        json!({"pose": pose_schema(), "size": xyz_schema(), "color": color_schema()}),
+        &["pose", "size", "color"],
+    );
+    let mut properties = json!({"timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
+           "lifetime": time_schema(), "frame_locked": {"type": "boolean"},
+           "metadata": {"type": "array"}, "arrows": {"type": "array"}, "cubes": {"type": "array"},
+           "spheres": {"type": "array", "items": sphere}, "cylinders": {"type": "array"},
+           "lines": {"type": "array", "items": line}, "triangles": {"type": "array"},
+           "texts": {"type": "array"}, "models": {"type": "array"}});
+    if solids {
+        let cube = object(
+            "foxglove.CubePrimitive",
+            json!({"pose": pose_schema(), "size": xyz_schema(), "color": color_schema()}),
+            &["pose", "size", "color"],
+        );
+        let cylinder = object(
+            "foxglove.CylinderPrimitive",
+            json!({"pose": pose_schema(), "size": xyz_schema(), "bottom_scale": number(),
+                   "top_scale": number(), "color": color_schema()}),
+            &["pose", "size", "bottom_scale", "top_scale", "color"],
+        );
+        properties["cubes"] = json!({"type": "array", "items": cube});
+        properties["cylinders"] = json!({"type": "array", "items": cylinder});
+    }
+    let required: &[&str] = if solids {
+        &["timestamp", "frame_id", "id"]
+    } else {
+        &["timestamp", "frame_id", "id", "lines"]
+    };
+    let entity = object("foxglove.SceneEntity", properties, required);
+    (
+        "foxglove.SceneUpdate",
+        object(
+            "foxglove.SceneUpdate",
+            json!({"deletions": {"type": "array"}, "entities": {"type": "array", "items": entity}}),
+            &["deletions", "entities"],
+        ),
+    )
 }

@@ -29,6 +29,7 @@ pub struct RunLog {
     tip_history_m: Vec<[f64; 3]>,
     path_sample_s: f64,
     last_flags: smarod_hal::StatusFlags,
+    scene: Option<super::LogScene>,
 }
 
 /// Most poses in one `/tip/path` message; past it the history is thinned to every other pose.
@@ -75,6 +76,7 @@ impl RunLog {
             tip_history_m: Vec::new(),
             path_sample_s: options.path_sample_s,
             last_flags: smarod_hal::StatusFlags::default(),
+            scene: None,
         };
         for topic in topics::ALL {
             log.ensure_channel(topic)?;
@@ -110,6 +112,21 @@ impl RunLog {
     /// The file's path.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Writes a task's world once (`/scene/world`, at the latest time written) and, from now
+    /// on with every backbone, the estimated body's clearance to its obstacles
+    /// (`/body/clearance`).
+    pub fn set_scene(&mut self, scene: super::LogScene) -> Result<(), LogError> {
+        self.ensure_channel(topics::SCENE)?;
+        if !scene.obstacles.is_empty() {
+            self.ensure_channel(topics::CLEARANCE)?;
+        }
+        let t = self.last_time_s;
+        let msg = scene.scene_update(&stamp(t));
+        self.write_json(topics::SCENE, t, &msg)?;
+        self.scene = Some(scene);
+        Ok(())
     }
 
     /// Writes the whole reference path once (`/reference/path`).
@@ -220,6 +237,13 @@ impl RunLog {
         if self.cycles % u64::from(self.options.scene_every.max(1)) == 0 {
             let scene = backbone_scene(t, c.backbone_m);
             self.write_json(topics::BACKBONE, t, &scene)?;
+            if let Some(msg) = self
+                .scene
+                .as_ref()
+                .and_then(|s| s.clearance(t, c.backbone_m))
+            {
+                self.write_json(topics::CLEARANCE, t, &msg)?;
+            }
         }
         if t - self.last_path_sample_s >= self.path_sample_s {
             self.tip_history_m.push(c.estimated_tip_m);
