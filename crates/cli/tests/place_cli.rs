@@ -66,11 +66,18 @@ fn unusable_scenes_are_refused_with_exit_2_and_one_line() {
     refused(&sub("yaw_deg = 0.0", "yaw = 0.0"), "unknown field `yaw`");
     refused(
         &sub("simulator = { seed = 0 }", "port = \"/dev/ttyACM0\""),
-        "robot 'a': port is not yet supported by pick-and-place",
+        "robot 'a' is the robot on /dev/ttyACM0: the task cannot identify it there (no tip tracker); give it its robot_file",
     );
     refused(
         &sub("simulator = { seed = 0 }", "robot_file = \"robot.toml\""),
-        "robot 'a': robot_file is not yet supported by pick-and-place",
+        "robots[0].simulator/port = 0 given: give exactly one of simulator, port",
+    );
+    refused(
+        &sub(
+            "simulator = { seed = 0 }",
+            "simulator = { seed = 0 }\nrobot_file = \"missing.toml\"",
+        ),
+        "robot 'a': robot_file ",
     );
     let scene = format!("{ROOT}/docs/scenes/fig11a.toml");
     let out = smarod(&[
@@ -158,6 +165,7 @@ fn a_scene_with_no_clear_path_is_refused_naming_the_blocking_box() {
 fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("carry.mcap");
+    let scale = dir.path().join("scale.json");
     let out = smarod(&[
         "task",
         "pick-and-place",
@@ -167,6 +175,8 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
         "0",
         "--log",
         log.to_str().unwrap(),
+        "--scale-file",
+        scale.to_str().unwrap(),
         "--json",
     ]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -200,11 +210,113 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
             "carry"
         ]
     );
-    // The carry's run log: the robot moving along the planned path.
+    // The carry's run log: the robot moving along the planned path, in the scene's world, with
+    // its estimated body's clearance over time (seed 0: 4.95 mm at least against the plant's
+    // 5.34 mm; held within 1 mm of the plant's and clear of every obstacle).
     assert_eq!(v["log"].as_str(), log.to_str(), "{v}");
     assert!(std::fs::metadata(&log).unwrap().len() > 100_000, "{v}");
+    let data = smarod_controller::log::read_log(&log).unwrap();
+    assert_eq!(
+        data.scene_entities,
+        [
+            "obstacle/north wall",
+            "obstacle/south wall",
+            "obstacle/table",
+            "object/ball",
+            "target/ball"
+        ]
+    );
+    let backbones = data.count("/robot/backbone");
+    assert!(backbones > 1000, "{backbones}");
+    assert_eq!(data.clearance.len(), backbones);
+    let est_min_mm = data
+        .clearance
+        .iter()
+        .map(|c| c.clearance_m * 1e3)
+        .fold(f64::INFINITY, f64::min);
+    assert!(est_min_mm > 0.0, "{est_min_mm}");
+    assert!(
+        (est_min_mm - f("min_clearance_mm")).abs() <= 1.0,
+        "{est_min_mm} {v}"
+    );
     // The documented numbers.
     assert!((f("placed_error_mm") - 1.66).abs() <= 1.0, "{v}");
     assert!((f("min_clearance_mm") - 5.34).abs() <= 1.0, "{v}");
     assert!((f("weighed_g") - 10.26).abs() <= 0.5, "{v}");
+    assert_eq!(v["scale_reused"], false, "{v}");
+    // The weighing's scale calibration was saved: 7 masses twice, measured on this plant.
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&scale).unwrap()).unwrap();
+    assert_eq!(
+        record["grasps"].as_array().map(Vec::len),
+        Some(14),
+        "{record}"
+    );
+    assert!(
+        record["measured_on"]
+            .as_str()
+            .unwrap()
+            .starts_with("simulation, seed 0, plant built-in"),
+        "{record}"
+    );
+    reuse_the_saved_scale(&scale);
+}
+
+/// docs/tasks.md "Reusing the scale calibration": with the scale calibration of the run above
+/// and a 600 s warm-up, the task skips the 14 grasps: 2,712.9 s of plant time against
+/// 12,992.9 s, the ball weighed 9.55 g and placed 0.92 mm from the target (one run,
+/// deterministic; held at the bars and within 0.5 g / 1 mm of these). The same file
+/// on another seed's plant is refused before anything moves.
+fn reuse_the_saved_scale(scale: &std::path::Path) {
+    let scene = format!("{ROOT}/docs/scenes/fig11a.toml");
+    let out = smarod(&[
+        "task",
+        "pick-and-place",
+        "--scene",
+        &scene,
+        "--seed",
+        "0",
+        "--scale-file",
+        scale.to_str().unwrap(),
+        "--weigh-warm-up-s",
+        "600",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    assert_eq!(v["success"], true, "{v}");
+    assert_eq!(v["scale_reused"], true, "{v}");
+    assert_eq!(v["collisions"].as_array().map(Vec::len), Some(0), "{v}");
+    assert!(f("placed_error_mm") <= 5.0, "{v}");
+    assert!((f("weighed_g") - 10.0).abs() <= 5.0, "{v}");
+    assert!((f("plant_time_s") - 2712.9).abs() <= 1.0, "{v}");
+    assert!((f("weighed_g") - 9.55).abs() <= 0.5, "{v}");
+    assert!((f("placed_error_mm") - 0.92).abs() <= 1.0, "{v}");
+    for (args, needle) in [
+        (
+            vec!["--seed", "1"],
+            "--scale-file was measured on simulation, seed 0",
+        ),
+        (
+            vec!["--seed", "0", "--weigh-warm-up-s", "-1"],
+            "--weigh-warm-up-s -1 is out of range",
+        ),
+    ] {
+        let mut a = vec![
+            "task",
+            "pick-and-place",
+            "--scene",
+            &scene,
+            "--scale-file",
+            scale.to_str().unwrap(),
+        ];
+        a.extend(args);
+        let out = smarod(&a);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{needle}: {err}");
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    }
 }

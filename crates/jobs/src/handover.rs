@@ -47,14 +47,14 @@ use smarod_cosserat::Robot;
 use smarod_sim_plant::{Collision, SimPlant};
 
 use crate::place::{
-    self, Move, Phase, Phases, body_record, completed, first_task, grip_and_weigh,
+    self, Model, Move, Phase, Phases, body_record, completed, first_task, grip_and_weigh,
     identify_in_free_space, joined, plan_error, plan_options, scene_plant, simulator_of,
     task_run_options, tracked_move,
 };
 use crate::plant::plant_error;
 use crate::scene::Scene;
 use crate::track::{TrackHooks, controllers};
-use crate::{Guarded, JobError, JobResult, PLACE_TOLERANCE_MM};
+use crate::{Guarded, JobError, JobResult, PLACE_TOLERANCE_MM, PickWeighing};
 
 /// How close a cup must come to the ball for its pump to grip it, mm: a's tip to the ball's
 /// top at the pick (horizontally), b's tip to the ball's surface at the handover.
@@ -745,22 +745,22 @@ pub fn handover_simulated(
     both.add("check", 0.0, 0.0, wall);
     let (mut pa, mut pb) = (Phases::default(), Phases::default());
     // 2. Each robot identifies itself in free space, then rests among the obstacles.
-    let id_a = identify_in_free_space(
+    let id_a = Model::Identified(identify_in_free_space(
         &run_options,
         a_path,
         &mut a,
         &mut ctl_a,
         &obstacles[0],
         &mut pa,
-    )?;
-    let id_b = identify_in_free_space(
+    )?);
+    let id_b = Model::Identified(identify_in_free_space(
         &run_options,
         b_path,
         &mut b,
         &mut ctl_b,
         &obstacles[1],
         &mut pb,
-    )?;
+    )?);
     // 3. A approaches the object, its cup grips the ball there, it weighs it.
     let approach = planned(
         0,
@@ -770,7 +770,7 @@ pub fn handover_simulated(
         0.0,
         "a: rest to the object (identified robot)",
         true,
-        &id_a.robot,
+        &id_a.robot(),
     )?;
     let mv = Move {
         name: "approach",
@@ -794,15 +794,15 @@ pub fn handover_simulated(
             "a's cup missed the object: its tip is {pick_gap_mm:.2} mm from the ball's top (at most {HANDOVER_SEAL_MM} mm)"
         )));
     }
-    let (a_kg, a_weighing) = grip_and_weigh(&mut a, &mut pa)?;
+    let (a_kg, a_weighing, _) = grip_and_weigh(&mut a, &PickWeighing::default(), &mut pa)?;
     let pick_weighed = (a_weighing.estimated_load_g, a_weighing.uncertainty_g);
     // 4. Plans with the weighed mass; a carries it to the handover point while b comes there;
     // both hold their last duties at the end (a's pump on).
     let t = (a.now_s(), Instant::now());
-    let pre_a = id_a.pretension_n;
+    let pre_a = id_a.pretension_n();
     let plan_a = |from: [f64; 2], to: [f64; 2], what: &str| {
         plan::plan(
-            &id_a.robot,
+            &id_a.robot(),
             &obstacles[0],
             from,
             to,
@@ -818,11 +818,11 @@ pub fn handover_simulated(
     )?;
     pa.add("plan", t.0, a.now_s(), t.1);
     let b_approach = plan::plan(
-        &id_b.robot,
+        &id_b.robot(),
         &obstacles[1],
         rest_m,
         hand_m[1],
-        &opts(1, 0.0, id_b.pretension_n, 0.0),
+        &opts(1, 0.0, id_b.pretension_n(), 0.0),
     )
     .map_err(|e| {
         plan_error(
@@ -898,11 +898,11 @@ pub fn handover_simulated(
         place::rest(&mut a, "handover")?;
         pa.add("rest", t.0, a.now_s(), t.1);
         let plan_b = plan::plan(
-            &id_b.robot,
+            &id_b.robot(),
             &obstacles[1],
             hand_m[1],
             goal_m,
-            &opts(1, tr.weighed_g[1].max(0.0), id_b.pretension_n, r_mm),
+            &opts(1, tr.weighed_g[1].max(0.0), id_b.pretension_n(), r_mm),
         )
         .map_err(|e| {
             plan_error(

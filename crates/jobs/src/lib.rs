@@ -32,12 +32,15 @@ pub mod scene;
 mod task;
 mod track;
 mod weigh;
+mod world;
 
 pub use handover::{
     HANDOVER_CHECK_G, HANDOVER_SEAL_MM, HandoverOptions, HandoverOutcome, HandoverRobot,
     handover_simulated,
 };
-pub use place::{PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, pick_and_place_simulated};
+pub use place::{
+    PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, PlaceTask, pick_and_place_simulated,
+};
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
 pub use task::{TaskOutcome, pick_and_track_simulated};
@@ -48,10 +51,11 @@ pub use track::{
     track_simulated,
 };
 pub use weigh::{
-    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, SCALE_RECORD_FORMAT, ScaleGrasp,
-    ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus, Weighing,
-    simulated_plant_name, weigh_on_hardware, weigh_simulated,
+    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, PickWeighing, SCALE_RECORD_FORMAT,
+    ScaleGrasp, ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus,
+    Weighing, simulated_plant_name, weigh_on_hardware, weigh_simulated,
 };
+pub use world::{Observed, OnRobot, PlantBehind, PlantRef, ScenePlant, SceneWorld};
 
 /// The bounds every run is checked against before it starts.
 pub mod limits {

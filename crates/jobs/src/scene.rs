@@ -165,7 +165,9 @@ pub struct SceneRobot {
     pub margin_mm: f64,
     /// The simulated plant stands in for it.
     pub simulator: Option<SimulatorSource>,
-    /// An identified robot file (`smarod identify --write`).
+    /// An identified robot file (`smarod identify --write`, relative to the scene file): the
+    /// task's model of this robot, which then is not identified again (it has no tip tracker
+    /// on a port).
     pub robot_file: Option<PathBuf>,
     /// The serial port of the real robot.
     pub port: Option<String>,
@@ -194,22 +196,17 @@ pub struct SimulatorSource {
 pub enum SourceKind {
     /// The simulated plant.
     Simulator,
-    /// A robot file.
-    RobotFile,
     /// A serial port.
     Port,
 }
 
 impl SceneRobot {
-    /// Which of `simulator`, `robot_file`, `port` it gives (exactly one, checked by
-    /// [`Scene::parse`]).
+    /// Which of `simulator`, `port` it gives (exactly one, checked by [`Scene::parse`]).
     pub fn source(&self) -> SourceKind {
-        if self.simulator.is_some() {
-            SourceKind::Simulator
-        } else if self.robot_file.is_some() {
-            SourceKind::RobotFile
-        } else {
+        if self.port.is_some() {
             SourceKind::Port
+        } else {
+            SourceKind::Simulator
         }
     }
 
@@ -421,19 +418,13 @@ impl Scene {
             range(k("yaw_deg"), r.yaw_deg, -360.0, 360.0, "degrees")?;
             positive(k("disk_radius_mm"), r.disk_radius_mm, 100.0, "mm")?;
             range(k("margin_mm"), r.margin_mm, 0.0, 100.0, "mm")?;
-            let given = [
-                r.simulator.is_some(),
-                r.robot_file.is_some(),
-                r.port.is_some(),
-            ]
-            .iter()
-            .filter(|&&g| g)
-            .count();
-            if given != 1 {
+            if r.simulator.is_some() == r.port.is_some() {
+                let given = usize::from(r.simulator.is_some()) + usize::from(r.port.is_some());
                 return Err(bad(
-                    k("simulator/robot_file/port"),
+                    k("simulator/port"),
                     format!("{given} given"),
-                    "give exactly one of simulator, robot_file, port",
+                    "give exactly one of simulator, port (robot_file, the identified robot, \
+                     goes with either)",
                 ));
             }
         }

@@ -107,7 +107,8 @@ fn pick_and_track_run(
         None
     };
     // 2. Pick and weigh, from the tensions alone.
-    let (estimate_kg, weighing) = crate::weigh::weigh_pick(&mut hw).map_err(logged)?;
+    let (estimate_kg, weighing, _) =
+        crate::weigh::weigh_pick(&mut hw, &crate::PickWeighing::default()).map_err(logged)?;
     prepared.believe(estimate_kg);
     let config = run_config(
         &run_options,

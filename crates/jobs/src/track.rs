@@ -137,6 +137,8 @@ pub struct TrackOptions {
     pub log: LogChoice,
     /// Whether the loop uses the robot's fan on the springs' falling side.
     pub fan: FanChoice,
+    /// A task's world in the run log (`/scene/world`, `/body/clearance`); none for a drawing.
+    pub log_scene: Option<smarod_controller::log::LogScene>,
 }
 
 /// What the controller takes the carried load to be during a run.
@@ -216,6 +218,7 @@ impl Default for TrackOptions {
             shakedown: ShakedownChoice::Auto,
             log: LogChoice::Default,
             fan: FanChoice::Auto,
+            log_scene: None,
         }
     }
 }
@@ -1202,8 +1205,12 @@ pub(crate) fn run_identified<H: Hardware>(
         tracker = tracker.with_stop(stop.clone());
     }
     if let Some(path) = &p.log {
-        let log = RunLog::create(path, run_config, LogOptions::default())
+        let mut log = RunLog::create(path, run_config, LogOptions::default())
             .map_err(|e| JobError::bad("log", format!("{}: {e}", path.display())))?;
+        if let Some(scene) = &options.log_scene {
+            log.set_scene(scene.clone())
+                .map_err(|e| JobError::Runtime(format!("{}: {e}", path.display())))?;
+        }
         tracker = tracker.with_log(log);
     }
     if let Some(started) = hooks.started.as_mut() {

@@ -24,6 +24,7 @@ use smarod_sim_plant::SimPlant;
 
 use crate::plant::PlantRod;
 use crate::with_onsets;
+use crate::world::SceneWorld;
 use crate::{Guarded, JobError, JobResult, PlantSpec, in_range, positive_up_to};
 
 /// Longest weighing, s of plant time: six hours (warm-up and a scale calibration of 7 masses ×
@@ -926,38 +927,81 @@ pub(crate) fn weigh_for_adapt(
     load_kg: f64,
 ) -> JobResult<(f64, Weighing)> {
     let mut place = |p: &mut SimPlant, kg: f64| p.set_load_kg(kg).map_err(|e| e.to_string());
-    weigh_tensions_only_and_cool(hw, load_kg, &mut place)
+    let options = PickWeighing::default().options();
+    let (kg, w, _) = weigh_tensions_only_and_cool(hw, &options, load_kg, &mut place)?;
+    Ok((kg, w))
+}
+
+/// How a pick weighs: the scale calibration to reuse (none: measured now, on the tip, with
+/// the calibration masses) and the warm-up at the weighing's duties.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PickWeighing {
+    /// A scale calibration measured before on this robot by the same routine
+    /// ([`ScaleRecord::check`]); `None`: the calibration masses are weighed first.
+    pub scale: Option<ScaleRecord>,
+    /// The warm-up at the weighing's constant duties before the first grasp, s.
+    pub warm_up_s: f64,
+}
+
+impl Default for PickWeighing {
+    fn default() -> Self {
+        Self {
+            scale: None,
+            warm_up_s: WeighOptions::default().warm_up_s,
+        }
+    }
+}
+
+impl PickWeighing {
+    /// The weighing's options (tensions only: what the robot has during a task).
+    pub(crate) fn options(&self) -> WeighOptions {
+        WeighOptions {
+            observation: Observation::Tensions,
+            warm_up_s: self.warm_up_s,
+            scale: self.scale.clone(),
+            ..WeighOptions::default()
+        }
+    }
 }
 
 /// The weighing of a pick: the calibration masses go on and off the tip as in
-/// [`weigh_for_adapt`], the unknown object is gripped by the suction pump (the plant's
-/// `pump_object_kg`, which the estimator never sees) and stays gripped.
-pub(crate) fn weigh_pick(hw: &mut Guarded<'_, SimPlant>) -> JobResult<(f64, Weighing)> {
-    let mut place = |p: &mut SimPlant, kg: f64| {
+/// [`weigh_for_adapt`] (unless `how` reuses a scale calibration), the unknown object is gripped
+/// by the suction pump (the plant's `pump_object_kg`, which the estimator never sees) and stays
+/// gripped. The calibration masses are the world's: an operator's hand on the plant. Returns
+/// the estimate, kg, its weighing, and the scale calibration when one was measured.
+pub(crate) fn weigh_pick<H: SceneWorld>(
+    hw: &mut Guarded<'_, H>,
+    how: &PickWeighing,
+) -> JobResult<(f64, Weighing, Option<ScaleRecord>)> {
+    // The operator is asked to take a mass off only when one is on (releasing the object is
+    // the pump's).
+    let mut mass_on = false;
+    let mut place = |p: &mut H, kg: f64| {
         if kg.is_nan() {
-            Hardware::set_pump(p, true).map_err(|e| e.to_string())
-        } else {
-            if kg == 0.0 {
-                Hardware::set_pump(p, false).map_err(|e| e.to_string())?;
-            }
-            p.set_load_kg(kg).map_err(|e| e.to_string())
+            return p.set_pump(true).map_err(|e| e.to_string());
         }
+        if kg == 0.0 {
+            p.set_pump(false).map_err(|e| e.to_string())?;
+            if !mass_on {
+                return Ok(());
+            }
+        }
+        mass_on = kg > 0.0;
+        p.put_mass_kg(kg)
     };
-    weigh_tensions_only_and_cool(hw, f64::NAN, &mut place)
+    let (kg, w, o) = weigh_tensions_only_and_cool(hw, &how.options(), f64::NAN, &mut place)?;
+    Ok((kg, w, (!o.scale_reused).then_some(o.scale_record)))
 }
 
-/// The default routine, tensions only, weighing `load_kg` (NaN: the unknown object `place`
+/// The routine of `options`, tensions only, weighing `load_kg` (NaN: the unknown object `place`
 /// grips); the load stays on and the heating goes off for [`ADAPT_COOL_S`].
-fn weigh_tensions_only_and_cool(
-    hw: &mut Guarded<'_, SimPlant>,
+fn weigh_tensions_only_and_cool<H: Hardware>(
+    hw: &mut Guarded<'_, H>,
+    options: &WeighOptions,
     load_kg: f64,
-    place: &mut PlaceFn<'_, SimPlant>,
-) -> JobResult<(f64, Weighing)> {
-    let options = WeighOptions {
-        observation: Observation::Tensions,
-        ..WeighOptions::default()
-    };
-    let plan = plan(&options, 1, false)?;
+    place: &mut PlaceFn<'_, H>,
+) -> JobResult<(f64, Weighing, WeighOutcome)> {
+    let plan = plan(options, 1, false)?;
     let o = weigh_core(hw, &plan, &[load_kg], true, place)?;
     // Heating off with the load kept on: the run starts from cool springs, as one without a
     // weighing does (starting from the weighing pose's hot spring put the first seconds of
@@ -972,14 +1016,12 @@ fn weigh_tensions_only_and_cool(
             v.message.clone().unwrap_or_default()
         ))
     })?;
-    Ok((
-        est.estimated_load_kg.max(0.0),
-        Weighing {
-            estimated_load_g: est.estimated_load_kg * 1e3,
-            uncertainty_g: est.uncertainty_kg * 1e3,
-            observation: est.observation.name(),
-        },
-    ))
+    let weighing = Weighing {
+        estimated_load_g: est.estimated_load_kg * 1e3,
+        uncertainty_g: est.uncertainty_kg * 1e3,
+        observation: est.observation.name(),
+    };
+    Ok((est.estimated_load_kg.max(0.0), weighing, o))
 }
 
 /// What the weighing of `adapt` found.

@@ -156,12 +156,17 @@ fn values_out_of_range_and_unknown_keys_are_refused_naming_the_key() {
         (
             "simulator = { seed = 0 }",
             "",
-            "give exactly one of simulator, robot_file, port",
+            "give exactly one of simulator, port",
         ),
         (
             "simulator = { seed = 0 }",
             "simulator = { seed = 0 }\nport = \"/dev/ttyACM0\"",
-            "robots[0].simulator/robot_file/port = 2 given",
+            "robots[0].simulator/port = 2 given",
+        ),
+        (
+            "simulator = { seed = 0 }",
+            "robot_file = \"robot.toml\"",
+            "robots[0].simulator/port = 0 given",
         ),
         (
             "mass_g = 10",

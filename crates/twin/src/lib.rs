@@ -488,6 +488,14 @@ impl Twin {
         *lock(&self.status)
     }
 
+    /// The plant the firmware's pins heat, shared with the tick thread: for what the world
+    /// does to the robot (obstacles, an object under the cup, a mass an operator puts on) and
+    /// what an observer beside it sees (its body, an external tip tracker), never for the host's
+    /// controller, which has the pty. Hold its lock briefly: the ticks wait on it.
+    pub fn plant(&self) -> Arc<Mutex<SimPlant>> {
+        self.plant.clone()
+    }
+
     /// Sets the load on the plant's tip at once (no operator time), kg.
     pub fn set_load_kg(&self, load_kg: f64) -> Result<(), TwinError> {
         lock(&self.plant).set_load_kg(load_kg)?;

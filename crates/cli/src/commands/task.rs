@@ -74,6 +74,19 @@ pub struct PlaceArgs {
     /// Default: none.
     #[arg(long, value_name = "FILE")]
     pub log: Option<PathBuf>,
+    /// `sim`: the scene's simulated plant stepped directly; `twin`: the firmware in the
+    /// emulator on that plant, through its pty as on the robot (real time; its tip tracker is
+    /// the plant's, beside the firmware).
+    #[arg(long, value_enum, default_value_t = super::twin::Backend::Sim)]
+    pub backend: super::twin::Backend,
+    /// The weighing's scale calibration (as `smarod weigh --scale-file`): reused when the
+    /// file exists (measured on this robot by the same routine), else measured and saved
+    /// there.
+    #[arg(long, value_name = "FILE")]
+    pub scale_file: Option<PathBuf>,
+    /// Warm-up of the weighing at its constant duties before its first grasp, s (0–14400).
+    #[arg(long, default_value_t = smarod_jobs::PickWeighing::default().warm_up_s, allow_hyphen_values = true)]
+    pub weigh_warm_up_s: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -247,17 +260,91 @@ fn print_phases(v: &serde_json::Value) -> CliResult {
 }
 
 fn pick_and_place(args: PlaceArgs) -> CliResult {
+    if let Some(path) = &args.scale_file {
+        crate::args::check_output("--scale-file", path)?;
+    }
     let (scene, mut hooks) = scene_and_hooks(&args.scene)?;
     let options = smarod_jobs::PlaceOptions {
         seed: args.seed,
         max_speed_mm_s: args.max_speed_mm_s,
         log: args.log.clone().map_or(LogChoice::Off, LogChoice::File),
         fan: args.fan.choice(),
+        weighing: smarod_jobs::PickWeighing {
+            warm_up_s: args.weigh_warm_up_s,
+            ..smarod_jobs::PickWeighing::default()
+        },
         ..smarod_jobs::PlaceOptions::default()
     };
-    let outcome = smarod_jobs::pick_and_place_simulated(&scene, &options, &mut hooks)
-        .map_err(scene_error(&args.scene, args.json))?;
-    let v = outcome.json();
+    let bad_scene = scene_error(&args.scene, args.json);
+    let mut task = smarod_jobs::PlaceTask::check(&scene, &options).map_err(&bad_scene)?;
+    let measured_on = task.measured_on().map_err(&bad_scene)?;
+    if let Some(path) = args.scale_file.as_deref().filter(|p| p.exists()) {
+        let record = smarod_jobs::ScaleRecord::load(path).map_err(super::job_error)?;
+        task.reuse_scale(record, &measured_on)
+            .map_err(super::job_error)?;
+    }
+    let port = task.port().map(str::to_string);
+    if let (Some(port), super::twin::Backend::Twin) = (&port, args.backend) {
+        return Err(CliError::BadInput(format!(
+            "--backend twin: the scene's robot is the robot on {port}, not a simulated one"
+        )));
+    }
+    let (outcome, twin_json) = match (port, args.backend) {
+        (Some(port), _) => {
+            let config = smarod_hal_arduino::ArduinoConfig {
+                firmware: Some(super::weigh::firmware_for(
+                    smarod_jobs::WeighOptions::default().duties,
+                )),
+                ..smarod_hal_arduino::ArduinoConfig::default()
+            };
+            let robot = smarod_hal_arduino::ArduinoRobot::open(&port, config)
+                .map_err(|e| CliError::Runtime(format!("robot on {port}: {e}")))?;
+            let mut hw = smarod_jobs::OnRobot {
+                hardware: robot,
+                operator: super::weigh::ask_operator,
+            };
+            (task.run(&mut hw, &mut hooks), None)
+        }
+        (None, super::twin::Backend::Sim) => {
+            let mut plant = task.plant().map_err(&bad_scene)?;
+            (task.run(&mut plant, &mut hooks), None)
+        }
+        (None, super::twin::Backend::Twin) => {
+            let plant = task.plant().map_err(&bad_scene)?;
+            let twin = super::twin::start(plant, None)?;
+            let config = smarod_hal_arduino::ArduinoConfig {
+                firmware: Some(super::weigh::firmware_for(
+                    smarod_jobs::WeighOptions::default().duties,
+                )),
+                ..super::twin::host_config()
+            };
+            let robot = smarod_hal_arduino::ArduinoRobot::open(&twin.pty(), config)
+                .map_err(|e| CliError::Runtime(format!("twin: {e}")))?;
+            let mut hw = smarod_jobs::PlantBehind {
+                hardware: robot,
+                plant: twin.plant(),
+            };
+            let out = task.run(&mut hw, &mut hooks);
+            drop(hw);
+            let pins = super::twin::pins_json(&twin);
+            twin.stop().map_err(super::twin::twin_error)?;
+            (out, Some(pins))
+        }
+    };
+    let mut outcome = outcome.map_err(|e| match e {
+        smarod_jobs::JobError::BadInput(m) => {
+            CliError::BadInput(format!("--scene {}: {m}", args.scene.display()))
+        }
+        other => super::job_error_json_with(args.json, twin_json.clone())(other),
+    })?;
+    if let (Some(path), Some(record)) = (&args.scale_file, outcome.scale_record.as_mut()) {
+        record.measured_on = measured_on;
+        record.save(path).map_err(super::job_error)?;
+    }
+    let mut v = outcome.json();
+    if let Some(t) = twin_json {
+        v["twin"] = t;
+    }
     if args.json {
         print_json(&v)?;
     } else {
@@ -297,13 +384,20 @@ fn print_place_table(v: &serde_json::Value) -> CliResult {
         n("placed_error_mm"),
         n("place_tolerance_mm")
     );
-    say!(
-        "clearance       plant body min {:.2} mm ({}), plan min {:.2} mm; {} collision(s)",
-        n("min_clearance_mm"),
-        v["min_clearance_obstacle"].as_str().unwrap_or("-"),
-        n("planned_min_clearance_mm"),
-        v["collisions"].as_array().map_or(0, Vec::len)
-    );
+    if v["observed"] == false {
+        say!(
+            "clearance       not measured on the robot (the place is the model's estimate); plan min {:.2} mm",
+            n("planned_min_clearance_mm")
+        );
+    } else {
+        say!(
+            "clearance       plant body min {:.2} mm ({}), plan min {:.2} mm; {} collision(s)",
+            n("min_clearance_mm"),
+            v["min_clearance_obstacle"].as_str().unwrap_or("-"),
+            n("planned_min_clearance_mm"),
+            v["collisions"].as_array().map_or(0, Vec::len)
+        );
+    }
     print_phases(v)?;
     say!(
         "{:.1} s of plant time, {}",

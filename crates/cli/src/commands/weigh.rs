@@ -156,7 +156,7 @@ impl Args {
 }
 
 /// Asks the operator at the robot to place or remove a mass.
-fn ask_operator(kg: f64) -> Result<(), String> {
+pub(super) fn ask_operator(kg: f64) -> Result<(), String> {
     if kg.is_nan() {
         eprintln!("place the object to weigh on the tip and press Enter");
     } else if kg > 0.0 {
@@ -176,7 +176,7 @@ fn ask_operator(kg: f64) -> Result<(), String> {
 /// default: a weighing holds its duties for hours, at the equilibrium they were chosen for;
 /// anything hotter still counts). Measured through the twin: with the defaults, the weighing's
 /// 50 % on spring 1 was cut after 20 s and the whole weighing ran on a cold spring.
-fn firmware_for(duties: [f64; 3]) -> FirmwareConfig {
+pub(super) fn firmware_for(duties: [f64; 3]) -> FirmwareConfig {
     let highest = duties.iter().copied().fold(0.0, f64::max);
     let d = FirmwareConfig::default();
     // One percent above the highest weighing duty, in the firmware's parts per 10 000.
