@@ -1,7 +1,9 @@
 //! Identification samples from an MCAP run log (`smarod identify --from-log`): every cycle
 //! with a tracked (in simulation: true) tip becomes a sample of (measured tensions, carried
-//! load, tip). The load is the run's `/load/estimate` of that cycle — in simulation the load
-//! the controller was told, which is the true load unless the run used `--assume-load-g`.
+//! load, tip). The load is the plant's own of that cycle where the log has it (`/load/true`:
+//! a simulated run whose load changes, told or not), else the run's `/load/estimate` — on the
+//! robot the load it was told; in simulation without a profile the load the controller was
+//! told, which is the true load unless the run used `--assume-load-g`.
 
 use crate::identify::{IdentifyError, Sample};
 use smarod_controller::log::LogData;
@@ -20,6 +22,17 @@ pub fn samples_from_log(
             "the log has no /tip/true messages (no tracked tip): nothing to fit".into(),
         ));
     }
+    // The plant's own load when the log has it: an online estimate or a held belief is what
+    // the controller used, not what hung on the tip.
+    let mut loads = LoadAt {
+        loads: if log.true_load.is_empty() {
+            &log.load
+        } else {
+            &log.true_load
+        },
+        next: 0,
+        kg: 0.0,
+    };
     // Cycles are logged together: match by time.
     let mut candidates = Vec::new();
     let mut tip_index = 0;
@@ -33,12 +46,7 @@ pub fn samples_from_log(
         if tip.time_s != m.time_s {
             continue;
         }
-        let load_kg = log
-            .load
-            .iter()
-            .rev()
-            .find(|l| l.time_s <= m.time_s)
-            .map_or(0.0, |l| l.load_kg);
+        let load_kg = loads.at(m.time_s);
         let ok = m
             .tension_n
             .iter()
@@ -66,4 +74,21 @@ pub fn samples_from_log(
     let n = candidates.len();
     let take = max_samples.max(1).min(n);
     Ok((0..take).map(|i| candidates[i * n / take]).collect())
+}
+
+/// The last load logged at or before a time, for times that do not decrease.
+struct LoadAt<'a> {
+    loads: &'a [smarod_controller::log::LoadMsg],
+    next: usize,
+    kg: f64,
+}
+
+impl LoadAt<'_> {
+    fn at(&mut self, time_s: f64) -> f64 {
+        while let Some(l) = self.loads.get(self.next).filter(|l| l.time_s <= time_s) {
+            self.kg = l.load_kg;
+            self.next += 1;
+        }
+        self.kg
+    }
 }

@@ -96,3 +96,43 @@ fn a_log_without_tracked_tips_is_refused() {
     let e = samples_from_log(&read_log(&path).unwrap(), Gravity::HANGING, 100).unwrap_err();
     assert!(e.to_string().contains("no /tip/true"), "{e}");
 }
+
+/// A run whose load changed under the controller (a load profile with an online estimate or a
+/// held belief): the samples carry the plant's load from `/load/true`, not the load the
+/// controller used.
+#[test]
+fn a_log_with_the_plants_own_load_gives_that_load_to_the_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("run.mcap");
+    let mut log = RunLog::create(&path, &serde_json::json!({}), LogOptions::default()).unwrap();
+    let true_kg = |i: usize| if i < 10 { 0.0 } else { 0.02 };
+    for i in 0..20 {
+        log.write_cycle(&CycleRecord {
+            time_s: i as f64 * 0.02,
+            desired_n: [1.0, 0.5, 0.5],
+            measured_n: [1.0, 0.5, 0.5],
+            status: StatusFlags::default(),
+            duties: [0.0; 3],
+            fan_duty: None,
+            reference_tip_m: [0.0, 0.0, 0.12],
+            reference_label: None,
+            lead_in: false,
+            estimated_tip_m: [0.0, 0.0, 0.12],
+            true_tip_m: Some([0.001, 0.0, 0.119]),
+            // The controller held 0 g the whole run.
+            load_kg: 0.0,
+            load_sigma_kg: None,
+            true_load_kg: Some(true_kg(i)),
+            backbone_m: &[[0.0; 3]; 2],
+            sigma: None,
+        })
+        .unwrap();
+    }
+    log.finish(RunStatus::Completed, &serde_json::json!({}))
+        .unwrap();
+    let back = samples_from_log(&read_log(&path).unwrap(), Gravity::HANGING, 100).unwrap();
+    assert_eq!(back.len(), 20);
+    for (i, s) in back.iter().enumerate() {
+        assert_eq!(s.load_kg, true_kg(i), "cycle {i}");
+    }
+}
