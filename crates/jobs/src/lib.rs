@@ -40,6 +40,7 @@ pub use handover::{
 };
 pub use place::{
     PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, PlaceTask, pick_and_place_simulated,
+    plant_obstacles,
 };
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};

@@ -209,7 +209,7 @@ impl PlaceOutcome {
 }
 
 /// The obstacles as the plant takes them (its own shapes).
-pub(crate) fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
+pub fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
     obstacles
         .iter()
         .map(|o| PlantObstacle {

@@ -7,13 +7,12 @@
 
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use smarod_controller::plan::Obstacle;
 use smarod_controller::{Hardware, Measurement};
 use smarod_cosserat::Robot;
 use smarod_estimation::RobotFile;
 use smarod_jobs::scene::Scene;
-use smarod_jobs::{OnRobot, PickWeighing, PlaceOptions, PlaceTask};
-use smarod_sim_plant::{ObstacleShape, PlantError, PlantObstacle, SimPlant};
+use smarod_jobs::{OnRobot, PickWeighing, PlaceOptions, PlaceTask, plant_obstacles};
+use smarod_sim_plant::{PlantError, SimPlant};
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
@@ -62,25 +61,6 @@ impl Hardware for Blind {
     ) -> Result<(), PlantError> {
         self.lock().wait_watching(time_s, watch)
     }
-}
-
-fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
-    use smarod_controller::plan::Shape;
-    obstacles
-        .iter()
-        .map(|o| PlantObstacle {
-            name: o.name.clone(),
-            shape: match o.shape {
-                Shape::Box { min_m, max_m } => ObstacleShape::Box { min_m, max_m },
-                Shape::Cylinder { a_m, b_m, radius_m } => {
-                    ObstacleShape::Cylinder { a_m, b_m, radius_m }
-                }
-                Shape::HalfSpace { point_m, normal } => {
-                    ObstacleShape::HalfSpace { point_m, normal }
-                }
-            },
-        })
-        .collect()
 }
 
 #[test]
