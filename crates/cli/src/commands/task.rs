@@ -277,7 +277,13 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
     };
     let bad_scene = scene_error(&args.scene, args.json);
     let mut task = smarod_jobs::PlaceTask::check(&scene, &options).map_err(&bad_scene)?;
-    let measured_on = task.measured_on().map_err(&bad_scene)?;
+    // What this task weighs on, for a saved scale calibration (as `weigh` names it).
+    let measured_on = match (task.port(), args.backend) {
+        (None, super::twin::Backend::Twin) => {
+            format!("twin, {}", task.measured_on().map_err(&bad_scene)?)
+        }
+        _ => task.measured_on().map_err(&bad_scene)?,
+    };
     if let Some(path) = args.scale_file.as_deref().filter(|p| p.exists()) {
         let record = smarod_jobs::ScaleRecord::load(path).map_err(super::job_error)?;
         task.reuse_scale(record, &measured_on)
