@@ -234,3 +234,59 @@ fn heating_groups_identify_the_spring_stiffness_within_1_percent() {
         assert!((fit.friction_mu.value - 0.08).abs() < 0.01);
     }
 }
+
+/// A free fit that puts the tip mass below zero (here: every sample told 3 g more than it
+/// carried, as a weighed load read heavy would) is done again with the tip mass held at 0, so
+/// the E and μ given with the robot are the ones that fit with the tip mass it has. Before,
+/// the fit's −3 g was replaced by 0 after E and μ had been fitted with it: the robot written
+/// placed fig11a's ball 4.2 mm from its target instead of 0.4 mm (docs/load-and-identify.md).
+#[test]
+fn a_negative_tip_mass_is_held_at_zero_and_the_rest_fitted_again() {
+    use smarod_estimation::identify::{Fixed, HeldReason};
+    let mut truth = hidden_robot();
+    truth.tip_mass_offset_kg = 0.0;
+    let mut samples =
+        identification_samples(&truth, &ExperimentDesign::default(), 0.2e-3, 1).unwrap();
+    for s in &mut samples {
+        s.load_kg += 0.003;
+    }
+    // The free fit's offset, and the fit with the tip mass held at 0 by hand.
+    let by_hand = IdentifyOptions {
+        fixed: Fixed {
+            tip_mass_offset_kg: Some(0.0),
+            ..Fixed::default()
+        },
+        ..IdentifyOptions::default()
+    };
+    let held = identify(&Robot::paper(), &samples, by_hand).unwrap();
+    let fit = identify(&Robot::paper(), &samples, IdentifyOptions::default()).unwrap();
+    // It is the fit with the tip mass held at 0, said so.
+    assert_eq!(fit.robot, held.robot);
+    assert_eq!(fit.robot.tip_mass_offset_kg, 0.0);
+    assert_eq!(fit.tip_mass_offset_kg.value, 0.0);
+    assert_eq!(fit.youngs_modulus_pa, held.youngs_modulus_pa);
+    assert_eq!(fit.rms_residual_m, held.rms_residual_m);
+    let reasons = |f: &smarod_estimation::identify::Identification| -> Vec<_> {
+        f.held.iter().map(|h| (h.parameter, h.reason)).collect()
+    };
+    let mut expected = reasons(&held);
+    expected[0].1 = HeldReason::AtBound;
+    assert_eq!(expected[0].0, "tip_mass_offset_g");
+    assert_eq!(reasons(&fit), expected);
+    // The samples do want a negative tip mass (so the bound is what acted): held at −3 g,
+    // the fit is closer than at 0.
+    let at_minus_3 = IdentifyOptions {
+        fixed: Fixed {
+            tip_mass_offset_kg: Some(-0.003),
+            ..Fixed::default()
+        },
+        ..IdentifyOptions::default()
+    };
+    let minus = identify(&Robot::paper(), &samples, at_minus_3).unwrap();
+    assert!(
+        minus.rms_residual_m < held.rms_residual_m,
+        "{} {}",
+        minus.rms_residual_m,
+        held.rms_residual_m
+    );
+}

@@ -184,12 +184,18 @@ pub fn run(args: Args) -> CliResult {
     };
     let fit = identify(&start, &samples, options).map_err(|e| identify_error(&source, e))?;
     for h in &fit.held {
-        if h.reason == HeldReason::NotIdentifiable {
-            eprintln!(
+        match h.reason {
+            HeldReason::NotIdentifiable => eprintln!(
                 "warning: {} is not identifiable from these samples (vary loads, bend directions and bend angles): held at its starting value {}",
                 h.parameter,
                 num(h.value)
-            );
+            ),
+            HeldReason::AtBound => eprintln!(
+                "warning: {} came out negative (the loads given may be heavier than what hung): held at {} and the rest fitted again",
+                h.parameter,
+                num(h.value)
+            ),
+            HeldReason::Fixed => {}
         }
     }
     let held_reason = |name: &str| {
@@ -199,6 +205,7 @@ pub fn run(args: Args) -> CliResult {
             .map(|h| match h.reason {
                 HeldReason::Fixed => "fixed",
                 HeldReason::NotIdentifiable => "not identifiable",
+                HeldReason::AtBound => "at its bound",
             })
     };
     let k = fit.spring_stiffness_n_per_m;

@@ -93,6 +93,9 @@ pub enum HeldReason {
     Fixed,
     /// The samples do not determine it; it stays at its starting value.
     NotIdentifiable,
+    /// The free fit put it past its physical bound (a negative tip-mass offset); it is held at
+    /// the bound and the others fitted again with it there.
+    AtBound,
 }
 
 /// A parameter that was held, not fitted.
@@ -304,8 +307,37 @@ impl Model<'_> {
 /// Fits E, the tip-mass offset, μ (and k when `samples` has heating groups) starting from
 /// `start` (its E and tip mass are the starting values; its other parameters stay fixed).
 /// Parameters in [`IdentifyOptions::fixed`] are held at their values; a parameter the samples
-/// do not determine is held at its starting value and listed in [`Identification::held`].
+/// do not determine is held at its starting value and listed in [`Identification::held`]. A
+/// free fit whose tip-mass offset comes out negative (no robot's tip weighs less than nothing)
+/// is done again with it held at 0 ([`HeldReason::AtBound`]), so that E and μ are the ones
+/// that fit with the tip mass the robot is given.
 pub fn identify(
+    start: &Robot,
+    samples: &[Sample],
+    options: IdentifyOptions,
+) -> Result<Identification, IdentifyError> {
+    let free = fit(start, samples, options)?;
+    if options.fixed.tip_mass_offset_kg.is_some() || free.tip_mass_offset_kg.value >= 0.0 {
+        return Ok(free);
+    }
+    let bounded = IdentifyOptions {
+        fixed: Fixed {
+            tip_mass_offset_kg: Some(0.0),
+            ..options.fixed
+        },
+        ..options
+    };
+    let mut again = fit(start, samples, bounded)?;
+    for h in &mut again.held {
+        if h.parameter == PARAMETER_NAMES[1] {
+            h.reason = HeldReason::AtBound;
+        }
+    }
+    Ok(again)
+}
+
+/// [`identify`] without the tip mass's bound.
+fn fit(
     start: &Robot,
     samples: &[Sample],
     options: IdentifyOptions,
