@@ -560,8 +560,8 @@ pub struct PlaceTask<'s> {
     scene: &'s Scene,
     options: PlaceOptions,
     source: Source,
-    /// The robot file's robot (no identification), and the file.
-    robot_file: Option<(std::path::PathBuf, Robot)>,
+    /// The robot file's robot (no identification).
+    robot_file: Option<Robot>,
     seed: u64,
     target: SceneTarget,
     object: SceneObject,
@@ -606,10 +606,7 @@ impl<'s> PlaceTask<'s> {
             (sim, None) => Source::Simulator(sim.clone().unwrap_or_default()),
         };
         let robot_file = match &r.robot_file {
-            Some(file) => {
-                let path = scene.folder.join(file);
-                Some((path.clone(), load_robot_file(&r.name, &path)?))
-            }
+            Some(file) => Some(load_robot_file(&r.name, &scene.folder.join(file))?),
             None => None,
         };
         if let (Source::Port(port), None) = (&source, &robot_file) {
@@ -769,7 +766,7 @@ impl<'s> PlaceTask<'s> {
                 &obstacles,
                 &mut phases,
             )?),
-            Some((_, robot)) => shake_in_free_space(robot, &mut hw, &obstacles, &mut phases)?,
+            Some(robot) => shake_in_free_space(robot, &mut hw, &obstacles, &mut phases)?,
         };
         let fitted = id.robot();
         let pretension_n = id.pretension_n();
