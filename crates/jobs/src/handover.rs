@@ -47,13 +47,14 @@ use smarod_cosserat::Robot;
 use smarod_sim_plant::{Collision, SimPlant};
 
 use crate::place::{
-    self, Model, Move, Phase, Phases, body_record, completed, first_task, grip_and_weigh,
+    self, Model, Move, Phase, Phases, completed, first_task, grip_and_weigh,
     identify_in_free_space, joined, plan_error, plan_options, scene_plant, simulator_of,
     task_run_options, tracked_move,
 };
 use crate::plant::plant_error;
 use crate::scene::Scene;
 use crate::track::{TrackHooks, controllers};
+use crate::world::body_record;
 use crate::{Guarded, JobError, JobResult, PLACE_TOLERANCE_MM, PickWeighing};
 
 /// How close a cup must come to the ball for its pump to grip it, mm: a's tip to the ball's
@@ -957,7 +958,7 @@ pub fn handover_simulated(
         }));
     }
     phases.sort_by(|x, y| x.start_s.total_cmp(&y.start_s));
-    let robot = |i: usize, rec: place::BodyRecord, pick| HandoverRobot {
+    let robot = |i: usize, rec: crate::world::BodyRecord, pick| HandoverRobot {
         name: scene.robots[i].name.clone(),
         seed: seeds[i],
         pick_weighed_g: pick,

@@ -40,7 +40,6 @@ pub use handover::{
 };
 pub use place::{
     PLACE_TOLERANCE_MM, Phase, PlaceOptions, PlaceOutcome, PlaceTask, pick_and_place_simulated,
-    plant_obstacles,
 };
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
@@ -56,7 +55,9 @@ pub use weigh::{
     ScaleGrasp, ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus,
     Weighing, simulated_plant_name, weigh_on_hardware, weigh_simulated,
 };
-pub use world::{Observed, OnRobot, PlantBehind, PlantRef, ScenePlant, SceneWorld};
+pub use world::{
+    Observed, OnRobot, PlantBehind, PlantRef, ScenePlant, SceneWorld, plant_obstacles,
+};
 
 /// The bounds every run is checked against before it starts.
 pub mod limits {

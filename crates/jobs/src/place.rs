@@ -32,10 +32,10 @@ use serde_json::json;
 use smarod_controller::Hardware;
 use smarod_controller::log::RunStatus;
 use smarod_controller::log::{LogScene, SceneMarker};
-use smarod_controller::plan::{self, Obstacle, PlanOptions, Shape};
+use smarod_controller::plan::{self, Obstacle, PlanOptions};
 use smarod_controller::trajectory::{Trajectory, Waypoint};
 use smarod_cosserat::{IkInput, Robot};
-use smarod_sim_plant::{Collision, ObstacleShape, PlantObstacle, SimPlant};
+use smarod_sim_plant::{Collision, SimPlant};
 
 use crate::plant::{PlantRod, plant_error};
 use crate::scene::{Scene, SceneObject, SceneRobot, SceneTarget, SimulatorSource, SourceKind};
@@ -206,25 +206,6 @@ impl PlaceOutcome {
             "plant_rod": self.plant_rod,
         })
     }
-}
-
-/// The obstacles as the plant takes them (its own shapes).
-pub fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
-    obstacles
-        .iter()
-        .map(|o| PlantObstacle {
-            name: o.name.clone(),
-            shape: match o.shape {
-                Shape::Box { min_m, max_m } => ObstacleShape::Box { min_m, max_m },
-                Shape::Cylinder { a_m, b_m, radius_m } => {
-                    ObstacleShape::Cylinder { a_m, b_m, radius_m }
-                }
-                Shape::HalfSpace { point_m, normal } => {
-                    ObstacleShape::HalfSpace { point_m, normal }
-                }
-            },
-        })
-        .collect()
 }
 
 /// `a` then `b` (which starts where `a` ends), `b`'s times after `a`'s.
@@ -518,24 +499,6 @@ pub(crate) fn grip_and_weigh<H: SceneWorld>(
     let weighed = crate::weigh::weigh_pick(hw, how)?;
     phases.add("grip_and_weigh", t.0, hw.now_s(), t.1);
     Ok(weighed)
-}
-
-/// The plant's record of its body against the obstacles: the smallest clearance (mm, the
-/// obstacle's name, when) and the collisions.
-pub(crate) type BodyRecord = (Option<(f64, String, f64)>, Vec<Collision>);
-
-/// Robot's body record from its plant.
-pub(crate) fn body_record(plant: &SimPlant, obstacles: &[Obstacle]) -> BodyRecord {
-    let min = plant.min_body_clearance().map(|c| {
-        (
-            c.clearance_m * 1e3,
-            obstacles
-                .get(c.obstacle)
-                .map_or_else(String::new, |o| o.name.clone()),
-            c.time_s,
-        )
-    });
-    (min, plant.collisions().to_vec())
 }
 
 /// Picks the object of the scene's first target with its first robot and places it there, on

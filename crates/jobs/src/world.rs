@@ -14,11 +14,48 @@
 
 use std::sync::{Arc, Mutex, MutexGuard};
 
-use smarod_controller::plan::Obstacle;
+use smarod_controller::plan::{Obstacle, Shape};
 use smarod_controller::{Hardware, Measurement};
-use smarod_sim_plant::SimPlant;
+use smarod_sim_plant::{Collision, ObstacleShape, PlantObstacle, SimPlant};
 
 use crate::JobResult;
+
+/// The obstacles as the plant takes them (its own shapes).
+pub fn plant_obstacles(obstacles: &[Obstacle]) -> Vec<PlantObstacle> {
+    obstacles
+        .iter()
+        .map(|o| PlantObstacle {
+            name: o.name.clone(),
+            shape: match o.shape {
+                Shape::Box { min_m, max_m } => ObstacleShape::Box { min_m, max_m },
+                Shape::Cylinder { a_m, b_m, radius_m } => {
+                    ObstacleShape::Cylinder { a_m, b_m, radius_m }
+                }
+                Shape::HalfSpace { point_m, normal } => {
+                    ObstacleShape::HalfSpace { point_m, normal }
+                }
+            },
+        })
+        .collect()
+}
+
+/// The plant's record of its body against the obstacles: the smallest clearance (mm, the
+/// obstacle's name, when) and the collisions.
+pub(crate) type BodyRecord = (Option<(f64, String, f64)>, Vec<Collision>);
+
+/// Robot's body record from its plant.
+pub(crate) fn body_record(plant: &SimPlant, obstacles: &[Obstacle]) -> BodyRecord {
+    let min = plant.min_body_clearance().map(|c| {
+        (
+            c.clearance_m * 1e3,
+            obstacles
+                .get(c.obstacle)
+                .map_or_else(String::new, |o| o.name.clone()),
+            c.time_s,
+        )
+    });
+    (min, plant.collisions().to_vec())
+}
 
 /// What an observer beside the robot saw at the end of a task (the simulator only).
 #[derive(Debug, Clone, PartialEq)]
@@ -26,7 +63,7 @@ pub struct Observed {
     /// The true tip, base frame, m.
     pub tip_m: [f64; 3],
     /// The plant's record of its body against the obstacles.
-    pub body: crate::place::BodyRecord,
+    pub body: BodyRecord,
     /// The plant's rod solves.
     pub plant_rod: crate::PlantRod,
 }
@@ -45,7 +82,7 @@ pub trait SceneWorld: Hardware {
 impl<T: ScenePlant> SceneWorld for T {
     fn place_obstacles(&mut self, obstacles: &[Obstacle]) -> JobResult<()> {
         self.plant()
-            .set_obstacles(crate::place::plant_obstacles(obstacles))
+            .set_obstacles(plant_obstacles(obstacles))
             .map_err(crate::plant::plant_error)
     }
 
@@ -57,7 +94,7 @@ impl<T: ScenePlant> SceneWorld for T {
         let plant = self.plant();
         Some(Observed {
             tip_m: plant.state().tip_m,
-            body: crate::place::body_record(&plant, obstacles),
+            body: body_record(&plant, obstacles),
             plant_rod: crate::PlantRod::of(&plant),
         })
     }
