@@ -23,7 +23,7 @@
 //! | `heat-limit` | firmware flag `HEAT_LIMIT` (a spring heated too long and was cut) | reported; the [`MonitorConfig::heat_limit_stops_after`]th trip stops |
 //! | `over-tension` | a reading above the springs' rated force ([`MonitorConfig::max_tension_n`]) plus the margin | stop in the same cycle |
 //! | `negative-tension` | a reading more negative than a slack tendon can read (four margins below what a tendon pulling nothing reads: 0 N, moved by every tare) | stop |
-//! | `cell-frozen` | a reading that repeats exactly for more than three times the cell's usual run of equal readings (a live cell's noise changes it every sample) while another cell's changed (a stale frame repeats all three) | stop |
+//! | `cell-frozen` | a reading that repeats exactly for three times the cell's usual run of equal readings and at least [`FROZEN_MIN_RUN`] readings (a live cell's noise changes it almost every sample) while another cell's changed (a stale frame repeats all three) | stop |
 //! | `slack-tendon` | a step down of more than two margins within 0.2 s to below the spring's lowest reading and to about what a tendon pulling nothing reads (within two margins or a quarter of its lowest of it) | stop |
 //! | `no-heat-response` | a spring warming (its duty [`WARMING_DUTY`] above its duty filtered with every one of [`THERMAL_TAUS_S`]: a first-order thermal lag of any time constant in that span) whose tension falls steadily over [`WARMING_FALL_WINDOW_S`] by [`WARMING_FALL_MARGINS`] margins plus [`COUPLING`] of the other springs' mean fall | stop |
 //! | `no-heat-response` | with the shakedown's cooling curves given ([`Supervised::with_passive_cooling`]): a spring whose duty stayed at least [`PassiveCooling::lowest_duty`] of its tension over [`PASSIVE_FALL_WINDOW_S`] and whose tension fell steadily by at least [`PASSIVE_FALL_FRACTION`] of what the spring falls from that tension in that time with its heater off (less [`COUPLING`] of the other springs' mean fall), where that passive fall is at least [`PASSIVE_FALL_MIN_MARGINS`] margins | stop |
@@ -83,6 +83,13 @@ const FIRST_HEAT_WINDOW_MAX_S: f64 = FIRST_HEAT_DUTY_S / HEAT_DUTY;
 pub const NOISE_FREE_N: f64 = 1e-4;
 /// Distinct value changes a cell must have shown before the frozen-cell test arms.
 pub const FROZEN_ARM_CHANGES: usize = 32;
+/// The fewest equal readings in a row that make a cell frozen, whatever its usual run. A live
+/// cell's conversion equals the one before it about once in 7,000 pairs at 2,000 counts rms,
+/// and three in a row about once in 4 × 10⁷ readings: a weighing reads its three cells about
+/// 10⁶ times, and with three the simulator's seed 1 stopped at 14,748 s of a `weigh --load-g
+/// 95,7,61,0,100,20,50,33,80` ("read exactly 0.3864 N 3 times in a row"). Four in a row come
+/// about once in 3 × 10¹¹; at the tracking's 50 Hz the fourth is 60 ms after the freeze.
+pub const FROZEN_MIN_RUN: usize = 4;
 /// The thermal time constants the heat test spans, s. A spring's temperature follows its duty
 /// through a first-order lag (`C T' = P u - h (T - T_a)`), so it rises while the duty is above
 /// the duty filtered with the spring's own time constant; a duty above the filtered duty for
@@ -1093,7 +1100,7 @@ impl Watch {
                 let n = ch.runs.len() as f64;
                 let usual = ch.runs.iter().map(|r| r.0).sum::<usize>() as f64 / n;
                 let usual_s = ch.runs.iter().map(|r| r.1).sum::<f64>() / n;
-                let limit = (3.0 * usual).ceil().max(3.0) as usize;
+                let limit = ((3.0 * usual).ceil() as usize).max(FROZEN_MIN_RUN);
                 // Over as long as that many readings usually take: readings that come faster
                 // than the cell converts (a short step at the end of a wait) repeat its last
                 // conversion without saying anything.

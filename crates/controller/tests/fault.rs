@@ -338,6 +338,32 @@ fn a_repeated_conversion_read_twice_is_not_a_frozen_cell() {
     assert!((20.015..=19.995 + 0.1).contains(&at), "{at}: {detail}");
 }
 
+/// Three equal conversions in a row at the cell's own pace happen to a live cell (about once
+/// in 4 × 10⁷ readings at 2,000 counts rms: the simulator's seed-1 weighing stopped on one at
+/// 14,748 s): not a frozen cell. The fourth is.
+#[test]
+fn three_equal_conversions_in_a_row_are_not_a_frozen_cell_four_are() {
+    let frozen_for = |until: f64| {
+        let mut fake = Fake::new(Some((Break::Frozen, 0, 20.0)));
+        fake.freeze_until = until;
+        let mut sup = Supervised::new(fake, MonitorConfig::default());
+        sup.set_duties([0.3; 3]).unwrap();
+        for k in 0..1500 {
+            let t = k as f64 * 0.02;
+            if sup.wait_until(t).is_err() || sup.read().is_err() {
+                return sup.stopping_fault().map(|f| (f.kind, f.detected_at_s));
+            }
+        }
+        None
+    };
+    // The freeze holds the reading at 20.00 s: 20.00, 20.02 and 20.04 equal.
+    assert_eq!(frozen_for(20.05), None);
+    // 20.00 … 20.06 equal: caught at the fourth.
+    let (kind, at) = frozen_for(20.07).expect("caught");
+    assert_eq!(kind, FaultKind::CellFrozen);
+    assert!((at - 20.06).abs() < 1e-6, "{at}");
+}
+
 #[test]
 fn the_firmwares_sensor_flag_stops_in_the_same_reading() {
     let (kind, spring, detected, off) = caught(Break::SensorFlag, 2, 15.0);
