@@ -412,7 +412,8 @@ fn track_through_the_twin_stops_on_a_stalled_cell_and_a_pulled_link_within_300_m
 /// 5 s between the two recordings of a grasp add 5 s of that drift (−0.17 g on average over six
 /// twin pairs, −0.46 g at worst). The plant has no drafts: one grasp's 5 s recording moves by
 /// up to a gram from one twin run to the next with them, instant placement or not, and the
-/// test is about what the operator's time does.
+/// test is about what the operator's time does. Fixed duties: the bend search would add four
+/// minutes of real time to each twin before the warm-up's 60 s, and it is not what is tested.
 fn weigh_args(plant: &str, scale: &str, extra: &[&str]) -> Vec<String> {
     let mut args: Vec<String> = [
         "weigh",
@@ -428,6 +429,8 @@ fn weigh_args(plant: &str, scale: &str, extra: &[&str]) -> Vec<String> {
         "0",
         "--warm-up-s",
         "60",
+        "--duties",
+        "0.5,0.1,0.1",
         "--settle-s",
         "10",
         "--record-s",

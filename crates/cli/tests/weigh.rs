@@ -65,11 +65,11 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
     // nine loads, on each of its seeds 0–3 (about 25 s of CPU each). Seed 2 is where the tip's
     // motion alone read 100 g right after 0 g as 102.04 g (the hot spring's draft-driven
     // transformation during the grasp, docs/load-and-identify.md); the tip read together with
-    // the tensions gives +0.39 g there. The worst over the three orders, 1.51 g (tracker, seed
-    // 0) and 3.04 g (tensions only, seed 3), are this order's; both are held at + 10 %, inside
-    // the bars of ±2 g and ±5 g.
-    const TRACKER_WORST_G: f64 = 1.51;
-    const TENSIONS_WORST_G: f64 = 3.04;
+    // the tensions gives +0.39 g there. The worst over the three orders with the bend pose,
+    // 1.54 g (tracker, seed 3) and 2.24 g (tensions only, seed 2), are this order's; both are
+    // held at + 10 %, inside the bars of ±2 g and ±5 g.
+    const TRACKER_WORST_G: f64 = 1.54;
+    const TENSIONS_WORST_G: f64 = 2.24;
     let runs: Vec<_> = ["0", "1", "2", "3"]
         .into_iter()
         .map(|seed| {
@@ -119,6 +119,76 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
 }
 
 #[test]
+fn the_bend_pose_weighs_within_2_g_with_the_tracker_in_a_cold_and_a_warm_room() {
+    // docs/load-and-identify.md "In any room": the seeds where the fixed duties missed the
+    // tracker's ±2 g at 15 °C (2 and 3), in the coldest and the warmest room. Every tracker
+    // weighing within ±2 g; the tensions-only worst of each run at + 10 % of the documented
+    // one (35 °C seed 2 is the documented miss of the ±5 g goal).
+    let dir = tempfile::tempdir().unwrap();
+    let runs: Vec<_> = [
+        (15, "2", 1.86),
+        (15, "3", 2.53),
+        (35, "2", 7.44),
+        (35, "3", 1.05),
+    ]
+    .into_iter()
+    .map(|(room, seed, tensions_worst_g)| {
+        let config = dir.path().join(format!("p{room}_{seed}.toml"));
+        std::fs::write(&config, format!("[thermal]\nambient_c = {room}.0\n")).unwrap();
+        let handle = std::thread::spawn(move || {
+            smarod(&[
+                "weigh",
+                "--load-g",
+                "95,7,61,0,100",
+                "--seed",
+                seed,
+                "--plant-config",
+                config.to_str().unwrap(),
+                "--json",
+            ])
+        });
+        (room, seed, tensions_worst_g, handle)
+    })
+    .collect();
+    let mut duty_at = std::collections::BTreeMap::new();
+    for (room, seed, tensions_worst_g, run) in runs {
+        let out = run.join().unwrap();
+        assert!(
+            out.status.success(),
+            "{room} °C seed {seed}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let pose = &v["pose_search"];
+        assert!(
+            (pose["bend_n"].as_f64().unwrap() - smarod_jobs::DEFAULT_BEND_N).abs() <= 0.05,
+            "{pose}"
+        );
+        duty_at.insert((room, seed), v["duties"][0].as_f64().unwrap());
+        let mut worst: f64 = 0.0;
+        for w in v["weighings"].as_array().unwrap() {
+            assert_eq!(w["status"], "ok", "{room} °C seed {seed}: {w}");
+            let err = w["error_g"].as_f64().unwrap();
+            assert!(err.abs() <= 2.0, "tracker, {room} °C seed {seed}: {w}");
+            let t = &w["tensions_only"];
+            assert_eq!(t["status"], "ok", "{room} °C seed {seed}: {w}");
+            worst = worst.max(t["error_g"].as_f64().unwrap().abs());
+        }
+        assert!(
+            worst <= tensions_worst_g * 1.1,
+            "tensions only, {room} °C seed {seed}: worst {worst} g, documented {tensions_worst_g} g"
+        );
+    }
+    // The colder room needs more heat for the same bend.
+    for seed in ["2", "3"] {
+        assert!(
+            duty_at[&(15, seed)] > duty_at[&(35, seed)] + 0.1,
+            "{duty_at:?}"
+        );
+    }
+}
+
+#[test]
 fn a_saved_scale_calibration_is_reused_on_the_same_plant_and_refused_on_another() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("scale.json");
@@ -159,10 +229,24 @@ fn a_saved_scale_calibration_is_reused_on_the_same_plant_and_refused_on_another(
     let mut garbage = args.clone();
     let last = garbage.len() - 1;
     garbage[last] = junk.to_str().unwrap();
+    // A file of format 1 (fixed duties, before the bend pose): refused, saying why.
+    let old = dir.path().join("format1.json");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let mut record: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(record["format"], 2);
+    record["format"] = 1.into();
+    std::fs::write(&old, record.to_string()).unwrap();
+    let mut older = args.clone();
+    older[last] = old.to_str().unwrap();
+    // Another pose: the same bend tension asked as fixed duties.
+    let mut fixed = args.clone();
+    fixed.extend_from_slice(&["--duties", "0.5,0.1,0.1"]);
     for (a, needle) in [
         (other, "was measured on simulation, seed 3"),
         (slower, "settle_s: 120.0"),
         (garbage, "not a scale calibration"),
+        (older, "format 1 (this version reads 2"),
+        (fixed, "Duties([0.5, 0.1, 0.1])"),
     ] {
         let out = smarod(&a);
         assert_eq!(out.status.code(), Some(2), "{a:?}");
@@ -182,6 +266,18 @@ fn weigh_refuses_bad_input_with_exit_2() {
             "--load-g 600 is out of range",
         ),
         (vec!["weigh", "--duties", "1.5,0,0"], "duty 1.5 of spring 1"),
+        (
+            vec!["weigh", "--bend-n", "0.1"],
+            "--bend-n 0.1 is out of range",
+        ),
+        (
+            vec!["weigh", "--bend-n", "-3"],
+            "--bend-n -3 is out of range",
+        ),
+        (
+            vec!["weigh", "--bend-n", "3", "--duties", "0.5,0.1,0.1"],
+            "cannot be used with",
+        ),
         (vec!["weigh", "--scale-g", "0,50"], "--scale-g 0"),
         (vec!["weigh", "--scale-g", "50"], "--scale-g"),
         (vec!["weigh", "--scale-passes", "1"], "--scale-passes 1"),
@@ -222,11 +318,12 @@ fn track(trajectory: &str, load_g: &str, extra: &[&str]) -> serde_json::Value {
 fn track_adapt_weighs_from_the_tensions_and_tracks_as_well_as_knowing_the_load() {
     // `--adapt`: the scale calibration and the weighing (tensions only, as during a task)
     // on the same plant, heating off for 300 s with the load kept on, then the run with the
-    // weighed load. Measured (seed 0): circle 10 g weighed 9.95 g, mean / max 0.759 / 2.294 %
-    // of L against 0.766 / 2.319 % knowing the load and 4.60 / 5.90 % assuming none; square
-    // 20 g weighed 19.87 g, 0.667 / 2.537 % against 0.653 / 2.480 % and 7.44 / 10.03 %.
+    // weighed load. Measured (seed 0, the bend pose): circle 10 g weighed 9.98 g, mean / max
+    // 0.759 / 2.343 % of L against 0.766 / 2.319 % knowing the load and 4.60 / 5.90 % assuming
+    // none; square 20 g weighed 19.89 g, 0.660 / 2.381 % against 0.653 / 2.480 % and 7.44 /
+    // 10.03 %.
     // docs/commands.md claims within 3 % of the known-load run (mean and max), asserted here
-    // (the square's mean is 2.0 %, its max 2.3 % above); and clearly below no load.
+    // (the circle's max is 1.0 % above, the square's mean 1.1 %); and clearly below no load.
     let mean = |v: &serde_json::Value| v["mean_error_pct"].as_f64().unwrap();
     let max = |v: &serde_json::Value| v["max_error_pct"].as_f64().unwrap();
     for (trajectory, load) in [("circle", 10.0), ("square", 20.0)] {

@@ -43,6 +43,7 @@ pub use place::{
 };
 pub use plant::{PlantRod, PlantSpec};
 pub use smarod_controller::fault::{Fault, FaultCounters, FaultKind};
+pub use smarod_estimation::routine::BendTarget;
 pub use task::{TaskOutcome, pick_and_track_simulated};
 pub use track::{
     AtRest, ControllerKind, CorrectionKind, FLOOR_TOLERANCE_SIGMAS, FanChoice, LOAD_BAND_G,
@@ -51,9 +52,10 @@ pub use track::{
     track_simulated,
 };
 pub use weigh::{
-    LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation, PickWeighing, SCALE_RECORD_FORMAT,
-    ScaleGrasp, ScaleRecord, ScaleRoutine, Verdict, WeighOptions, WeighOutcome, WeighStatus,
-    Weighing, simulated_plant_name, weigh_on_hardware, weigh_simulated,
+    DEFAULT_BEND_N, DEFAULT_SLACK_DUTY, LoadWeighing, MAX_WEIGH_PLANT_TIME_S, Observation,
+    PickWeighing, SCALE_RECORD_FORMAT, ScaleGrasp, ScaleRecord, ScaleRoutine, Verdict,
+    WeighOptions, WeighOutcome, WeighPose, WeighStatus, Weighing, simulated_plant_name,
+    weigh_on_hardware, weigh_simulated,
 };
 pub use world::{
     Observed, OnRobot, PlantBehind, PlantRef, ScenePlant, SceneWorld, plant_obstacles,

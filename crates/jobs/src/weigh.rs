@@ -2,7 +2,9 @@
 //! calibration with known masses (`smarod_estimation::scale`), on the simulated plant or any
 //! hardware.
 //!
-//! The routine: bend the robot at constant duties and let it warm up; put a heavier mass on and
+//! The routine: bend the robot to its weighing pose (by default the duties at which spring 1's
+//! bend tension reads [`DEFAULT_BEND_N`], found on the robot in the room it is in), hold those
+//! duties and let it warm up; put a heavier mass on and
 //! off once (shakedown); the scale calibration (each known mass in `scale_g` weighed once per
 //! pass, passes alternately ascending and descending); then each load to weigh, every grasp
 //! from an empty tip after the same settling and after the same mass was put on and off once
@@ -14,7 +16,9 @@
 
 use smarod_controller::Hardware;
 use smarod_controller::fault::{Fault, FaultCounters, MonitorConfig, WatchdogRule};
-use smarod_estimation::routine::{GraspRecord, WeighRoutine, record_grasp};
+use smarod_estimation::routine::{
+    BendError, BendPose, BendSearch, BendTarget, GraspRecord, WeighRoutine, find_bend, record_grasp,
+};
 use smarod_estimation::scale::{
     Evidence, Response, ScaleCalibration, ScalePoint, ScaleWeighConfig, TrackerFit,
     TrackerSelection,
@@ -43,6 +47,47 @@ pub enum Observation {
     Tracker,
 }
 
+/// The weighing pose's bend tension by default, N: the bend at which 100 g still moves the tip
+/// 0.3 mm per gram (the pose of duties 0.5, 0.1, 0.1 on the built-in plant at 22 °C, where the
+/// routine was first designed: 3.34 N after its warm-up; at 0.45 the robot hangs nearly
+/// straight at 100 g and the sensitivity falls to a third). A choice of pose, not a plant
+/// value: the search reaches it on whatever robot it runs on.
+pub const DEFAULT_BEND_N: f64 = 3.3;
+
+/// Duty of the slack springs 2 and 3 in the bend pose by default.
+pub const DEFAULT_SLACK_DUTY: f64 = 0.1;
+
+/// How the weighing pose is set.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WeighPose {
+    /// These constant duties (the pose then depends on the room: the same duties bend the
+    /// robot further in a warmer one).
+    Duties([f64; 3]),
+    /// Spring 1's duty found on the robot so that its bend tension reads the target
+    /// ([`find_bend`]), springs 2 and 3 at the slack duty.
+    Bend(BendTarget),
+}
+
+impl Default for WeighPose {
+    fn default() -> Self {
+        WeighPose::Bend(BendTarget {
+            bend_n: DEFAULT_BEND_N,
+            slack_duty: DEFAULT_SLACK_DUTY,
+        })
+    }
+}
+
+impl WeighPose {
+    /// The highest duty the pose may hold (the firmware's heat limit is raised just above it).
+    pub fn highest_duty(&self) -> f64 {
+        match self {
+            WeighPose::Duties(d) => d.iter().copied().fold(0.0, f64::max),
+            WeighPose::Bend(t) => BendSearch::new(*t).max_duty.max(t.slack_duty),
+        }
+    }
+}
+
 /// Everything a weighing takes besides the plant and the seed, in the CLI's units.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WeighOptions {
@@ -54,11 +99,12 @@ pub struct WeighOptions {
     pub scale_g: Vec<f64>,
     /// Passes of the scale calibration (alternately ascending and descending), ≥ 2.
     pub scale_passes: usize,
-    /// Constant duties that bend the robot for weighing.
-    pub duties: [f64; 3],
+    /// How the weighing pose is set.
+    pub pose: WeighPose,
     /// Mass put on and taken off once first (SMA shakedown), g; 0 skips it.
     pub shakedown_g: f64,
-    /// Wait at the weighing duties before the calibration, s.
+    /// Wait at the weighing duties before the calibration, s, from the start of the pose
+    /// search (which is part of it; a search that takes longer ends it).
     pub warm_up_s: f64,
     /// Settling time after each load change, s.
     pub settle_s: f64,
@@ -82,8 +128,8 @@ pub struct ScaleRoutine {
     pub scale_g: Vec<f64>,
     /// Passes.
     pub scale_passes: usize,
-    /// Weighing duties.
-    pub duties: [f64; 3],
+    /// The weighing pose.
+    pub pose: WeighPose,
     /// Settling after each load change, s.
     pub settle_s: f64,
     /// Averaging window, s.
@@ -121,29 +167,42 @@ pub struct ScaleRecord {
 }
 
 /// Format version of [`ScaleRecord`].
-pub const SCALE_RECORD_FORMAT: u32 = 1;
+pub const SCALE_RECORD_FORMAT: u32 = 2;
 
 impl ScaleRecord {
     /// Reads a record written by [`ScaleRecord::save`].
     pub fn load(path: &std::path::Path) -> JobResult<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| JobError::bad("scale_file", format!("{}: {e}", path.display())))?;
-        let r: ScaleRecord = serde_json::from_str(&text).map_err(|e| {
+        let not_scale = |e: serde_json::Error| {
             JobError::bad(
                 "scale_file",
                 format!("{}: not a scale calibration: {e}", path.display()),
             )
-        })?;
-        if r.format != SCALE_RECORD_FORMAT {
+        };
+        // The format first: an older file's routine has other fields.
+        let value: serde_json::Value = serde_json::from_str(&text).map_err(not_scale)?;
+        let Some(format) = value.get("format").and_then(serde_json::Value::as_u64) else {
             return Err(JobError::bad(
                 "scale_file",
                 format!(
-                    "{}: format {} (this version reads {SCALE_RECORD_FORMAT})",
+                    "{}: not a scale calibration: no `format` number",
+                    path.display()
+                ),
+            ));
+        };
+        if format != u64::from(SCALE_RECORD_FORMAT) {
+            return Err(JobError::bad(
+                "scale_file",
+                format!(
+                    "{}: format {format} (this version reads {SCALE_RECORD_FORMAT}; format 1 was \
+                     measured at fixed duties, before the weighing pose was found by its bend \
+                     tension: measure the calibration again)",
                     path.display(),
-                    r.format
                 ),
             ));
         }
+        let r: ScaleRecord = serde_json::from_value(value).map_err(not_scale)?;
         r.check_plausible()
             .map_err(|e| JobError::bad("scale_file", format!("{}: {e}", path.display())))?;
         Ok(r)
@@ -248,7 +307,7 @@ impl WeighOptions {
         ScaleRoutine {
             scale_g: self.scale_g.clone(),
             scale_passes: self.scale_passes,
-            duties: self.duties,
+            pose: self.pose,
             settle_s: self.settle_s,
             record_s: self.record_s,
         }
@@ -264,9 +323,7 @@ impl Default for WeighOptions {
             // (a 0–10 g knot gap read 7 g about 0.7 g low).
             scale_g: vec![5.0, 10.0, 20.0, 35.0, 50.0, 70.0, 100.0],
             scale_passes: 2,
-            // Bent enough that 100 g still moves the tip 0.3 mm per gram (at 0.45 the robot
-            // hangs nearly straight at 100 g and the sensitivity falls to a third).
-            duties: [0.5, 0.1, 0.1],
+            pose: WeighPose::default(),
             shakedown_g: 100.0,
             // After the heating comes on, the tension of the hot spring keeps rising for about
             // an hour (seed 2: +0.1 N over the first 1.2 h at 0.5 duty), and a calibration made
@@ -411,6 +468,8 @@ pub struct WeighOutcome {
     pub tension_noise_of_mean_n: f64,
     /// The duties of the weighing pose.
     pub duties: [f64; 3],
+    /// The pose search, when the pose is a bend tension.
+    pub pose_search: Option<BendPose>,
     /// The scale calibration's grasps, to save and reuse (`measured_on` empty: the caller
     /// names it).
     pub scale_record: ScaleRecord,
@@ -444,6 +503,17 @@ impl WeighOutcome {
         v["weighings"] = self.weighings.iter().map(|w| w.json(sim)).collect();
         v["tension_noise_of_mean_n"] = serde_json::json!(self.tension_noise_of_mean_n);
         v["duties"] = serde_json::json!(self.duties);
+        v["pose_search"] = self
+            .pose_search
+            .as_ref()
+            .map_or(serde_json::Value::Null, |p| {
+                serde_json::json!({
+                    "bend_n": p.bend_n,
+                    "steps": p.steps.iter().map(|s| serde_json::json!({
+                        "duty": s.duty, "bend_n": s.bend_n, "time_s": s.time_s,
+                    })).collect::<Vec<_>>(),
+                })
+            });
         v["faults"] = serde_json::json!(self.faults);
         v["fault_counters"] = serde_json::json!(self.fault_counters);
         v["plant_rod"] = serde_json::json!(self.plant_rod);
@@ -493,6 +563,7 @@ fn hw_err<H: Hardware>(hw: &Guarded<'_, H>, e: impl std::fmt::Display) -> JobErr
 /// Checked routine settings.
 struct Plan {
     routine: WeighRoutine,
+    pose: WeighPose,
     warm_up_s: f64,
     shakedown_kg: f64,
     scale_kg: Vec<f64>,
@@ -532,15 +603,23 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
             ),
         ));
     }
-    for (i, d) in options.duties.iter().enumerate() {
-        if !(d.is_finite() && (0.0..=1.0).contains(d)) {
-            return Err(JobError::bad(
-                "duties",
-                format!(
-                    "duty {d} of spring {} is out of range: must be within 0..=1",
-                    i + 1
-                ),
-            ));
+    match options.pose {
+        WeighPose::Duties(duties) => {
+            for (i, d) in duties.iter().enumerate() {
+                if !(d.is_finite() && (0.0..=1.0).contains(d)) {
+                    return Err(JobError::bad(
+                        "duties",
+                        format!(
+                            "duty {d} of spring {} is out of range: must be within 0..=1",
+                            i + 1
+                        ),
+                    ));
+                }
+            }
+        }
+        WeighPose::Bend(t) => {
+            in_range("bend_n", t.bend_n, 0.5, 10.0, "N")?;
+            in_range("slack_duty", t.slack_duty, 0.0, 1.0, "")?;
         }
     }
     positive_up_to("warm_up_s", options.warm_up_s, 4.0 * 3600.0, "s")?;
@@ -549,7 +628,11 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
     in_range("shakedown_g", options.shakedown_g, 0.0, max_g, "g")?;
     positive_up_to("max_misfit", options.max_misfit, 1e6, "")?;
     let routine = WeighRoutine {
-        duties: options.duties,
+        duties: match options.pose {
+            WeighPose::Duties(d) => d,
+            // Found by the search before the warm-up.
+            WeighPose::Bend(t) => [f64::NAN, t.slack_duty, t.slack_duty],
+        },
         settle_heating_s: options.settle_s,
         settle_load_s: options.settle_s,
         record_s: options.record_s,
@@ -575,7 +658,16 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
     };
     let grasps = calibration + loads;
     let grasp_s = CONDITION_S + 2.0 * (options.settle_s + options.record_s);
-    let plant_time_s = options.warm_up_s + options.settle_s + grasps as f64 * grasp_s;
+    // A bend search longer than the warm-up ends it (each step at most a hold, a reading and a
+    // cooling hold).
+    let search_s = match options.pose {
+        WeighPose::Duties(_) => 0.0,
+        WeighPose::Bend(t) => {
+            let b = BendSearch::new(t);
+            b.max_steps as f64 * (2.0 * b.settle_s + b.record_s)
+        }
+    };
+    let plant_time_s = options.warm_up_s.max(search_s) + options.settle_s + grasps as f64 * grasp_s;
     if plant_time_s > MAX_WEIGH_PLANT_TIME_S {
         return Err(JobError::bad(
             "settle_s",
@@ -587,6 +679,7 @@ fn plan(options: &WeighOptions, loads: usize, load_checked: bool) -> JobResult<P
     }
     Ok(Plan {
         routine,
+        pose: options.pose,
         warm_up_s: options.warm_up_s,
         shakedown_kg: options.shakedown_g * 1e-3,
         scale_kg: options.scale_g.iter().map(|g| g * 1e-3).collect(),
@@ -615,11 +708,27 @@ fn weigh_core<H: Hardware>(
     keep_last: bool,
     place: &mut PlaceFn<'_, H>,
 ) -> JobResult<WeighOutcome> {
-    let routine = plan.routine;
-    // Bend at constant heating and let the springs settle.
-    hw.set_duties(routine.duties).map_err(|e| hw_err(hw, e))?;
-    let t = hw.now_s() + plan.warm_up_s;
-    hw.wait_until(t).map_err(|e| hw_err(hw, e))?;
+    let mut routine = plan.routine;
+    // Bend at constant heating (the duties found for the bend tension, or the ones given) and
+    // let the springs settle.
+    let warm_up_end = hw.now_s() + plan.warm_up_s;
+    let pose_search = match plan.pose {
+        WeighPose::Duties(d) => {
+            hw.set_duties(d).map_err(|e| hw_err(hw, e))?;
+            None
+        }
+        WeighPose::Bend(target) => {
+            let pose = find_bend(&mut *hw, &BendSearch::new(target)).map_err(|e| match e {
+                BendError::Hardware(e) => hw_err(hw, e),
+                e => JobError::Runtime(e.to_string()),
+            })?;
+            routine.duties = pose.duties;
+            Some(pose)
+        }
+    };
+    if warm_up_end > hw.now_s() {
+        hw.wait_until(warm_up_end).map_err(|e| hw_err(hw, e))?;
+    }
     // Shakedown: the first loading of an SMA spring at constant heating also transforms.
     if plan.shakedown_kg > 0.0 {
         put(hw, place, plan.shakedown_kg)?;
@@ -629,7 +738,7 @@ fn weigh_core<H: Hardware>(
     }
     let (record, reused) = match &plan.scale {
         Some(r) => (r.clone(), true),
-        None => (calibrate(hw, plan, place)?, false),
+        None => (calibrate(hw, plan, &routine, place)?, false),
     };
     let points = record.points();
     let mut noise: f64 = record.tension_noise_of_mean_n;
@@ -735,6 +844,7 @@ fn weigh_core<H: Hardware>(
         evidence,
         tension_noise_of_mean_n: noise,
         duties: routine.duties,
+        pose_search,
         scale_record: record,
         scale_reused: reused,
         faults: hw.supervisor_ref().faults().to_vec(),
@@ -748,6 +858,7 @@ fn weigh_core<H: Hardware>(
 fn calibrate<H: Hardware>(
     hw: &mut Guarded<'_, H>,
     plan: &Plan,
+    routine: &WeighRoutine,
     place: &mut PlaceFn<'_, H>,
 ) -> JobResult<ScaleRecord> {
     let mut grasps = Vec::with_capacity(plan.scale_kg.len() * plan.passes);
@@ -759,7 +870,7 @@ fn calibrate<H: Hardware>(
             masses.reverse();
         }
         for m in masses {
-            let r = grasp(hw, &plan.routine, place, m)?;
+            let r = grasp(hw, routine, place, m)?;
             noise = noise
                 .max(r.before.tension_noise_of_mean_n())
                 .max(r.after.tension_noise_of_mean_n());

@@ -431,7 +431,7 @@ impl PyWeighReport {
 #[pyfunction]
 #[pyo3(signature = (
     load_g=None, plant_config=None, seed=0, *, settle_s=None, record_s=None, warm_up_s=None,
-    shakedown_g=None, scale_g=None, scale_passes=None, duties=None, observation="auto"
+    shakedown_g=None, scale_g=None, scale_passes=None, duties=None, bend_n=None, observation="auto"
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn weigh(
@@ -446,6 +446,7 @@ pub fn weigh(
     scale_g: Option<Vec<f64>>,
     scale_passes: Option<usize>,
     duties: Option<[f64; 3]>,
+    bend_n: Option<f64>,
     observation: &str,
 ) -> PyResult<PyWeighReport> {
     let d = WeighOptions::default();
@@ -464,7 +465,20 @@ pub fn weigh(
         more_loads_g: more.to_vec(),
         scale_g: scale_g.unwrap_or(d.scale_g.clone()),
         scale_passes: scale_passes.unwrap_or(d.scale_passes),
-        duties: duties.unwrap_or(d.duties),
+        pose: match (duties, bend_n) {
+            (Some(_), Some(_)) => {
+                return Err(bad_input(
+                    "duties and bend_n: give one (fixed duties, or the bend tension to find)"
+                        .into(),
+                ));
+            }
+            (Some(d), None) => smarod_jobs::WeighPose::Duties(d),
+            (None, Some(b)) => smarod_jobs::WeighPose::Bend(smarod_jobs::BendTarget {
+                bend_n: b,
+                slack_duty: smarod_jobs::DEFAULT_SLACK_DUTY,
+            }),
+            (None, None) => d.pose,
+        },
         shakedown_g: shakedown_g.unwrap_or(d.shakedown_g),
         warm_up_s: warm_up_s.unwrap_or(d.warm_up_s),
         settle_s: settle_s.unwrap_or(d.settle_s),

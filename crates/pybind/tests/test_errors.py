@@ -69,3 +69,10 @@ def test_non_convergence_raises_solve_error_with_the_residual():
     batch = starved.forward_batch([[3.0, 3.0, 0.0], [0.0, 0.0, 0.0]])
     assert batch.status.tolist() == [smarod.Status.NOT_CONVERGED, smarod.Status.OK]
     assert "did not converge" in batch.errors[0]
+
+
+def test_weigh_takes_fixed_duties_or_a_bend_tension_not_both():
+    with pytest.raises(ValueError, match="duties and bend_n"):
+        smarod.weigh(10.0, duties=[0.5, 0.1, 0.1], bend_n=3.3)
+    with pytest.raises(ValueError, match="bend_n 0.1 is out of range"):
+        smarod.weigh(10.0, bend_n=0.1)

@@ -299,7 +299,7 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
         (Some(port), _) => {
             let config = smarod_hal_arduino::ArduinoConfig {
                 firmware: Some(super::weigh::firmware_for(
-                    smarod_jobs::WeighOptions::default().duties,
+                    smarod_jobs::WeighOptions::default().pose.highest_duty(),
                 )),
                 ..smarod_hal_arduino::ArduinoConfig::default()
             };
@@ -320,7 +320,7 @@ fn pick_and_place(args: PlaceArgs) -> CliResult {
             let twin = super::twin::start(plant, None)?;
             let config = smarod_hal_arduino::ArduinoConfig {
                 firmware: Some(super::weigh::firmware_for(
-                    smarod_jobs::WeighOptions::default().duties,
+                    smarod_jobs::WeighOptions::default().pose.highest_duty(),
                 )),
                 ..super::twin::host_config()
             };

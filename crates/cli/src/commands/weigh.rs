@@ -10,7 +10,9 @@ use crate::args::{Numbers, parse_list, parse_numbers};
 use crate::error::{CliError, CliResult};
 use smarod_hal_arduino::message::FirmwareConfig;
 use smarod_hal_arduino::{ArduinoConfig, ArduinoRobot};
-use smarod_jobs::{Observation, PlantSpec, ScaleRecord, Verdict, WeighOptions, WeighOutcome};
+use smarod_jobs::{
+    Observation, PlantSpec, ScaleRecord, Verdict, WeighOptions, WeighOutcome, WeighPose,
+};
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
@@ -29,7 +31,6 @@ fn list(cell: &'static OnceLock<String>, v: fn(&WeighOptions) -> Vec<f64>) -> &'
     })
 }
 
-static DUTIES: OnceLock<String> = OnceLock::new();
 static SCALE: OnceLock<String> = OnceLock::new();
 
 /// `--observation`.
@@ -85,9 +86,14 @@ pub struct Args {
     /// measure the scatter the uncertainty reports).
     #[arg(long, default_value_t = defaults().scale_passes)]
     pub scale_passes: usize,
-    /// Constant duties that bend the robot for weighing.
-    #[arg(long, value_parser = parse_list::<3>, default_value = list(&DUTIES, |o| o.duties.to_vec()), allow_hyphen_values = true)]
-    pub duties: [f64; 3],
+    /// The weighing pose's bend tension T1 − (T2 + T3)/2, N (0.5–10): spring 1's duty is found
+    /// on the robot, in its room, so that it reads this (springs 2 and 3 at 0.1 duty).
+    #[arg(long, value_name = "N", default_value_t = smarod_jobs::DEFAULT_BEND_N, allow_hyphen_values = true)]
+    pub bend_n: f64,
+    /// Constant duties of springs 1, 2, 3 for the weighing pose instead of the bend tension's
+    /// search (the pose then depends on the room).
+    #[arg(long, value_parser = parse_list::<3>, allow_hyphen_values = true, conflicts_with = "bend_n")]
+    pub duties: Option<[f64; 3]>,
     /// Mass put on and taken off once before calibrating (SMA shakedown), grams; 0 skips it.
     #[arg(long, default_value_t = defaults().shakedown_g, allow_hyphen_values = true)]
     pub shakedown_g: f64,
@@ -135,7 +141,13 @@ impl Args {
             more_loads_g: more.to_vec(),
             scale_g: self.scale_g.0.clone(),
             scale_passes: self.scale_passes,
-            duties: self.duties,
+            pose: match self.duties {
+                Some(d) => WeighPose::Duties(d),
+                None => WeighPose::Bend(smarod_jobs::BendTarget {
+                    bend_n: self.bend_n,
+                    slack_duty: smarod_jobs::DEFAULT_SLACK_DUTY,
+                }),
+            },
             shakedown_g: self.shakedown_g,
             warm_up_s: self.warm_up_s,
             settle_s: self.settle_s,
@@ -172,12 +184,12 @@ pub(super) fn ask_operator(kg: f64) -> Result<(), String> {
 }
 
 /// The firmware's safety limits for a weighing: its defaults, except that the weighing's own
-/// constant duties do not count as heating towards the heat limit (20 s at 50 % or more by
+/// constant duties (`highest`: the fixed duties' highest, or the bend search's highest duty,
+/// 0.8) do not count as heating towards the heat limit (20 s at 50 % or more by
 /// default: a weighing holds its duties for hours, at the equilibrium they were chosen for;
 /// anything hotter still counts). Measured through the twin: with the defaults, the weighing's
 /// 50 % on spring 1 was cut after 20 s and the whole weighing ran on a cold spring.
-pub(super) fn firmware_for(duties: [f64; 3]) -> FirmwareConfig {
-    let highest = duties.iter().copied().fold(0.0, f64::max);
+pub(super) fn firmware_for(highest: f64) -> FirmwareConfig {
     let d = FirmwareConfig::default();
     // One percent above the highest weighing duty, in the firmware's parts per 10 000.
     let above = ((highest + 0.01) * 10_000.0).ceil().clamp(1.0, 10_000.0) as u16;
@@ -253,7 +265,7 @@ pub fn run(args: Args) -> CliResult {
             let plant = plant()?.plant(args.seed).map_err(super::job_error)?;
             let twin = super::twin::start(plant, args.twin_hangup_at_s)?;
             let config = ArduinoConfig {
-                firmware: Some(firmware_for(options.duties)),
+                firmware: Some(firmware_for(options.pose.highest_duty())),
                 ..super::twin::host_config()
             };
             let mut hw = ArduinoRobot::open(&twin.pty(), config)
@@ -293,7 +305,7 @@ pub fn run(args: Args) -> CliResult {
         }
         Some(port) => {
             let config = ArduinoConfig {
-                firmware: Some(firmware_for(options.duties)),
+                firmware: Some(firmware_for(options.pose.highest_duty())),
                 ..ArduinoConfig::default()
             };
             let mut hw = ArduinoRobot::open(port, config)
@@ -358,8 +370,15 @@ fn report(
             l["keep_alive_heartbeats"]
         );
     }
+    if let Some(p) = &o.pose_search {
+        say!(
+            "weighing pose   bend tension {:.3} N after {} steps",
+            p.bend_n,
+            p.steps.len()
+        );
+    }
     say!(
-        "scale           {} g × {} passes at duties {},{},{}",
+        "scale           {} g × {} passes at duties {:.3},{:.3},{:.3}",
         o.scale_g
             .iter()
             .map(|g| format!("{g}"))

@@ -291,6 +291,7 @@ def weigh(
     scale_g: Sequence[float] | None = None,
     scale_passes: int | None = None,
     duties: Sequence[float] | None = None,
+    bend_n: float | None = None,
     observation: str = "auto",
 ) -> WeighReport: ...
 
