@@ -125,8 +125,8 @@ fn fig11b_hands_the_ball_over_confirmed_from_both_robots_tensions() {
         );
     }
     // The documented numbers (docs/tasks.md, seed 0).
-    assert!((f("placed_error_mm") - 1.42).abs() <= 1.0, "{v}");
-    assert!((g("a", "pick_g") - 10.41).abs() <= 0.5, "{v}");
-    assert!((g("a", "handover_fall_g") - 10.75).abs() <= 0.5, "{v}");
-    assert!((g("b", "handover_rise_g") - 10.00).abs() <= 0.5, "{v}");
+    assert!((f("placed_error_mm") - 1.35).abs() <= 1.0, "{v}");
+    assert!((g("a", "pick_g") - 10.43).abs() <= 0.5, "{v}");
+    assert!((g("a", "handover_fall_g") - 10.54).abs() <= 0.5, "{v}");
+    assert!((g("b", "handover_rise_g") - 9.93).abs() <= 0.5, "{v}");
 }

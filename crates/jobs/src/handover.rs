@@ -31,8 +31,8 @@
 //! tension change for a known change of load at this pose: b's a loading after an unloading
 //! (as its transfer will be), a's the last step of unloading two check masses, measured after
 //! the transfer with its cup empty (the range its transfer unloaded). B's pump goes on: a's
-//! tension change projected on its check change gives the load a lost, b's on its own the
-//! load b gained. The handover is confirmed when both exceed [`HANDOVER_CONFIRM_FRACTION`]
+//! tension change over its check change (the median over the tendons, [`load_from`]) gives the
+//! load a lost, b's over its own the load b gained. The handover is confirmed when both exceed [`HANDOVER_CONFIRM_FRACTION`]
 //! of what a weighed at the pick; only then does a's pump go off. docs/tasks.md has the
 //! numbers that led to this order.
 
@@ -450,16 +450,35 @@ fn diff(after: [f64; 3], before: [f64; 3]) -> [f64; 3] {
 }
 
 /// The load a tension change `response` says, in units of the check mass whose change was
-/// `check`: the projection of one on the other.
+/// `check`: the median over the tendons of each tendon's change over its check change, among
+/// the tendons whose check change is at least [`CHECK_SHARE`] of the largest. One tendon whose
+/// spring or holes held it through the check (a sliding tendon's friction flips, a spring
+/// inside its hysteresis) then does not decide the load: on fig11b seed 4, a's tendon 1
+/// answered the check with −0.034 N where the other seeds' answered −0.078 to −0.080 N and its
+/// transfer with −0.088 N, tendons 2 and 3 as every seed's; the projection of the three on the
+/// three read the 10 g ball as 17.2 g, the median 9.7 g.
 fn load_from(response: [f64; 3], check: [f64; 3]) -> f64 {
-    let dot = |x: [f64; 3], y: [f64; 3]| (0..3).map(|i| x[i] * y[i]).sum::<f64>();
-    let c2 = dot(check, check);
-    if c2 > 0.0 {
-        dot(response, check) / c2
+    let largest = check.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    if largest.is_nan() || largest <= 0.0 {
+        return 0.0;
+    }
+    let mut ratios: Vec<f64> = (0..3)
+        .filter(|&i| check[i].abs() >= CHECK_SHARE * largest)
+        .map(|i| response[i] / check[i])
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    let n = ratios.len();
+    if n % 2 == 1 {
+        ratios[n / 2]
     } else {
-        0.0
+        0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
     }
 }
+
+/// The smallest check change, as a share of the largest, that a tendon's ratio counts with in
+/// [`load_from`] (on fig11b the slack tendons answer a 10 g check with about a third of the
+/// pulling tendon's change; below a quarter a ratio is mostly the noise of its recording).
+const CHECK_SHARE: f64 = 0.25;
 
 /// The ball under robot `i`'s cup: its centre along the last segment, world mm.
 fn ball_centre_mm(scene: &Scene, i: usize, p: &SimPlant, radius_mm: f64) -> [f64; 3] {
@@ -990,4 +1009,31 @@ pub fn handover_simulated(
         plant_time_s,
         phases,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::load_from;
+
+    #[test]
+    fn one_tendon_held_through_the_check_does_not_decide_the_load() {
+        // fig11b seed 4, robot a: tendon 1 answered the check with less than half of what
+        // its transfer and every other seed's check gave; tendons 2 and 3 agree on 0.97.
+        let check = [-0.0339, 0.0253, 0.0263];
+        let transfer = [-0.0875, 0.0245, 0.0255];
+        let w = load_from(transfer, check);
+        assert!((w - 0.968).abs() < 0.01, "{w}");
+        // What the projection of the three on the three reads.
+        let dot = |x: [f64; 3], y: [f64; 3]| (0..3).map(|i| x[i] * y[i]).sum::<f64>();
+        assert!(dot(transfer, check) / dot(check, check) > 1.7);
+    }
+
+    #[test]
+    fn a_clean_response_reads_its_ratio_and_a_tiny_check_row_is_left_out() {
+        assert!((load_from([-0.16, 0.05, 0.05], [-0.08, 0.025, 0.025]) - 2.0).abs() < 1e-12);
+        // Tendon 3's check change is below a quarter of the largest: only 1 and 2 count.
+        let w = load_from([-0.08, 0.025, 0.9], [-0.08, 0.025, 0.001]);
+        assert!((w - 1.0).abs() < 1e-12, "{w}");
+        assert_eq!(load_from([0.1; 3], [0.0; 3]), 0.0);
+    }
 }

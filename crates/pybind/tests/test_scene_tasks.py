@@ -50,10 +50,10 @@ def test_handover_gives_the_documented_seed_0():
     scene = ROOT / "docs" / "scenes" / "fig11b.toml"
     got = smarod.handover(str(scene), seed=0)
     assert got["seeds"] == [0, 1]
-    assert abs(got["placed_error_mm"] - 1.42) <= 1.0
-    assert abs(got["weighed_g"]["a"]["pick_g"] - 10.41) <= 0.5
-    assert abs(got["weighed_g"]["a"]["handover_fall_g"] - 10.75) <= 0.5
-    assert abs(got["weighed_g"]["b"]["handover_rise_g"] - 10.00) <= 0.5
+    assert abs(got["placed_error_mm"] - 1.35) <= 1.0
+    assert abs(got["weighed_g"]["a"]["pick_g"] - 10.43) <= 0.5
+    assert abs(got["weighed_g"]["a"]["handover_fall_g"] - 10.54) <= 0.5
+    assert abs(got["weighed_g"]["b"]["handover_rise_g"] - 9.93) <= 0.5
     assert got["collisions"] == []
     assert all("wall_s" in p for p in got["phases"])
     assert got["success"] is True and got["confirmed"] is True
