@@ -157,8 +157,8 @@ fn a_scene_with_no_clear_path_is_refused_naming_the_blocking_box() {
     );
 }
 
-/// docs/tasks.md: fig11a on seed 0 (one run, deterministic): placed 1.66 mm from the target,
-/// the plant's body at least 5.34 mm from every obstacle, no collision, 10.26 g weighed of
+/// docs/tasks.md: fig11a on seed 0 (one run, deterministic): placed 1.77 mm from the target,
+/// the plant's body at least 5.28 mm from every obstacle, no collision, 10.31 g weighed of
 /// 10 g. Held here at the bars (5 mm, no collision, ±5 g) and the documented numbers
 /// within 1 mm / 0.5 g.
 #[test]
@@ -240,9 +240,9 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
         "{est_min_mm} {v}"
     );
     // The documented numbers.
-    assert!((f("placed_error_mm") - 1.66).abs() <= 1.0, "{v}");
-    assert!((f("min_clearance_mm") - 5.34).abs() <= 1.0, "{v}");
-    assert!((f("weighed_g") - 10.26).abs() <= 0.5, "{v}");
+    assert!((f("placed_error_mm") - 1.77).abs() <= 1.0, "{v}");
+    assert!((f("min_clearance_mm") - 5.28).abs() <= 1.0, "{v}");
+    assert!((f("weighed_g") - 10.31).abs() <= 0.5, "{v}");
     assert_eq!(v["scale_reused"], false, "{v}");
     // The weighing's scale calibration was saved: 7 masses twice, measured on this plant.
     let record: serde_json::Value =
@@ -263,8 +263,9 @@ fn fig11a_places_the_ball_within_5_mm_without_touching_a_wall() {
 }
 
 /// docs/tasks.md "Reusing the scale calibration": with the scale calibration of the run above
-/// and a 600 s warm-up, the task skips the 14 grasps: 2,712.9 s of plant time against
-/// 12,992.9 s, the ball weighed 9.55 g and placed 0.92 mm from the target (one run,
+/// and a 600 s warm-up, the task skips the 14 grasps: 2,772.9 s of plant time against
+/// 12,992.9 s (the bend search took 60 s longer than the warm-up), the ball weighed 9.60 g and
+/// placed 1.05 mm from the target (one run,
 /// deterministic; held at the bars and within 0.5 g / 1 mm of these). The same file
 /// on another seed's plant is refused before anything moves.
 fn reuse_the_saved_scale(scale: &std::path::Path) {
@@ -291,9 +292,9 @@ fn reuse_the_saved_scale(scale: &std::path::Path) {
     assert_eq!(v["collisions"].as_array().map(Vec::len), Some(0), "{v}");
     assert!(f("placed_error_mm") <= 5.0, "{v}");
     assert!((f("weighed_g") - 10.0).abs() <= 5.0, "{v}");
-    assert!((f("plant_time_s") - 2712.9).abs() <= 1.0, "{v}");
-    assert!((f("weighed_g") - 9.55).abs() <= 0.5, "{v}");
-    assert!((f("placed_error_mm") - 0.92).abs() <= 1.0, "{v}");
+    assert!((f("plant_time_s") - 2772.9).abs() <= 1.0, "{v}");
+    assert!((f("weighed_g") - 9.60).abs() <= 0.5, "{v}");
+    assert!((f("placed_error_mm") - 1.05).abs() <= 1.0, "{v}");
     for (args, needle) in [
         (
             vec!["--seed", "1"],

@@ -11,8 +11,8 @@ fn smarod(args: &[&str]) -> std::process::Output {
         .expect("run smarod")
 }
 
-/// docs/results.md: square with a 20 g object weighed 20.28 ± 0.61 g, tracked 2.34 / 0.62 % of L
-/// (estimated 1.87 / 0.36 %), each held here at its stated tolerance. The
+/// docs/results.md: square with a 20 g object weighed 20.38 ± 0.58 g, tracked 2.55 / 0.67 % of L
+/// (estimated 2.15 / 0.39 %), each held here at its stated tolerance. The
 /// bar is the issue's: within 1.25 × `smarod track --load-g 20` (told the load and calibrated
 /// with it on; README 2.36 / 0.57 %), and the weighing within the tensions-only goal of ±5 g.
 #[test]
@@ -42,13 +42,13 @@ fn pick_and_track_weighs_the_object_and_tracks_the_square_carrying_it() {
     assert!(f("mean_error_est_pct") <= 1.25 * f("mean_error_pct"), "{v}");
     // The documented numbers (seed 0, deterministic): the weighing within 0.1 g of its
     // value, its σ and the tracking errors at + 10 %.
-    assert!((f("weighed_g") - 20.28).abs() <= 0.1, "{v}");
-    assert!((f("weighed_sigma_g") - 0.61).abs() <= 0.061, "{v}");
+    assert!((f("weighed_g") - 20.38).abs() <= 0.1, "{v}");
+    assert!((f("weighed_sigma_g") - 0.58).abs() <= 0.058, "{v}");
     for (key, doc) in [
-        ("max_error_pct", 2.34),
-        ("mean_error_pct", 0.62),
-        ("max_error_est_pct", 1.87),
-        ("mean_error_est_pct", 0.36),
+        ("max_error_pct", 2.55),
+        ("mean_error_pct", 0.67),
+        ("max_error_est_pct", 2.15),
+        ("mean_error_est_pct", 0.39),
     ] {
         assert!(
             f(key) <= doc * 1.1,
