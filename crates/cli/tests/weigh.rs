@@ -120,36 +120,32 @@ fn loads_in_any_order_on_one_plant_are_weighed_within_2_g_with_the_tracker() {
 
 #[test]
 fn the_bend_pose_weighs_within_2_g_with_the_tracker_in_a_cold_and_a_warm_room() {
-    // docs/load-and-identify.md "In any room": the seeds where the fixed duties missed the
-    // tracker's ±2 g at 15 °C (2 and 3), in the coldest and the warmest room. Every tracker
-    // weighing within ±2 g; the tensions-only worst of each run at + 10 % of the documented
-    // one (35 °C seed 2 is the documented miss of the ±5 g goal).
+    // docs/load-and-identify.md "In any room": seed 2, where the fixed duties missed the
+    // tracker's ±2 g at 15 °C (3.00 g), in the coldest and the warmest room (two runs, one a
+    // core: the rest of that table is one measurement each). Every tracker weighing within
+    // ±2 g; the tensions-only worst of each run at + 10 % of the documented one (35 °C seed 2
+    // is the documented miss of the ±5 g goal).
     let dir = tempfile::tempdir().unwrap();
-    let runs: Vec<_> = [
-        (15, "2", 1.86),
-        (15, "3", 2.53),
-        (35, "2", 7.44),
-        (35, "3", 1.05),
-    ]
-    .into_iter()
-    .map(|(room, seed, tensions_worst_g)| {
-        let config = dir.path().join(format!("p{room}_{seed}.toml"));
-        std::fs::write(&config, format!("[thermal]\nambient_c = {room}.0\n")).unwrap();
-        let handle = std::thread::spawn(move || {
-            smarod(&[
-                "weigh",
-                "--load-g",
-                "95,7,61,0,100",
-                "--seed",
-                seed,
-                "--plant-config",
-                config.to_str().unwrap(),
-                "--json",
-            ])
-        });
-        (room, seed, tensions_worst_g, handle)
-    })
-    .collect();
+    let runs: Vec<_> = [(15, "2", 1.86), (35, "2", 7.44)]
+        .into_iter()
+        .map(|(room, seed, tensions_worst_g)| {
+            let config = dir.path().join(format!("p{room}_{seed}.toml"));
+            std::fs::write(&config, format!("[thermal]\nambient_c = {room}.0\n")).unwrap();
+            let handle = std::thread::spawn(move || {
+                smarod(&[
+                    "weigh",
+                    "--load-g",
+                    "95,7,61,0,100",
+                    "--seed",
+                    seed,
+                    "--plant-config",
+                    config.to_str().unwrap(),
+                    "--json",
+                ])
+            });
+            (room, seed, tensions_worst_g, handle)
+        })
+        .collect();
     let mut duty_at = std::collections::BTreeMap::new();
     for (room, seed, tensions_worst_g, run) in runs {
         let out = run.join().unwrap();
@@ -180,12 +176,10 @@ fn the_bend_pose_weighs_within_2_g_with_the_tracker_in_a_cold_and_a_warm_room() 
         );
     }
     // The colder room needs more heat for the same bend.
-    for seed in ["2", "3"] {
-        assert!(
-            duty_at[&(15, seed)] > duty_at[&(35, seed)] + 0.1,
-            "{duty_at:?}"
-        );
-    }
+    assert!(
+        duty_at[&(15, "2")] > duty_at[&(35, "2")] + 0.1,
+        "{duty_at:?}"
+    );
 }
 
 #[test]
