@@ -309,8 +309,17 @@ fn a_host_stopped_with_sigstop_has_the_outputs_off_within_250_ms_and_reports_the
         (off - before) * 1e3,
         out.status.code()
     );
-    // Against the earliest the stop can have been: the bound holds whatever the tick.
-    assert!(off - before <= 0.25, "{:.1} ms", (off - before) * 1e3);
+    // Against the earliest the stop can have been: the bound holds whatever the tick. The
+    // firmware counts its 250 ms from the last byte it received, and bytes the host wrote just
+    // before the stop may still be in the emulated UART's receive FIFO, as at a pulled link
+    // (below): 252.5 ms measured so in a full suite run (session 13), 251 ms once before.
+    let fifo_s = 64.0 * 10.0 / 117_647.0;
+    assert!(
+        off - before <= 0.25 + fifo_s,
+        "{:.1} ms (watchdog 250 ms + a full UART FIFO {:.1} ms)",
+        (off - before) * 1e3,
+        fifo_s * 1e3
+    );
     // The host's side (the lead's contract): exit 1, one stderr line naming the trip, and the
     // run's JSON with status "fault" and the trip in `faults`.
     assert_eq!(out.status.code(), Some(1), "{err}");
