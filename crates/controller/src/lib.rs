@@ -14,6 +14,7 @@
 pub mod fault;
 pub mod log;
 pub mod plan;
+pub mod reach;
 pub mod sense;
 pub mod tension;
 pub mod track;

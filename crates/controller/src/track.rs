@@ -58,6 +58,7 @@
 //! ```
 
 use crate::log::{CycleRecord, RunLog, RunStatus, TipSigma};
+use crate::reach::{Reach, UnreachableSegment};
 use crate::sense::{LoadObserver, SenseConfig, SenseError, SenseStats, Sensor};
 use crate::tension::{DriveError, FanLoop, NO_HEAT_DUTY, drive_cycle_fanned};
 use crate::trajectory::{ProjectedTrajectory, Trajectory};
@@ -238,6 +239,23 @@ pub enum TrackError {
     /// The shape estimator refused its configuration.
     #[error("shape sensing: {0}")]
     Sense(SenseError),
+    /// The load the loop uses is more than the springs can hold anywhere on the drawing
+    /// ([`crate::reach`]): the run stops with every output off.
+    #[error(
+        "stopped at {time_s:.2} s{}: the load {:.1} g is beyond what the springs can hold: \
+         none of {} points spread over the drawing is within their {} N (the easiest needs \
+         {:.2} N)",
+        drawing_s.map_or_else(String::new, |d| format!(" ({d:.2} s into the drawing)")),
+        beyond.load_kg * 1e3, beyond.checked, beyond.max_tension_n, beyond.least_tension_n
+    )]
+    BeyondSprings {
+        /// Plant time since the start of the run, s.
+        time_s: f64,
+        /// Time since the drawing started, s (`None` before it did).
+        drawing_s: Option<f64>,
+        /// The load and the check.
+        beyond: crate::reach::BeyondSprings,
+    },
 }
 
 /// Tip error statistics, in % of the rod length.
@@ -346,6 +364,10 @@ pub struct TrackReport {
     /// run had one ([`Tracker::with_true_load`]); not serialised.
     #[serde(skip)]
     pub load_samples: Vec<LoadSample>,
+    /// The stretches of the run whose reference was out of reach at the load used, and what
+    /// was tracked instead ([`crate::reach`]); not serialised.
+    #[serde(skip)]
+    pub unreachable: Vec<UnreachableSegment>,
 }
 
 /// The online load estimate at the end of a run.
@@ -697,6 +719,9 @@ impl<'a> Tracker<'a> {
         let (mut fan_sum, mut fan_cycles) = (0.0, 0u64);
         let mut drawing_start_s: Option<f64> = None;
         let mut load_samples = Vec::new();
+        let mut reach = Reach::new();
+        let mut logged_segments = 0;
+        let drawing_xy_m: Vec<[f64; 2]> = traj.points.iter().map(|p| p.xy_m).collect();
 
         let t0 = hw.now_s();
         let mut k = 0;
@@ -734,7 +759,51 @@ impl<'a> Tracker<'a> {
             };
             ik.load_kg = load_kg;
             sensing.set_load_kg(load_kg);
-            let solution = ik.solve(robot, correction.target(r.xy_m), t)?;
+            if let Err(e) = reach.check_drawing(
+                robot,
+                &drawing_xy_m,
+                load_kg,
+                self.gravity,
+                cfg.pretension_n,
+            ) {
+                return Err(match e {
+                    Ok(beyond) => TrackError::BeyondSprings {
+                        time_s: t,
+                        drawing_s: drawing_start_s.map(|s| t - s),
+                        beyond,
+                    },
+                    Err(source) => TrackError::Ik {
+                        time_s: t,
+                        xy_mm: [f64::NAN; 2],
+                        source,
+                    },
+                });
+            }
+            let target_m = correction.target(r.xy_m);
+            let (solution, stand_in_m) = ik.solve_within(robot, &mut reach, target_m, t)?;
+            // A target out of reach is tracked at its stand-in: the reference moves with it,
+            // so the metrics and the correction score what was asked ([`crate::reach`]).
+            let r = match stand_in_m {
+                Some(xy) => {
+                    let shift = [xy[0] - target_m[0], xy[1] - target_m[1]];
+                    ReferencePoint {
+                        xy_m: [r.xy_m[0] + shift[0], r.xy_m[1] + shift[1]],
+                        tip_m: [
+                            r.tip_m[0] + shift[0],
+                            r.tip_m[1] + shift[1],
+                            solution.tip_position_m[2],
+                        ],
+                        ..r
+                    }
+                }
+                None => r,
+            };
+            if let Some(log) = log.as_deref_mut() {
+                for seg in reach.closed_since(logged_segments) {
+                    log.write_unreachable(seg)?;
+                }
+            }
+            logged_segments = reach.closed();
             let desired_n = friction.desired_n(&solution);
             let driven = drive_cycle_fanned(
                 hw,
@@ -832,6 +901,12 @@ impl<'a> Tracker<'a> {
         );
         report.mean_fan_duty = (fan_cycles > 0).then(|| fan_sum / fan_cycles as f64);
         report.load_samples = load_samples;
+        if let Some(log) = log {
+            for seg in reach.segments().iter().skip(logged_segments) {
+                log.write_unreachable(seg)?;
+            }
+        }
+        report.unreachable = reach.segments();
         report.load_estimate = self.load.observer.as_ref().map(|o| LoadEstimate {
             mass_kg: o.mass_kg(),
             sigma_kg: o.sigma_kg(),
@@ -1112,6 +1187,36 @@ impl IkStage {
             gravity,
             pretension_n: config.pretension_n,
         }
+    }
+
+    /// Solves for `target_m` (XY), or for its stand-in when it is out of reach at the load
+    /// ([`Reach::solve`]; the stand-in's XY is returned with the solution); `time_s` labels
+    /// an error and the segment.
+    pub fn solve_within(
+        &mut self,
+        robot: &Robot,
+        reach: &mut Reach,
+        target_m: [f64; 2],
+        time_s: f64,
+    ) -> Result<(IkSolution, Option<[f64; 2]>), TrackError> {
+        let first = self.solve(robot, target_m, time_s)?;
+        let got = reach
+            .solve(
+                robot,
+                first,
+                &mut self.guess,
+                target_m,
+                self.load_kg,
+                self.gravity,
+                self.pretension_n,
+                time_s,
+            )
+            .map_err(|source| TrackError::Ik {
+                time_s,
+                xy_mm: [target_m[0] * 1e3, target_m[1] * 1e3],
+                source,
+            })?;
+        Ok((got.solution, got.stand_in_m))
     }
 
     /// Solves for `target_m` (XY); `time_s` only labels an error.
@@ -1467,6 +1572,7 @@ impl Metrics {
             log: None,
             load_estimate: None,
             load_samples: Vec::new(),
+            unreachable: Vec::new(),
         }
     }
 }

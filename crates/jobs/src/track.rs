@@ -10,6 +10,7 @@ use serde_json::json;
 use smarod_controller::Hardware;
 use smarod_controller::log::CycleRecord;
 use smarod_controller::log::{LogOptions, RunLog, RunStatus};
+use smarod_controller::reach::UnreachableSegment;
 use smarod_controller::sense::{LoadObserver, LoadObserverConfig, SenseConfig, Sensor};
 use smarod_controller::tension::{Pid, PidConfig, RbfSmc, RbfSmcConfig, TensionController};
 use smarod_controller::track::{
@@ -458,6 +459,118 @@ impl TrackOutcome {
             "plant_rod": self.plant_rod,
         })
     }
+}
+
+impl TrackOutcome {
+    /// The `smarod track --json` object (`smarod.track(...).to_dict()` adds `seed`): the
+    /// report's metrics, the calibration and the loads.
+    pub fn json(&self) -> serde_json::Value {
+        let outcome = self;
+        let r = &outcome.report;
+        let letters: Vec<serde_json::Value> = r
+            .labels
+            .iter()
+            .map(|l| {
+                json!({
+                    "label": l.label,
+                    "max_error_pct": l.tracked.map(|s| s.max_pct),
+                    "mean_error_pct": l.tracked.map(|s| s.mean_pct),
+                    "max_error_est_pct": l.estimated.max_pct,
+                    "mean_error_est_pct": l.estimated.mean_pct,
+                })
+            })
+            .collect();
+        let weighing = match &outcome.weighing {
+            None => serde_json::Value::Null,
+            Some(w) => json!({
+                "estimated_load_g": w.estimated_load_g,
+                "uncertainty_g": w.uncertainty_g,
+                "observation": w.observation,
+            }),
+        };
+        let mut out = json!({
+            "status": smarod_controller::track::status_str(r.status),
+            "trajectory": r.trajectory,
+            "max_error_pct": r.tracked.map(|s| s.max_pct),
+            "mean_error_pct": r.tracked.map(|s| s.mean_pct),
+            "max_error_est_pct": r.estimated.max_pct,
+            "mean_error_est_pct": r.estimated.mean_pct,
+            "points": r.points,
+            "cycles": r.cycles,
+            "plant_time_s": r.plant_time_s,
+            "max_tension_error_n": r.max_tension_error_n,
+            "fk_failures": r.fk_failures,
+            "coverage_2sigma": r.sensing.map(|s| s.coverage_2sigma),
+            "sense_max_error_mm": r.sensing.map(|s| s.max_error_m * 1e3),
+            "sense_mean_error_mm": r.sensing.map(|s| s.mean_error_m * 1e3),
+            "mean_sigma_mm": r.sensing.map(|s| s.mean_sigma_m * 1e3),
+            "lead_in_s": r.lead_in_s,
+            "settled": r.settled,
+            "slowed_down_s": r.slowed_down_s,
+            "slowest_rate": r.slowest_rate,
+            "coverage_2sigma_unchecked": r.sensing.map(|s| s.coverage_2sigma_unchecked),
+            "sense_bound_scale": r.sensing.map(|s| serde_json::json!({
+                "final": s.bound_scale[0], "min": s.bound_scale[1], "max": s.bound_scale[2],
+                "checks": s.bound_checks,
+            })),
+            "letters": letters,
+            "log": r.log.as_ref().map(|p| p.display().to_string()),
+            "calibration": outcome.calibration.as_ref().map_or(serde_json::Value::Null, calibration_json),
+            "pretension_n": outcome.pretension_n,
+            "true_load_g": outcome.true_load_g,
+            "believed_load_g": outcome.believed_load_g,
+            "weighing": weighing,
+            "shakedown": outcome.shakedown.as_ref().map(|s| s.json()),
+            "faults": outcome.faults,
+            "fault_counters": outcome.fault_counters,
+            "plant_rod": outcome.plant_rod,
+        });
+        // Only a run with a fan says so: a run without one prints what it did before fans.
+        if let Some(f) = r.mean_fan_duty {
+            out["fan"] = json!({"mean_duty": f});
+        }
+        // Only a run with an online estimate or a load profile: the others print what they did
+        // before either existed.
+        if let Some(e) = &r.load_estimate {
+            out["load_estimate_g"] = json!(e.mass_kg * 1e3);
+            out["load_sigma_g"] = json!(e.sigma_kg * 1e3);
+            out["load_steps"] = json!(e.steps);
+        }
+        // Only a run whose load can change or did put a point out of reach.
+        if !r.unreachable.is_empty() || r.load_estimate.is_some() || outcome.load_score.is_some() {
+            out["unreachable"] = unreachable_json(&r.unreachable);
+        }
+        if let Some(s) = &outcome.load_score {
+            out["load_belief"] = json!(s.belief);
+            out["load_estimate_g"] = json!(s.final_estimate_g);
+            out["load_true_g"] = json!(s.final_true_g);
+            out["load_max_error_g"] = json!(s.max_error_g);
+            out["load_lag_s"] = json!(s.lag_s);
+            out["load_coverage_2sigma"] = json!(s.coverage_2sigma);
+            out["load_changes"] = json!(s.changes);
+        }
+        out
+    }
+}
+
+/// The stretches out of reach ([`TrackReport::unreachable`]), in mm, g and s.
+pub fn unreachable_json(segments: &[UnreachableSegment]) -> serde_json::Value {
+    let mm = |p: [f64; 2]| [p[0] * 1e3, p[1] * 1e3];
+    segments
+        .iter()
+        .map(|s| {
+            json!({
+                "start_s": s.start_s,
+                "end_s": s.end_s,
+                "cycles": s.cycles,
+                "load_g": s.load_kg * 1e3,
+                "reference_mm": mm(s.reference_m),
+                "tracked_mm": mm(s.tracked_m),
+                "shortfall_mm": s.shortfall_m * 1e3,
+                "tension_limited": s.tension_limited,
+            })
+        })
+        .collect()
 }
 
 /// What the progress callback sees.

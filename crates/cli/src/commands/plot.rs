@@ -1,7 +1,10 @@
 //! `smarod plot run.mcap -o run.svg`: the tip in XY (reference, true, estimated), the tip error
 //! over time and the tensions over time, from a run log. The XY and error panels leave out the
 //! lead-in (the reference holding the first point while the robot gets there), as the metrics
-//! do; the tensions panel shows the whole run.
+//! do; the tensions panel shows the whole run. A run whose load changed or was estimated
+//! online (`/load/true`, or `/load/estimate` with a 1σ) gets a fourth panel, the load used
+//! against the plant's; stretches whose reference was out of reach at the load used
+//! (`/reference/unreachable`) are shaded on the error and load panels.
 
 use super::common::{emit, say, warn_if_cut};
 use crate::error::{CliError, CliResult};
@@ -56,6 +59,8 @@ pub fn run(args: Args) -> CliResult {
             "plant_time_s": data.reference.last().map_or(0.0, |m| m.time_s),
             "complete": data.complete,
             "damage": data.damage,
+            "load_panel": has_load_panel(&data),
+            "unreachable_stretches": data.unreachable.len(),
         });
         emit(&v.to_string())?;
     } else {
@@ -106,7 +111,13 @@ pub fn draw(data: &LogData, output: &Path) -> DrawResult {
     let (xy_area, error_area) = top.split_horizontally(620);
     draw_xy(data, &xy_area)?;
     draw_error(data, &error_area)?;
-    draw_tensions(data, &bottom)?;
+    if has_load_panel(data) {
+        let (tensions, load) = bottom.split_horizontally(820);
+        draw_tensions(data, &tensions)?;
+        draw_load(data, &load)?;
+    } else {
+        draw_tensions(data, &bottom)?;
+    }
     root.present()?;
     Ok(())
 }
@@ -237,9 +248,111 @@ where
             .label("true tip")
             .legend(legend_mark(TRUE_TIP));
     }
+    shade_unreachable(data, &mut chart, e1)?;
     chart
         .draw_series(LineSeries::new(estimated, ESTIMATED.stroke_width(1)))?
         .label("estimated tip")
+        .legend(legend_mark(ESTIMATED));
+    legend_box(&mut chart)
+}
+
+const OUT_OF_REACH: RGBColor = RGBColor(255, 200, 200);
+
+/// Shades each stretch out of reach from 0 to `top` (labelled once).
+fn shade_unreachable<'a, DB: DrawingBackend + 'a>(
+    data: &LogData,
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    top: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    if data.unreachable.is_empty() {
+        return Ok(());
+    }
+    let dt = data
+        .reference
+        .get(1)
+        .zip(data.reference.first())
+        .map_or(0.01, |(b, a)| b.time_s - a.time_s);
+    chart
+        .draw_series(data.unreachable.iter().map(|u| {
+            Rectangle::new(
+                [(u.start_s, 0.0), (u.end_s + dt, top)],
+                OUT_OF_REACH.filled(),
+            )
+        }))?
+        .label("out of reach")
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], OUT_OF_REACH.filled()));
+    Ok(())
+}
+
+/// A run whose load changed on the plant or was estimated online.
+fn has_load_panel(data: &LogData) -> bool {
+    !data.true_load.is_empty() || data.load.iter().any(|m| m.sigma_kg.is_some())
+}
+
+/// The load the loop used (with its 2σ band when estimated online) and the plant's, g.
+fn draw_load<DB: DrawingBackend>(
+    data: &LogData,
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let g = |m: &smarod_controller::log::LoadMsg| (m.time_s, m.load_kg * 1e3);
+    let used: Vec<(f64, f64)> = data.load.iter().map(g).collect();
+    let truth: Vec<(f64, f64)> = data.true_load.iter().map(g).collect();
+    let band = |sign: f64| -> Vec<(f64, f64)> {
+        data.load
+            .iter()
+            .filter_map(|m| {
+                m.sigma_kg
+                    .map(|s| (m.time_s, (m.load_kg + sign * 2.0 * s) * 1e3))
+            })
+            .collect()
+    };
+    let (upper, lower) = (band(1.0), band(-1.0));
+    let t1 = data.reference.last().map_or(1.0, |m| m.time_s).max(1e-3);
+    let top = used
+        .iter()
+        .chain(&truth)
+        .chain(&upper)
+        .map(|p| p.1)
+        .filter(|v| v.is_finite())
+        .fold(0.0, f64::max)
+        .max(1.0)
+        * 1.1;
+    let mut chart = ChartBuilder::on(area)
+        .caption("Load", ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(0.0..t1, 0.0..top)?;
+    chart
+        .configure_mesh()
+        .x_desc("plant time (s)")
+        .y_desc("load (g)")
+        .draw()?;
+    shade_unreachable(data, &mut chart, top)?;
+    if !truth.is_empty() {
+        chart
+            .draw_series(LineSeries::new(truth, TRUE_TIP.stroke_width(2)))?
+            .label("plant")
+            .legend(legend_mark(TRUE_TIP));
+    }
+    for b in [upper, lower] {
+        if !b.is_empty() {
+            chart.draw_series(DashedLineSeries::new(b, 4, 4, ESTIMATED.stroke_width(1)))?;
+        }
+    }
+    chart
+        .draw_series(LineSeries::new(used, ESTIMATED.stroke_width(1)))?
+        .label("used (dashed: 2σ)")
         .legend(legend_mark(ESTIMATED));
     legend_box(&mut chart)
 }

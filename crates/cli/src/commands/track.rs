@@ -9,9 +9,8 @@ use super::common::{ModelArgs, print_json};
 use super::plant_step::{PlantArgs, plant_error};
 use super::tension_track::ControllerArg;
 use crate::error::{CliError, CliResult};
-use serde_json::json;
+use smarod_controller::reach::UnreachableSegment;
 use smarod_controller::track::{ErrorStats, TrackReport};
-use smarod_estimation::calibrate::Calibration;
 use smarod_jobs::{
     ControllerKind, CorrectionKind, LoadBelief, LogChoice, PlantSpec, ShakedownChoice, TrackHooks,
     TrackOptions, TrackOutcome, TrackProgress,
@@ -382,6 +381,9 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
         );
     }
     super::common::emit_text(&table(&outcome.report))?;
+    for line in unreachable_lines(&outcome.report.unreachable) {
+        say!("{line}");
+    }
     if let Some(s) = outcome.report.sensing {
         say!(
             "estimate's 2σ  held the tracked tip on {:.1} % of the cycles; the tracker's check \
@@ -399,93 +401,42 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
     Ok(())
 }
 
-/// The `--json` object: the report's metrics, the calibration and the loads.
+/// The `--json` object ([`TrackOutcome::json`]).
 pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
-    let r = &outcome.report;
-    let letters: Vec<serde_json::Value> = r
-        .labels
-        .iter()
-        .map(|l| {
-            json!({
-                "label": l.label,
-                "max_error_pct": l.tracked.map(|s| s.max_pct),
-                "mean_error_pct": l.tracked.map(|s| s.mean_pct),
-                "max_error_est_pct": l.estimated.max_pct,
-                "mean_error_est_pct": l.estimated.mean_pct,
-            })
-        })
-        .collect();
-    let weighing = match &outcome.weighing {
-        None => serde_json::Value::Null,
-        Some(w) => json!({
-            "estimated_load_g": w.estimated_load_g,
-            "uncertainty_g": w.uncertainty_g,
-            "observation": w.observation,
-        }),
-    };
-    let mut out = json!({
-        "status": smarod_controller::track::status_str(r.status),
-        "trajectory": r.trajectory,
-        "max_error_pct": r.tracked.map(|s| s.max_pct),
-        "mean_error_pct": r.tracked.map(|s| s.mean_pct),
-        "max_error_est_pct": r.estimated.max_pct,
-        "mean_error_est_pct": r.estimated.mean_pct,
-        "points": r.points,
-        "cycles": r.cycles,
-        "plant_time_s": r.plant_time_s,
-        "max_tension_error_n": r.max_tension_error_n,
-        "fk_failures": r.fk_failures,
-        "coverage_2sigma": r.sensing.map(|s| s.coverage_2sigma),
-        "sense_max_error_mm": r.sensing.map(|s| s.max_error_m * 1e3),
-        "sense_mean_error_mm": r.sensing.map(|s| s.mean_error_m * 1e3),
-        "mean_sigma_mm": r.sensing.map(|s| s.mean_sigma_m * 1e3),
-        "lead_in_s": r.lead_in_s,
-        "settled": r.settled,
-        "slowed_down_s": r.slowed_down_s,
-        "slowest_rate": r.slowest_rate,
-        "coverage_2sigma_unchecked": r.sensing.map(|s| s.coverage_2sigma_unchecked),
-        "sense_bound_scale": r.sensing.map(|s| serde_json::json!({
-            "final": s.bound_scale[0], "min": s.bound_scale[1], "max": s.bound_scale[2],
-            "checks": s.bound_checks,
-        })),
-        "letters": letters,
-        "log": r.log.as_ref().map(|p| p.display().to_string()),
-        "calibration": calibration_json(outcome.calibration.as_ref()),
-        "pretension_n": outcome.pretension_n,
-        "true_load_g": outcome.true_load_g,
-        "believed_load_g": outcome.believed_load_g,
-        "weighing": weighing,
-        "shakedown": outcome.shakedown.as_ref().map(|s| s.json()),
-        "faults": outcome.faults,
-        "fault_counters": outcome.fault_counters,
-        "plant_rod": outcome.plant_rod,
-    });
-    // Only a run with a fan says so: a run without one prints what it did before fans.
-    if let Some(f) = r.mean_fan_duty {
-        out["fan"] = json!({"mean_duty": f});
-    }
-    // Only a run with an online estimate or a load profile: the others print what they did
-    // before either existed.
-    if let Some(e) = &r.load_estimate {
-        out["load_estimate_g"] = json!(e.mass_kg * 1e3);
-        out["load_sigma_g"] = json!(e.sigma_kg * 1e3);
-        out["load_steps"] = json!(e.steps);
-    }
-    if let Some(s) = &outcome.load_score {
-        out["load_belief"] = json!(s.belief);
-        out["load_estimate_g"] = json!(s.final_estimate_g);
-        out["load_true_g"] = json!(s.final_true_g);
-        out["load_max_error_g"] = json!(s.max_error_g);
-        out["load_lag_s"] = json!(s.lag_s);
-        out["load_coverage_2sigma"] = json!(s.coverage_2sigma);
-        out["load_changes"] = json!(s.changes);
-    }
-    out
+    outcome.json()
 }
 
-fn calibration_json(c: Option<&Calibration>) -> serde_json::Value {
-    c.map_or(serde_json::Value::Null, smarod_jobs::calibration_json)
+/// One line per stretch out of reach (the first [`SHOWN_SEGMENTS`], then how many more).
+fn unreachable_lines(segments: &[UnreachableSegment]) -> Vec<String> {
+    let mut lines: Vec<String> = segments
+        .iter()
+        .take(SHOWN_SEGMENTS)
+        .map(|s| {
+            format!(
+                "out of reach    {:.2}-{:.2} s at {:.1} g: ({:.2}, {:.2}) mm tracked at ({:.2}, {:.2}) mm, {:.2} mm short{}",
+                s.start_s,
+                s.end_s,
+                s.load_kg * 1e3,
+                s.reference_m[0] * 1e3,
+                s.reference_m[1] * 1e3,
+                s.tracked_m[0] * 1e3,
+                s.tracked_m[1] * 1e3,
+                s.shortfall_m * 1e3,
+                if s.tension_limited { " (tension limit)" } else { "" }
+            )
+        })
+        .collect();
+    if segments.len() > SHOWN_SEGMENTS {
+        lines.push(format!(
+            "out of reach    and {} more stretches",
+            segments.len() - SHOWN_SEGMENTS
+        ));
+    }
+    lines
 }
+
+/// Stretches out of reach the table lists one by one.
+const SHOWN_SEGMENTS: usize = 5;
 
 /// The readable table: one row for the trajectory, one per letter.
 fn table(r: &TrackReport) -> String {

@@ -23,6 +23,7 @@
 //! | `/tip/true` | `smarod.Tip` | every cycle with a tracked tip (simulator) |
 //! | `/load/estimate` | `smarod.Load` | every cycle (`sigma_kg` when the load is estimated online) |
 //! | `/load/true` | `smarod.Load` | every cycle of a simulated run with a load profile |
+//! | `/reference/unreachable` | `smarod.Unreachable` | once per stretch of reference out of reach at the load used ([`crate::reach`]), when it ends |
 //! | `/robot/backbone` | `foxglove.SceneUpdate` | every [`LogOptions::scene_every`] cycles |
 //! | `/tip/path` | `foxglove.PosesInFrame` | every [`LogOptions::path_period_s`], and at the end (at most [`MAX_PATH_POSES`] poses) |
 //! | `/reference/path` | `foxglove.PosesInFrame` | once, at the start |
@@ -69,6 +70,9 @@ pub mod topics {
     pub const LOAD: &str = "/load/estimate";
     /// The simulated plant's true carried mass (a run with a load profile).
     pub const TRUE_LOAD: &str = "/load/true";
+    /// A stretch of reference out of reach at the load used, and its stand-in
+    /// ([`crate::reach`]): one message when it ends. Its channel is created with the first.
+    pub const UNREACHABLE: &str = "/reference/unreachable";
     /// The estimated backbone as a Foxglove scene.
     pub const BACKBONE: &str = "/robot/backbone";
     /// The estimated tip path so far.
@@ -240,6 +244,39 @@ pub struct LoadMsg {
     /// 1σ of the estimate, kg, when the load is estimated online.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sigma_kg: Option<f64>,
+}
+
+/// One `/reference/unreachable` message ([`crate::reach::UnreachableSegment`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct UnreachableMsg {
+    /// First cycle out of reach, plant time since the start of the run, s.
+    pub start_s: f64,
+    /// Last cycle out of reach, s.
+    pub end_s: f64,
+    /// The largest load the loop used in it, kg.
+    pub load_kg: f64,
+    /// The reference point farthest from its stand-in, base-frame XY, m.
+    pub reference_m: [f64; 2],
+    /// Its stand-in, the reachable point tracked, m.
+    pub tracked_m: [f64; 2],
+    /// Their distance, m.
+    pub shortfall_m: f64,
+    /// A tension limit (not the rod's length) bounded a point of it.
+    pub tension_limited: bool,
+}
+
+impl From<&crate::reach::UnreachableSegment> for UnreachableMsg {
+    fn from(s: &crate::reach::UnreachableSegment) -> Self {
+        Self {
+            start_s: s.start_s,
+            end_s: s.end_s,
+            load_kg: s.load_kg,
+            reference_m: s.reference_m,
+            tracked_m: s.tracked_m,
+            shortfall_m: s.shortfall_m,
+            tension_limited: s.tension_limited,
+        }
+    }
 }
 
 /// One `/tip/sigma` message.

@@ -1,6 +1,9 @@
 //! Reading a run log back ([`read_log`]), also from a file cut short.
 
-use super::{ClearanceMsg, DutiesMsg, LoadMsg, LogError, MeasuredMsg, TensionsMsg, TipMsg, topics};
+use super::{
+    ClearanceMsg, DutiesMsg, LoadMsg, LogError, MeasuredMsg, TensionsMsg, TipMsg, UnreachableMsg,
+    topics,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,6 +37,8 @@ pub struct LogData {
     pub load: Vec<LoadMsg>,
     /// `/load/true`.
     pub true_load: Vec<LoadMsg>,
+    /// `/reference/unreachable`.
+    pub unreachable: Vec<UnreachableMsg>,
     /// Number of backbone points of the last `/robot/backbone` scene.
     pub last_backbone_points: usize,
     /// The entity ids of the last `/scene/world` (a task's world: `obstacle/NAME`,
@@ -130,6 +135,7 @@ fn add_message(data: &mut LogData, topic: &str, raw: &[u8]) -> Result<(), serde_
         topics::TRUE_TIP => data.true_tip.push(serde_json::from_slice(raw)?),
         topics::LOAD => data.load.push(serde_json::from_slice(raw)?),
         topics::TRUE_LOAD => data.true_load.push(serde_json::from_slice(raw)?),
+        topics::UNREACHABLE => data.unreachable.push(serde_json::from_slice(raw)?),
         topics::BACKBONE => {
             let v: Value = serde_json::from_slice(raw)?;
             data.last_backbone_points = v["entities"][0]["lines"][0]["points"]

@@ -117,6 +117,28 @@ pub fn schema(topic: &str) -> (&'static str, Value) {
                 &["time_s", "load_kg"],
             ),
         ),
+        topics::UNREACHABLE => (
+            "smarod.Unreachable",
+            object(
+                "smarod.Unreachable",
+                json!({"start_s": {"type": "number", "description": "first cycle out of reach, s"},
+                       "end_s": {"type": "number", "description": "last cycle out of reach, s"},
+                       "load_kg": {"type": "number", "description": "largest load the loop used in it, kg"},
+                       "reference_m": {"type": "array", "items": number(), "minItems": 2, "maxItems": 2, "description": "reference XY farthest from its stand-in, m"},
+                       "tracked_m": {"type": "array", "items": number(), "minItems": 2, "maxItems": 2, "description": "its stand-in, the reachable XY tracked, m"},
+                       "shortfall_m": {"type": "number", "description": "their distance, m"},
+                       "tension_limited": {"type": "boolean", "description": "a tension limit, not the rod's length, bounded it"}}),
+                &[
+                    "start_s",
+                    "end_s",
+                    "load_kg",
+                    "reference_m",
+                    "tracked_m",
+                    "shortfall_m",
+                    "tension_limited",
+                ],
+            ),
+        ),
         topics::BACKBONE => scene_update_schema(false),
         topics::SCENE => scene_update_schema(true),
         topics::CLEARANCE => (

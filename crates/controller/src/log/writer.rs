@@ -266,6 +266,17 @@ impl RunLog {
         Ok(())
     }
 
+    /// Writes a stretch of reference out of reach to `/reference/unreachable` (its channel is
+    /// created with the first), at the segment's last cycle.
+    pub fn write_unreachable(
+        &mut self,
+        segment: &crate::reach::UnreachableSegment,
+    ) -> Result<(), LogError> {
+        self.ensure_channel(topics::UNREACHABLE)?;
+        let msg = super::UnreachableMsg::from(segment);
+        self.write_json(topics::UNREACHABLE, segment.end_s.max(0.0), &msg)
+    }
+
     /// Writes a fault to `/faults` (its channel is created with the first one).
     pub fn write_fault(&mut self, fault: &crate::fault::Fault) -> Result<(), LogError> {
         self.ensure_channel(topics::FAULTS)?;
