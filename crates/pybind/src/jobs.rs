@@ -6,8 +6,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use smarod_jobs::{
-    ControllerKind, CorrectionKind, JobError, LogChoice, Observation, PlantSpec, ShakedownChoice,
-    TrackOptions, TrackOutcome, WeighOptions, WeighOutcome,
+    ControllerKind, CorrectionKind, JobError, LoadBelief, LogChoice, Observation, PlantSpec,
+    ShakedownChoice, TrackOptions, TrackOutcome, WeighOptions, WeighOutcome,
 };
 
 use crate::errors::bad_input;
@@ -163,102 +163,10 @@ impl PyTrackReport {
     }
 
     /// Everything as a dict with the keys of `smarod track --json` (plus `seed`).
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = &self.outcome.report;
-        let d = PyDict::new(py);
-        d.set_item("status", smarod_controller::track::status_str(r.status))?;
-        d.set_item("trajectory", &r.trajectory)?;
-        d.set_item("max_error_pct", self.max_error_pct())?;
-        d.set_item("mean_error_pct", self.mean_error_pct())?;
-        d.set_item("max_error_est_pct", r.estimated.max_pct)?;
-        d.set_item("mean_error_est_pct", r.estimated.mean_pct)?;
-        d.set_item("points", r.points)?;
-        d.set_item("cycles", r.cycles)?;
-        d.set_item("plant_time_s", r.plant_time_s)?;
-        d.set_item("max_tension_error_n", r.max_tension_error_n)?;
-        d.set_item("fk_failures", r.fk_failures)?;
-        let sensing = r.sensing;
-        d.set_item("coverage_2sigma", sensing.map(|s| s.coverage_2sigma))?;
-        d.set_item("sense_max_error_mm", sensing.map(|s| s.max_error_m * 1e3))?;
-        d.set_item("sense_mean_error_mm", sensing.map(|s| s.mean_error_m * 1e3))?;
-        d.set_item("mean_sigma_mm", sensing.map(|s| s.mean_sigma_m * 1e3))?;
-        d.set_item(
-            "coverage_2sigma_unchecked",
-            sensing.map(|s| s.coverage_2sigma_unchecked),
-        )?;
-        let bound = sensing.map(|s| -> PyResult<_> {
-            let b = PyDict::new(py);
-            b.set_item("final", s.bound_scale[0])?;
-            b.set_item("min", s.bound_scale[1])?;
-            b.set_item("max", s.bound_scale[2])?;
-            b.set_item("checks", s.bound_checks)?;
-            Ok(b)
-        });
-        d.set_item("sense_bound_scale", bound.transpose()?)?;
-        d.set_item("lead_in_s", r.lead_in_s)?;
-        d.set_item("settled", r.settled)?;
-        d.set_item("slowed_down_s", r.slowed_down_s)?;
-        d.set_item("slowest_rate", r.slowest_rate)?;
-        if let Some(f) = r.mean_fan_duty {
-            let fan = PyDict::new(py);
-            fan.set_item("mean_duty", f)?;
-            d.set_item("fan", fan)?;
-        }
-        let letters = PyList::empty(py);
-        for l in &r.labels {
-            let ld = PyDict::new(py);
-            ld.set_item("label", &l.label)?;
-            ld.set_item("max_error_pct", l.tracked.map(|s| s.max_pct))?;
-            ld.set_item("mean_error_pct", l.tracked.map(|s| s.mean_pct))?;
-            ld.set_item("max_error_est_pct", l.estimated.max_pct)?;
-            ld.set_item("mean_error_est_pct", l.estimated.mean_pct)?;
-            letters.append(ld)?;
-        }
-        d.set_item("letters", letters)?;
-        d.set_item("log", self.log())?;
-        match &self.outcome.calibration {
-            None => d.set_item("calibration", py.None())?,
-            Some(c) => {
-                let cd = PyDict::new(py);
-                cd.set_item("youngs_modulus_pa", c.youngs_modulus_pa)?;
-                cd.set_item("tip_mass_offset_g", c.tip_mass_offset_kg * 1e3)?;
-                cd.set_item("friction_mu", c.friction_mu)?;
-                cd.set_item("friction_mu_std_error", c.friction_mu_std_error)?;
-                cd.set_item("hole_angle_errors_rad", c.hole_angle_errors_rad.to_vec())?;
-                cd.set_item("rms_before_mm", c.rms_before_m * 1e3)?;
-                cd.set_item("rms_after_mm", c.rms_after_m * 1e3)?;
-                cd.set_item("samples", c.samples.len())?;
-                cd.set_item("duration_s", c.duration_s)?;
-                d.set_item("calibration", cd)?;
-            }
-        }
-        d.set_item("true_load_g", self.outcome.true_load_g)?;
-        d.set_item("believed_load_g", self.outcome.believed_load_g)?;
-        d.set_item("pretension_n", self.outcome.pretension_n)?;
-        match &self.outcome.shakedown {
-            None => d.set_item("shakedown", py.None())?,
-            Some(s) => {
-                let v = py
-                    .import("json")?
-                    .call_method1("loads", (s.json().to_string(),))?;
-                d.set_item("shakedown", v)?;
-            }
-        }
-        // `faults`, `fault_counters`, `plant_rod`: as the CLI's JSON has them.
-        let faults = py
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = py
             .import("json")?
-            .call_method1("loads", (self.outcome.fault_json().to_string(),))?;
-        d.call_method1("update", (faults,))?;
-        match &self.outcome.weighing {
-            None => d.set_item("weighing", py.None())?,
-            Some(w) => {
-                let wd = PyDict::new(py);
-                wd.set_item("estimated_load_g", w.estimated_load_g)?;
-                wd.set_item("uncertainty_g", w.uncertainty_g)?;
-                wd.set_item("observation", w.observation)?;
-                d.set_item("weighing", wd)?;
-            }
-        }
+            .call_method1("loads", (self.outcome.json().to_string(),))?;
         d.set_item("seed", self.seed)?;
         Ok(d)
     }
@@ -319,7 +227,8 @@ fn shakedown_of(name: &str) -> PyResult<ShakedownChoice> {
     trajectory, plant_config=None, robot=None, seed=0, *, load_g=0.0, assume_load_g=None,
     adapt=false, controller="rbf", max_speed_mm_s=None, ease_in_mm=None, corner_dwell_s=None,
     pretension_n=None, correction="off", correction_gain_per_s=None, calibrate=true, mu=None,
-    log=None, shakedown="auto"
+    log=None, shakedown="auto", load_profile=None, online_load=false, told_load_profile=false,
+    spring_stiffness_n_per_m=None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn track(
@@ -342,7 +251,17 @@ pub fn track(
     mu: Option<f64>,
     log: Option<std::path::PathBuf>,
     shakedown: &str,
+    load_profile: Option<String>,
+    online_load: bool,
+    told_load_profile: bool,
+    spring_stiffness_n_per_m: Option<f64>,
 ) -> PyResult<PyTrackReport> {
+    if online_load && told_load_profile {
+        return Err(bad_input(
+            "online_load and told_load_profile: choose one (the estimate, or the oracle)"
+                .to_string(),
+        ));
+    }
     let d = TrackOptions::default();
     let options = TrackOptions {
         trajectory,
@@ -361,6 +280,13 @@ pub fn track(
         calibrate,
         shakedown: shakedown_of(shakedown)?,
         log: log.map_or(LogChoice::Off, LogChoice::File),
+        load_profile,
+        load_belief: match (online_load, told_load_profile) {
+            (true, _) => LoadBelief::Online,
+            (false, true) => LoadBelief::Told,
+            (false, false) => LoadBelief::Fixed,
+        },
+        spring_stiffness_n_per_m,
         ..d
     };
     let plant = plant_of(plant_config)?;

@@ -26,6 +26,22 @@ def test_track_matches_the_cli_json():
         assert got[key] == value, key
 
 
+def test_track_with_a_load_profile_matches_the_cli_json_and_names_the_points_out_of_reach():
+    # 200 g on the square from 5 s into the drawing, the controller told the plant's load: the
+    # corners are beyond the springs (#23, docs/load-and-identify.md).
+    args = ["track", "--trajectory", "square", "--max-speed-mm-s", "4", "--calibrate", "off",
+            "--load-profile", "0:0,5:0,5:200", "--told-load-profile", "--no-log", "--json"]
+    want = json.loads(subprocess.run([cli_path(), *args], capture_output=True, check=True, text=True).stdout)
+    got = smarod.track("square", max_speed_mm_s=4.0, calibrate=False, load_profile="0:0,5:0,5:200",
+                       told_load_profile=True).to_dict()
+    assert got.pop("seed") == 0
+    assert got == want
+    assert got["load_belief"] == "told" and got["unreachable"]
+    assert all(s["load_g"] == 200.0 and s["shortfall_mm"] > 0 for s in got["unreachable"])
+    with pytest.raises(ValueError, match="choose one"):
+        smarod.track("square", load_profile="0:0", online_load=True, told_load_profile=True)
+
+
 def test_weigh_matches_the_cli_json():
     args = ["weigh", "--load-g", "15", "--settle-s", "20", "--record-s", "2", "--seed", "2", "--json"]
     want = json.loads(subprocess.run([cli_path(), *args], capture_output=True, check=True, text=True).stdout)

@@ -278,6 +278,10 @@ def track(
     mu: float | None = None,
     log: str | os.PathLike[str] | None = None,
     shakedown: str = "auto",
+    load_profile: str | None = None,
+    online_load: bool = False,
+    told_load_profile: bool = False,
+    spring_stiffness_n_per_m: float | None = None,
 ) -> TrackReport: ...
 def weigh(
     load_g: float | Sequence[float] | None = None,
