@@ -8,6 +8,7 @@
 
 use super::common::{emit, say, warn_if_cut};
 use crate::error::{CliError, CliResult};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use smarod_controller::log::{LogData, TipMsg, read_log};
 use std::path::{Path, PathBuf};
@@ -82,6 +83,36 @@ pub fn run(args: Args) -> CliResult {
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// A panel's chart on `f64` axes.
+type Panel<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// The time axis' label.
+const TIME: &str = "plant time (s)";
+
+/// A panel: its caption, the two axes (range and label) and the mesh drawn.
+fn panel<'a, DB: DrawingBackend + 'a>(
+    area: &'a DrawingArea<DB, plotters::coord::Shift>,
+    caption: &str,
+    (x, x_desc): (std::ops::Range<f64>, &str),
+    (y, y_desc): (std::ops::Range<f64>, &str),
+) -> Result<Panel<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(55)
+        .build_cartesian_2d(x, y)?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .draw()?;
+    Ok(chart)
+}
 
 /// The legend's mark of a series: a short line in its colour.
 fn legend_mark(color: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
@@ -174,17 +205,12 @@ where
     // Equal scales on both axes.
     let half = ((x1 - x0).max(y1 - y0)) / 2.0;
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let mut chart = ChartBuilder::on(area)
-        .caption("Tip in XY (base frame)", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (mm)")
-        .y_desc("y (mm)")
-        .draw()?;
+    let mut chart = panel(
+        area,
+        "Tip in XY (base frame)",
+        (cx - half..cx + half, "x (mm)"),
+        (cy - half..cy + half, "y (mm)"),
+    )?;
     chart
         .draw_series(LineSeries::new(reference, REFERENCE.stroke_width(2)))?
         .label("reference")
@@ -231,17 +257,12 @@ where
         .fold(0.0, f64::max)
         .max(1e-3)
         * 1.05;
-    let mut chart = ChartBuilder::on(area)
-        .caption("Tip error (after the lead-in)", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(from_s..t1, 0.0..e1)?;
-    chart
-        .configure_mesh()
-        .x_desc("plant time (s)")
-        .y_desc("error (mm)")
-        .draw()?;
+    let mut chart = panel(
+        area,
+        "Tip error (after the lead-in)",
+        (from_s..t1, TIME),
+        (0.0..e1, "error (mm)"),
+    )?;
     if !true_tip.is_empty() {
         chart
             .draw_series(LineSeries::new(true_tip, TRUE_TIP.stroke_width(1)))?
@@ -261,11 +282,7 @@ const OUT_OF_REACH: RGBColor = RGBColor(255, 200, 200);
 /// Shades each stretch out of reach from 0 to `top` (labelled once).
 fn shade_unreachable<'a, DB: DrawingBackend + 'a>(
     data: &LogData,
-    chart: &mut ChartContext<
-        'a,
-        DB,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
+    chart: &mut Panel<'a, DB>,
     top: f64,
 ) -> DrawResult
 where
@@ -327,17 +344,7 @@ where
         .fold(0.0, f64::max)
         .max(1.0)
         * 1.1;
-    let mut chart = ChartBuilder::on(area)
-        .caption("Load", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..t1, 0.0..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("plant time (s)")
-        .y_desc("load (g)")
-        .draw()?;
+    let mut chart = panel(area, "Load", (0.0..t1, TIME), (0.0..top, "load (g)"))?;
     shade_unreachable(data, &mut chart, top)?;
     if !truth.is_empty() {
         chart
@@ -374,20 +381,12 @@ where
         .fold(0.0, f64::max)
         .max(0.1)
         * 1.05;
-    let mut chart = ChartBuilder::on(area)
-        .caption(
-            "Tensions (solid: measured, dashed: desired)",
-            ("sans-serif", 22),
-        )
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(55)
-        .build_cartesian_2d(0.0..t1, 0.0..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("plant time (s)")
-        .y_desc("tension (N)")
-        .draw()?;
+    let mut chart = panel(
+        area,
+        "Tensions (solid: measured, dashed: desired)",
+        (0.0..t1, TIME),
+        (0.0..top, "tension (N)"),
+    )?;
     for (i, color) in SPRINGS.iter().enumerate() {
         let measured: Vec<(f64, f64)> = data
             .measured
