@@ -149,8 +149,9 @@ impl Reach {
         Ok(xy)
     }
 
-    /// The drawing check of the springs' limit ([module](self)): `Err` when none of the
-    /// checked points of `xy_m` is in reach at `load_kg`.
+    /// The drawing check of the springs' limit ([module](self)): `Err(Ok(_))` when none of
+    /// the checked points of `xy_m` is in reach at `load_kg`; `Err(Err((xy_m, e)))` when the
+    /// solver failed at the point `xy_m`.
     pub fn check_drawing(
         &mut self,
         robot: &Robot,
@@ -158,7 +159,7 @@ impl Reach {
         load_kg: f64,
         gravity: Gravity,
         pretension_n: f64,
-    ) -> Result<(), Result<BeyondSprings, Error>> {
+    ) -> Result<(), Result<BeyondSprings, ([f64; 2], Error)>> {
         if self
             .checked_kg
             .is_some_and(|kg| (kg - load_kg).abs() < LOAD_CHECK_KG)
@@ -173,11 +174,12 @@ impl Reach {
         let mut checked = 0;
         for p in xy_m.iter().step_by(every) {
             let input = ik_input(*p, load_kg, gravity, pretension_n);
-            let mut s = robot.inverse(&input, &mut guess).map_err(Err)?;
+            let failed = |e| Err((*p, e));
+            let mut s = robot.inverse(&input, &mut guess).map_err(failed)?;
             if !s.reachable && !s.tension_limited {
                 // Stalled short of the point from the last one's answer: once more, cold.
                 guess = Guess::default();
-                s = robot.inverse(&input, &mut guess).map_err(Err)?;
+                s = robot.inverse(&input, &mut guess).map_err(failed)?;
             }
             checked += 1;
             if s.reachable {

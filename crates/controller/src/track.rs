@@ -772,9 +772,9 @@ impl<'a> Tracker<'a> {
                         drawing_s: drawing_start_s.map(|s| t - s),
                         beyond,
                     },
-                    Err(source) => TrackError::Ik {
+                    Err((xy_m, source)) => TrackError::Ik {
                         time_s: t,
-                        xy_mm: [f64::NAN; 2],
+                        xy_mm: [xy_m[0] * 1e3, xy_m[1] * 1e3],
                         source,
                     },
                 });
