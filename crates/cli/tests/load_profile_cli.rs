@@ -248,3 +248,41 @@ fn a_load_that_puts_points_out_of_reach_is_tracked_at_the_nearest_and_one_beyond
     assert!(log.complete);
     assert_eq!(log.metadata["outcome"]["status"], "error");
 }
+
+/// A plant config's `[robot] load_profile` is a drawing's load over time, which only `track`
+/// runs from the drawing's first cycle. The jobs that place their own loads refuse it up front
+/// (it would have run from the plant's start and overwritten a weighing's masses unseen).
+#[test]
+fn jobs_that_place_their_own_loads_refuse_a_plant_config_load_profile() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("profile.toml"),
+        "[robot]\nload_profile = \"0:0,10:5\"\n",
+    )
+    .unwrap();
+    for (args, job) in [
+        (
+            vec!["weigh", "--load-g", "10", "--plant-config", "profile.toml"],
+            "weigh places its own loads",
+        ),
+        (
+            vec![
+                "task",
+                "pick-and-track",
+                "--no-log",
+                "--plant-config",
+                "profile.toml",
+            ],
+            "task pick-and-track places its own loads",
+        ),
+    ] {
+        let out = smarod(dir.path(), &args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains("[robot] load_profile = \"0:0,10:5\"") && err.contains(job),
+            "{err}"
+        );
+    }
+}

@@ -310,6 +310,7 @@ pub(crate) fn scene_plant(
 ) -> JobResult<SimPlant> {
     let plant_config = sim.plant_config.as_ref().map(|p| scene.folder.join(p));
     let plant = PlantSpec::load(plant_config.as_deref())?;
+    plant.refuse_load_profile("a scene's task")?;
     let mut sim_plant = plant.plant(seed)?;
     sim_plant
         .set_pump_object_kg(object_kg)

@@ -58,6 +58,13 @@ fn pick_and_track_run(
     hooks: &mut TrackHooks<'_>,
 ) -> JobResult<TaskOutcome> {
     let object_g = in_range("object_g", object_g, 0.0, 200.0, "g")?;
+    plant.refuse_load_profile("task pick-and-track")?;
+    if options.load_profile.is_some() {
+        return Err(JobError::bad(
+            "load_profile",
+            "task pick-and-track does not take a load profile (smarod track does)",
+        ));
+    }
     if options.load_g != 0.0 || options.assume_load_g.is_some() || options.adapt {
         return Err(JobError::bad(
             "load_g",

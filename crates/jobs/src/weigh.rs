@@ -972,6 +972,7 @@ pub fn weigh_simulated(
         .chain(options.more_loads_g.iter().copied())
         .map(|g| g * 1e-3)
         .collect();
+    plant.refuse_load_profile("weigh")?;
     let plan = plan(options, loads.len(), true)?;
     let measured_on = simulated_plant_name(plant, seed);
     if let Some(r) = &options.scale {

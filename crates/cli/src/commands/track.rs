@@ -265,10 +265,11 @@ pub fn run(args: Args) -> CliResult {
     }
     let twin = match (args.backend, &args.port) {
         (super::twin::Backend::Twin, None) => {
-            let mut plant = PlantSpec::load(args.plant.plant_config.as_deref())
-                .map_err(super::job_error)?
-                .plant(args.plant.seed)
+            let spec =
+                PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;
+            spec.refuse_load_profile("track --backend twin")
                 .map_err(super::job_error)?;
+            let mut plant = spec.plant(args.plant.seed).map_err(super::job_error)?;
             plant
                 .set_load_kg(options.load_g * 1e-3)
                 .map_err(plant_error)?;

@@ -262,7 +262,10 @@ pub fn run(args: Args) -> CliResult {
     let mut link = None;
     let (mut outcome, backend) = match &args.port {
         None if twin_backend => {
-            let plant = plant()?.plant(args.seed).map_err(super::job_error)?;
+            let spec = plant()?;
+            spec.refuse_load_profile("weigh")
+                .map_err(super::job_error)?;
+            let plant = spec.plant(args.seed).map_err(super::job_error)?;
             let twin = super::twin::start(plant, args.twin_hangup_at_s)?;
             let config = ArduinoConfig {
                 firmware: Some(firmware_for(options.pose.highest_duty())),
