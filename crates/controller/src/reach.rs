@@ -112,7 +112,8 @@ impl Reach {
         all
     }
 
-    /// Takes the segment the last cycle closed, if any (for the log).
+    /// The segments closed after the first `count` (the log writes each once: it passes how
+    /// many it has written).
     pub fn closed_since(&self, count: usize) -> &[UnreachableSegment] {
         &self.segments[count.min(self.segments.len())..]
     }
