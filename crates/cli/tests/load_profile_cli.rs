@@ -250,8 +250,9 @@ fn a_load_that_puts_points_out_of_reach_is_tracked_at_the_nearest_and_one_beyond
 }
 
 /// A plant config's `[robot] load_profile` is a drawing's load over time, which only `track`
-/// runs from the drawing's first cycle. The jobs that place their own loads refuse it up front
-/// (it would have run from the plant's start and overwritten a weighing's masses unseen).
+/// and the task run from the drawing's first cycle. The jobs that place their own loads refuse
+/// it up front (it would have run from the plant's start and overwritten a weighing's masses
+/// unseen); the task, which weighs before the drawing, refuses one that does not start at 0 g.
 #[test]
 fn jobs_that_place_their_own_loads_refuse_a_plant_config_load_profile() {
     let dir = tempfile::tempdir().unwrap();
@@ -260,9 +261,15 @@ fn jobs_that_place_their_own_loads_refuse_a_plant_config_load_profile() {
         "[robot]\nload_profile = \"0:0,10:5\"\n",
     )
     .unwrap();
-    for (args, job) in [
+    std::fs::write(
+        dir.path().join("starts-loaded.toml"),
+        "[robot]\nload_profile = \"0:5,10:5\"\n",
+    )
+    .unwrap();
+    for (args, text, job) in [
         (
             vec!["weigh", "--load-g", "10", "--plant-config", "profile.toml"],
+            "0:0,10:5",
             "weigh places its own loads",
         ),
         (
@@ -271,9 +278,10 @@ fn jobs_that_place_their_own_loads_refuse_a_plant_config_load_profile() {
                 "pick-and-track",
                 "--no-log",
                 "--plant-config",
-                "profile.toml",
+                "starts-loaded.toml",
             ],
-            "task pick-and-track places its own loads",
+            "0:5,10:5",
+            "starts at 5 g: on the task a profile is carried besides the object",
         ),
     ] {
         let out = smarod(dir.path(), &args);
@@ -281,8 +289,80 @@ fn jobs_that_place_their_own_loads_refuse_a_plant_config_load_profile() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(err.trim().lines().count(), 1, "{err}");
         assert!(
-            err.contains("[robot] load_profile = \"0:0,10:5\"") && err.contains(job),
+            err.contains(&format!("[robot] load_profile = \"{text}\"")) && err.contains(job),
             "{err}"
         );
     }
+}
+
+/// The task carries a profile besides the object it weighed (here 10 g more from 30 s into the
+/// square): the plant carries the two, the score is against the two, and the controller that
+/// holds its weighing tracks worse than the one told the truth every cycle (seed 0:
+/// mean 2.39 % of L held, 0.62 % told; `smarod task pick-and-track --load-profile
+/// 0:0,30:0,30:10 [--told-load-profile] --json`).
+#[test]
+fn the_task_carries_a_profile_besides_its_object_and_is_scored_on_the_two() {
+    let run = |told: bool| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut args = vec![
+            "task",
+            "pick-and-track",
+            "--no-log",
+            "--json",
+            "--load-profile",
+            "0:0,30:0,30:10",
+        ];
+        if told {
+            args.push("--told-load-profile");
+        }
+        let out = smarod(dir.path(), &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let (held, told) = std::thread::scope(|s| {
+        let held = s.spawn(|| run(false));
+        let told = s.spawn(|| run(true));
+        (held.join().unwrap(), told.join().unwrap())
+    });
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    for v in [&held, &told] {
+        assert_eq!(v["status"], "completed", "{v}");
+        assert!((f(v, "weighed_g") - 20.0).abs() <= 5.0, "{v}");
+        // The truth is the object and the profile together.
+        assert!((f(v, "load_true_g") - 30.0).abs() < 1e-9, "{v}");
+        let change = &v["load_changes"][0];
+        assert!(
+            (change["from_g"].as_f64().unwrap() - 20.0).abs() < 1e-9,
+            "{v}"
+        );
+        assert!(
+            (change["to_g"].as_f64().unwrap() - 30.0).abs() < 1e-9,
+            "{v}"
+        );
+    }
+    assert_eq!(held["load_belief"], "fixed");
+    assert_eq!(f(&held, "load_estimate_g"), f(&held, "weighed_g"));
+    assert!(
+        (f(&held, "load_max_error_g") - (30.0 - f(&held, "weighed_g"))).abs() < 1e-9,
+        "{held}"
+    );
+    assert_eq!(told["load_belief"], "told");
+    assert_eq!(f(&told, "load_max_error_g"), 0.0);
+    // The plant carried the 10 g: only the controller told of them tracks as well as the task
+    // without a profile (docs/results.md: 0.67 % of L).
+    assert!(
+        f(&told, "mean_error_pct") <= 0.67 * 1.1,
+        "told {}",
+        f(&told, "mean_error_pct")
+    );
+    assert!(
+        f(&held, "mean_error_pct") >= 2.0 * f(&told, "mean_error_pct"),
+        "held {} told {}",
+        f(&held, "mean_error_pct"),
+        f(&told, "mean_error_pct")
+    );
 }

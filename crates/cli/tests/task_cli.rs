@@ -65,6 +65,18 @@ fn pick_and_track_refuses_bad_input_with_exit_2() {
         (vec!["--object-g", "500"], "--object-g 500"),
         (vec!["--robot", "/nonexistent/robot.toml"], "--robot"),
         (vec!["--trajectory", "nope.csv"], "nope.csv"),
+        (
+            vec!["--load-profile", "0:5,30:10"],
+            "--load-profile starts at 5 g: on the task a profile is carried besides the object",
+        ),
+        (
+            vec!["--object-g", "200", "--load-profile", "0:0,30:310.5"],
+            "--load-profile reaches 510.5 g with the 200 g object: the plant carries at most 500 g",
+        ),
+        (
+            vec!["--load-profile", "0:0,30:10", "--online-load"],
+            "--spring-stiffness-n-per-m is missing: the online load estimate needs",
+        ),
     ] {
         let mut all = vec!["task", "pick-and-track", "--no-log"];
         all.extend(args);

@@ -30,7 +30,7 @@ impl PlantSpec {
 
     /// Refuses a `[robot] load_profile` for `job`, which places its own loads. The profile is
     /// a drawing's load over time, counted from the drawing's first cycle, and only `track`
-    /// runs it so; anywhere else the plant would run it from its own start and overwrite the
+    /// and `task pick-and-track` run it so; anywhere else the plant would run it from its own start and overwrite the
     /// loads the job puts on (a weighing's masses) without a word.
     pub fn refuse_load_profile(&self, job: &str) -> JobResult<()> {
         match &self.config.robot.load_profile {
@@ -38,7 +38,7 @@ impl PlantSpec {
                 "plant_config",
                 format!(
                     "[robot] load_profile = \"{text}\" is a drawing's load over time, which \
-                     only `smarod track` runs; {job} places its own loads: remove it"
+                     only `smarod track` and `smarod task pick-and-track` run; {job} places its own loads: remove it"
                 ),
             )),
             None => Ok(()),

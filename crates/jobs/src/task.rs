@@ -6,6 +6,7 @@ use smarod_controller::Hardware;
 use smarod_controller::log::RunStatus;
 use smarod_controller::tension::Shakedown;
 use smarod_cosserat::Robot;
+use smarod_sim_plant::load_profile::LoadProfile;
 
 use crate::plant::{PlantRod, plant_error};
 use crate::track::{
@@ -58,13 +59,6 @@ fn pick_and_track_run(
     hooks: &mut TrackHooks<'_>,
 ) -> JobResult<TaskOutcome> {
     let object_g = in_range("object_g", object_g, 0.0, 200.0, "g")?;
-    plant.refuse_load_profile("task pick-and-track")?;
-    if options.load_profile.is_some() {
-        return Err(JobError::bad(
-            "load_profile",
-            "task pick-and-track does not take a load profile (smarod track does)",
-        ));
-    }
     if options.load_g != 0.0 || options.assume_load_g.is_some() || options.adapt {
         return Err(JobError::bad(
             "load_g",
@@ -79,7 +73,10 @@ fn pick_and_track_run(
         ..options.clone()
     };
     let mut prepared = prepare(&run_options)?;
+    let profile = carried_profile(&mut prepared, plant, object_g)?;
     let mut sim = plant.plant(seed)?;
+    // The profile starts with the drawing (below): the weighing places its own masses.
+    sim.set_load_profile(None);
     sim.set_pump_object_kg(object_g * 1e-3)
         .map_err(plant_error)?;
     let mut hw = Guarded::new(&mut sim, hooks.stop.clone());
@@ -126,6 +123,15 @@ fn pick_and_track_run(
         None,
     );
     let (weighed_g, weighed_sigma_g) = (weighing.estimated_load_g, weighing.uncertainty_g);
+    if let Some(profile) = profile {
+        // Carried besides the object from the drawing's start on (0 g until then), and scored
+        // against the two together.
+        let sim = hw.inner();
+        let origin = sim.load_profile_origin();
+        origin.set_s(f64::INFINITY);
+        sim.set_load_profile(Some(profile.clone()));
+        prepared.load_profile = Some((profile.plus_kg(object_g * 1e-3), origin));
+    }
     // 3. Track carrying it.
     let mut track = run_identified(
         &run_options,
@@ -151,6 +157,59 @@ fn pick_and_track_run(
         weighed_g,
         weighed_sigma_g,
     })
+}
+
+/// The load profile carried besides the object during the drawing (`options`' else the plant
+/// config's `[robot] load_profile`), taken out of `prepared` (the task installs it after the
+/// weighing). It must start at 0 g, as the weighing weighs only what is on before the drawing,
+/// and with the object stay within the plant's load limit.
+fn carried_profile(
+    prepared: &mut crate::track::Prepared,
+    plant: &PlantSpec,
+    object_g: f64,
+) -> JobResult<Option<LoadProfile>> {
+    let (profile, option, what) = match prepared.load_profile.take() {
+        Some((p, _)) => (p, "load_profile", String::new()),
+        None => match plant.config.robot.load_profile().map_err(plant_error)? {
+            Some(p) => {
+                let text = plant.config.robot.load_profile.clone().unwrap_or_default();
+                (
+                    p,
+                    "plant_config",
+                    format!("[robot] load_profile = \"{text}\" "),
+                )
+            }
+            None => return Ok(None),
+        },
+    };
+    // Grams as the profile was written (its masses are kept in kg).
+    let g = |kg: f64| crate::num((kg * 1e9).round() / 1e6);
+    let first_kg = profile.mass_kg_at(0.0);
+    if first_kg != 0.0 {
+        return Err(JobError::bad(
+            option,
+            format!(
+                "{what}starts at {} g: on the task a profile is carried besides the object the \
+                 pump grips, from the drawing's start, and must start at 0 g (the weighing \
+                 weighs what is on before the drawing)",
+                g(first_kg)
+            ),
+        ));
+    }
+    let limit_kg = smarod_sim_plant::plant::MAX_LOAD_KG;
+    let most_kg = profile.max_kg() + object_g * 1e-3;
+    if most_kg > limit_kg {
+        return Err(JobError::bad(
+            option,
+            format!(
+                "{what}reaches {} g with the {} g object: the plant carries at most {} g",
+                g(most_kg),
+                crate::num(object_g),
+                g(limit_kg)
+            ),
+        ));
+    }
+    Ok(Some(profile))
 }
 
 impl TaskOutcome {
@@ -184,6 +243,7 @@ impl TaskOutcome {
         if let (Some(obj), serde_json::Value::Object(f)) = (v.as_object_mut(), o.track.fault_json())
         {
             obj.extend(f);
+            obj.extend(o.track.load_json());
         }
         v
     }

@@ -529,27 +529,58 @@ impl TrackOutcome {
         if let Some(f) = r.mean_fan_duty {
             out["fan"] = json!({"mean_duty": f});
         }
-        // Only a run with an online estimate or a load profile: the others print what they did
-        // before either existed.
-        if let Some(e) = &r.load_estimate {
-            out["load_estimate_g"] = json!(e.mass_kg * 1e3);
-            out["load_sigma_g"] = json!(e.sigma_kg * 1e3);
-            out["load_steps"] = json!(e.steps);
-        }
-        // Only a run whose load can change or did put a point out of reach.
-        if !r.unreachable.is_empty() || r.load_estimate.is_some() || outcome.load_score.is_some() {
-            out["unreachable"] = unreachable_json(&r.unreachable);
-        }
-        if let Some(s) = &outcome.load_score {
-            out["load_belief"] = json!(s.belief);
-            out["load_estimate_g"] = json!(s.final_estimate_g);
-            out["load_true_g"] = json!(s.final_true_g);
-            out["load_max_error_g"] = json!(s.max_error_g);
-            out["load_lag_s"] = json!(s.lag_s);
-            out["load_coverage_2sigma"] = json!(s.coverage_2sigma);
-            out["load_changes"] = json!(s.changes);
+        if let Some(obj) = out.as_object_mut() {
+            obj.extend(outcome.load_json());
         }
         out
+    }
+
+    /// The keys about a load that changes, for `track` and `task pick-and-track`: the online
+    /// estimate (`load_estimate_g`, `load_sigma_g`, `load_steps`), the score against the
+    /// plant's profile (`load_belief`, `load_true_g`, `load_max_error_g`, `load_lag_s`,
+    /// `load_coverage_2sigma`, `load_changes`) and the stretches out of reach (`unreachable`).
+    /// Only a run with an online estimate, a load profile or a point out of reach has them: the
+    /// others print what they did before these existed.
+    pub fn load_json(&self) -> serde_json::Map<String, serde_json::Value> {
+        let r = &self.report;
+        let mut out = serde_json::Map::new();
+        if let Some(e) = &r.load_estimate {
+            out.insert("load_estimate_g".into(), json!(e.mass_kg * 1e3));
+            out.insert("load_sigma_g".into(), json!(e.sigma_kg * 1e3));
+            out.insert("load_steps".into(), json!(e.steps));
+        }
+        if !r.unreachable.is_empty() || r.load_estimate.is_some() || self.load_score.is_some() {
+            out.insert("unreachable".into(), unreachable_json(&r.unreachable));
+        }
+        if let Some(s) = &self.load_score {
+            out.insert("load_belief".into(), json!(s.belief));
+            out.insert("load_estimate_g".into(), json!(s.final_estimate_g));
+            out.insert("load_true_g".into(), json!(s.final_true_g));
+            out.insert("load_max_error_g".into(), json!(s.max_error_g));
+            out.insert("load_lag_s".into(), json!(s.lag_s));
+            out.insert("load_coverage_2sigma".into(), json!(s.coverage_2sigma));
+            out.insert("load_changes".into(), json!(s.changes));
+        }
+        out
+    }
+}
+
+impl LoadScore {
+    /// The table's line: where the load came from, where it ended against the truth, the
+    /// largest error outside the settling after each change, the lag and the 2σ coverage.
+    pub fn line(&self) -> String {
+        let lag = match (self.lag_s, self.changes.is_empty()) {
+            (_, true) => "no change".to_string(),
+            (Some(s), false) => format!("within {LOAD_BAND_G} g {s:.1} s after a change at most"),
+            (None, false) => format!("not within {LOAD_BAND_G} g after a change"),
+        };
+        let coverage = self.coverage_2sigma.map_or_else(String::new, |c| {
+            format!("; ±2σ held the truth on {:.1} % of the cycles", c * 100.0)
+        });
+        format!(
+            "load            {} {:.2} g at the end (true {:.2} g); largest error {:.2} g ({LOAD_SETTLE_S} s after each change on); {lag}{coverage}",
+            self.belief, self.final_estimate_g, self.final_true_g, self.max_error_g
+        )
     }
 }
 
@@ -608,8 +639,9 @@ impl std::fmt::Debug for TrackHooks<'_> {
 pub(crate) struct Prepared {
     robot: Robot,
     load_kg: f64,
-    /// The plant's load over time (simulation), and where it starts.
-    load_profile: Option<(LoadProfile, ProfileOrigin)>,
+    /// The load carried over time (simulation: the plant's profile, with an object the pump
+    /// grips besides it), and where it starts.
+    pub(crate) load_profile: Option<(LoadProfile, ProfileOrigin)>,
     /// The online load estimate's settings, when the run estimates it.
     observer: Option<LoadObserverConfig>,
     pub(crate) believed_kg: f64,
@@ -820,9 +852,10 @@ fn observer_config(options: &TrackOptions) -> JobResult<Option<LoadObserverConfi
     }
     let Some(k) = options.spring_stiffness_n_per_m else {
         return Err(JobError::bad(
-            "load_belief",
-            "online needs the springs' stiffness at constant heating (identified: the robot \
-             file's [spring] stiffness_n_per_m, or spring_stiffness_n_per_m)",
+            "spring_stiffness_n_per_m",
+            "is missing: the online load estimate needs the springs' stiffness at constant \
+             heating (identified: `smarod identify --write` puts it in the robot file's \
+             [spring] stiffness_n_per_m)",
         ));
     };
     if !(k.is_finite() && k > 0.0 && k <= 1e4) {

@@ -216,6 +216,20 @@ fn shakedown_of(name: &str) -> PyResult<ShakedownChoice> {
     }
 }
 
+/// Where the controller's load comes from: `online_load` (the estimate), `told_load_profile`
+/// (the oracle) or neither (the load it starts with, held).
+fn load_belief_of(online_load: bool, told_load_profile: bool) -> PyResult<LoadBelief> {
+    match (online_load, told_load_profile) {
+        (true, true) => Err(bad_input(
+            "online_load and told_load_profile: choose one (the estimate, or the oracle)"
+                .to_string(),
+        )),
+        (true, false) => Ok(LoadBelief::Online),
+        (false, true) => Ok(LoadBelief::Told),
+        (false, false) => Ok(LoadBelief::Fixed),
+    }
+}
+
 /// Tracks a drawing on the simulated plant: `smarod track` as a function.
 ///
 /// `plant_config`: None (the default plant), a dict of dotted overrides on the default plant
@@ -256,12 +270,7 @@ pub fn track(
     told_load_profile: bool,
     spring_stiffness_n_per_m: Option<f64>,
 ) -> PyResult<PyTrackReport> {
-    if online_load && told_load_profile {
-        return Err(bad_input(
-            "online_load and told_load_profile: choose one (the estimate, or the oracle)"
-                .to_string(),
-        ));
-    }
+    let load_belief = load_belief_of(online_load, told_load_profile)?;
     let d = TrackOptions::default();
     let options = TrackOptions {
         trajectory,
@@ -281,11 +290,7 @@ pub fn track(
         shakedown: shakedown_of(shakedown)?,
         log: log.map_or(LogChoice::Off, LogChoice::File),
         load_profile,
-        load_belief: match (online_load, told_load_profile) {
-            (true, _) => LoadBelief::Online,
-            (false, true) => LoadBelief::Told,
-            (false, false) => LoadBelief::Fixed,
-        },
+        load_belief,
         spring_stiffness_n_per_m,
         ..d
     };
@@ -432,12 +437,16 @@ pub fn weigh(
 /// `smarod task pick-and-track --json`): the robot identified unloaded on the simulator unless
 /// `robot` gives it, an `object_g` object gripped by the suction pump (hidden from the
 /// controller), weighed from the tensions alone, `trajectory` tracked carrying it, released.
+/// `load_profile` is carried besides the object during the drawing (starting at 0 g), with
+/// `online_load`, `told_load_profile` and `spring_stiffness_n_per_m` as on [`track`].
 /// Returns the CLI's JSON object as a dict.
 #[pyfunction]
 #[pyo3(signature = (
     trajectory="square", object_g=20.0, plant_config=None, robot=None, seed=0, *,
-    shakedown="auto"
+    shakedown="auto", load_profile=None, online_load=false, told_load_profile=false,
+    spring_stiffness_n_per_m=None
 ))]
+#[allow(clippy::too_many_arguments)]
 pub fn pick_and_track<'py>(
     py: Python<'py>,
     trajectory: &str,
@@ -446,11 +455,18 @@ pub fn pick_and_track<'py>(
     robot: Option<PyRef<'py, PyRobot>>,
     seed: u64,
     shakedown: &str,
+    load_profile: Option<String>,
+    online_load: bool,
+    told_load_profile: bool,
+    spring_stiffness_n_per_m: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let options = TrackOptions {
         trajectory: trajectory.to_string(),
         log: LogChoice::Off,
         shakedown: shakedown_of(shakedown)?,
+        load_profile,
+        load_belief: load_belief_of(online_load, told_load_profile)?,
+        spring_stiffness_n_per_m,
         ..TrackOptions::default()
     };
     let identified = robot.map(|r| r.inner);

@@ -3,6 +3,7 @@
 import json
 import subprocess
 
+import pytest
 import smarod
 from test_cli import cli_path
 
@@ -31,3 +32,15 @@ def test_pick_and_track_with_a_given_robot_shakes_down_a_warm_room():
                                 robot=robot, seed=0, shakedown="off")
     assert off["shakedown"] is None and off["pretension_n"] == 0.5
     assert got["mean_error_pct"] < 0.5 * off["mean_error_pct"]
+
+
+def test_pick_and_track_takes_the_cli_load_options_and_refuses_as_it_does():
+    """A profile on the task is carried besides the object from the drawing's start, so it
+    must start at 0 g; the online estimate needs the springs' stiffness (both refused before
+    anything moves)."""
+    with pytest.raises(ValueError, match="load_profile starts at 5 g"):
+        smarod.pick_and_track("circle", 10.0, load_profile="0:5,30:10")
+    with pytest.raises(ValueError, match="spring_stiffness_n_per_m is missing"):
+        smarod.pick_and_track("circle", 10.0, load_profile="0:0,30:10", online_load=True)
+    with pytest.raises(ValueError, match="choose one"):
+        smarod.pick_and_track("circle", 10.0, online_load=True, told_load_profile=True)

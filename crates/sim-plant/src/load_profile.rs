@@ -152,6 +152,19 @@ impl LoadProfile {
         &self.points
     }
 
+    /// The same profile with `kg` more at every point: the load carried in all, when something
+    /// else (an object gripped by the pump) is carried besides it.
+    pub fn plus_kg(&self, kg: f64) -> Self {
+        Self {
+            points: self.points.iter().map(|&(t, m)| (t, m + kg)).collect(),
+        }
+    }
+
+    /// The largest mass of the profile, kg.
+    pub fn max_kg(&self) -> f64 {
+        self.points.iter().map(|&(_, m)| m).fold(0.0, f64::max)
+    }
+
     /// The carried mass `time_s` after the start of the drawing, kg.
     pub fn mass_kg_at(&self, time_s: f64) -> f64 {
         let pts = &self.points;
@@ -209,6 +222,17 @@ mod tests {
         assert!((p.mass_kg_at(1e4) - 0.020).abs() < 1e-12);
         assert_eq!(p.change_starts_s(), vec![10.0]);
         assert_eq!(p.change_ends_s(), vec![70.0]);
+    }
+
+    #[test]
+    fn a_profile_plus_a_mass_keeps_its_times_and_shifts_every_mass() {
+        let p = LoadProfile::parse("0:0,20:0,20:10,60:5", 0.5).unwrap();
+        let q = p.plus_kg(0.020);
+        assert!((q.mass_kg_at(10.0) - 0.020).abs() < 1e-12);
+        assert!((q.mass_kg_at(40.0) - 0.0275).abs() < 1e-12);
+        assert_eq!(q.change_starts_s(), p.change_starts_s());
+        assert!((p.max_kg() - 0.010).abs() < 1e-12);
+        assert!((q.max_kg() - 0.030).abs() < 1e-12);
     }
 
     #[test]

@@ -120,6 +120,10 @@ pub struct PickArgs {
     /// Do not write a run log.
     #[arg(long, conflicts_with = "log")]
     pub no_log: bool,
+    /// A load carried besides the object during the drawing and what the controller believes
+    /// of it (as `smarod track`'s; the controller starts from its weighing).
+    #[command(flatten)]
+    pub load: super::track::LoadArgs,
     #[command(flatten)]
     pub plant: PlantArgs,
     /// Print one JSON object instead of a table.
@@ -436,6 +440,9 @@ fn pick_and_track(args: PickArgs) -> CliResult {
         log,
         shakedown: args.shakedown.choice(),
         fan: args.fan.choice(),
+        load_profile: args.load.load_profile.clone(),
+        load_belief: args.load.belief(),
+        spring_stiffness_n_per_m: args.load.spring_stiffness(args.robot.as_deref())?,
         ..TrackOptions::default()
     };
     let plant = PlantSpec::load(args.plant.plant_config.as_deref()).map_err(super::job_error)?;
@@ -456,7 +463,7 @@ fn pick_and_track(args: PickArgs) -> CliResult {
     if args.json {
         print_json(&v)?;
     } else {
-        print_table(&v)?;
+        print_table(&v, &outcome.track)?;
     }
     if outcome.track.report.status == smarod_controller::log::RunStatus::Stopped {
         return Err(CliError::Stopped);
@@ -467,7 +474,7 @@ fn pick_and_track(args: PickArgs) -> CliResult {
     Ok(())
 }
 
-fn print_table(v: &serde_json::Value) -> CliResult {
+fn print_table(v: &serde_json::Value, track: &smarod_jobs::TrackOutcome) -> CliResult {
     let n = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     if let Some(id) = v["identification"].as_object() {
         let g = |k: &str| {
@@ -515,6 +522,7 @@ fn print_table(v: &serde_json::Value) -> CliResult {
         n("max_error_est_pct"),
         n("mean_error_est_pct")
     );
+    super::track::load_lines(track)?;
     say!(
         "{:.1} s of plant time, {}, object released",
         n("plant_time_s"),

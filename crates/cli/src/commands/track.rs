@@ -77,31 +77,11 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true, conflicts_with = "adapt")]
     pub assume_load_g: Option<f64>,
     /// Weigh first (the `smarod weigh` routine, defaults), then track with the estimate.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "load_profile")]
     pub adapt: bool,
-    /// Simulation: the plant's load changes during the drawing, `T:G,T:G,...` (plant time in s
-    /// from the start of the drawing : grams), linear between points, held after the last; a
-    /// step is two points at the same time. Hidden from the controller, which believes the
-    /// first value (or --assume-load-g). Replaces --load-g and the plant config's
-    /// `[robot] load_profile`.
-    #[arg(
-        long,
-        value_name = "T:G,...",
-        allow_hyphen_values = true,
-        conflicts_with = "adapt"
-    )]
-    pub load_profile: Option<String>,
-    /// Estimate the carried mass every cycle from the measured tensions (steps of the load at
-    /// the springs' stiffness, docs/load-and-identify.md), starting from the load told.
-    #[arg(long, conflicts_with = "told_load_profile")]
-    pub online_load: bool,
-    /// Simulation, for comparison: the controller is told the plant's true load at every cycle.
-    #[arg(long)]
-    pub told_load_profile: bool,
-    /// The springs' stiffness at constant heating for --online-load, N/m (identified); default:
-    /// the --robot file's `[spring] stiffness_n_per_m`.
-    #[arg(long, allow_hyphen_values = true)]
-    pub spring_stiffness_n_per_m: Option<f64>,
+    /// The plant's load over the drawing and what the controller believes of it.
+    #[command(flatten)]
+    pub load: LoadArgs,
     /// Tension controller per spring.
     #[arg(long, value_enum, default_value_t = ControllerArg::Rbf)]
     pub controller: ControllerArg,
@@ -163,6 +143,55 @@ pub struct Args {
     pub json: bool,
 }
 
+/// A load that changes during the drawing (simulation) and what the controller believes of it:
+/// `track`'s and `task pick-and-track`'s.
+#[derive(Debug, clap::Args)]
+pub struct LoadArgs {
+    /// Simulation: the plant's load changes during the drawing, `T:G,T:G,...` (plant time in s
+    /// from the start of the drawing : grams), linear between points, held after the last; a
+    /// step is two points at the same time. Hidden from the controller, which believes the
+    /// first value (`track`: or --assume-load-g; the task: its weighing). Replaces --load-g and
+    /// the plant config's `[robot] load_profile`; on the task it is carried besides the object
+    /// and starts at 0 g.
+    #[arg(long, value_name = "T:G,...", allow_hyphen_values = true)]
+    pub load_profile: Option<String>,
+    /// Estimate the carried mass every cycle from the measured tensions (steps of the load at
+    /// the springs' stiffness, docs/load-and-identify.md), starting from the load told.
+    #[arg(long, conflicts_with = "told_load_profile")]
+    pub online_load: bool,
+    /// Simulation, for comparison: the controller is told the plant's true load at every cycle.
+    #[arg(long)]
+    pub told_load_profile: bool,
+    /// The springs' stiffness at constant heating for --online-load, N/m (identified); default:
+    /// the --robot file's `[spring] stiffness_n_per_m`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub spring_stiffness_n_per_m: Option<f64>,
+}
+
+impl LoadArgs {
+    /// Where the controller's load comes from.
+    pub fn belief(&self) -> LoadBelief {
+        match (self.online_load, self.told_load_profile) {
+            (true, _) => LoadBelief::Online,
+            (false, true) => LoadBelief::Told,
+            (false, false) => LoadBelief::Fixed,
+        }
+    }
+
+    /// The springs' stiffness given, else the robot file's (`robot`).
+    pub fn spring_stiffness(&self, robot: Option<&std::path::Path>) -> CliResult<Option<f64>> {
+        Ok(match (self.spring_stiffness_n_per_m, robot) {
+            (Some(k), _) => Some(k),
+            (None, Some(path)) => {
+                super::common::load_robot_file(path)?
+                    .spring
+                    .stiffness_n_per_m
+            }
+            (None, None) => None,
+        })
+    }
+}
+
 impl Args {
     /// The job's options these flags describe.
     fn options(&self) -> CliResult<TrackOptions> {
@@ -174,21 +203,9 @@ impl Args {
             load_g: self.model.load_g,
             assume_load_g: self.assume_load_g,
             adapt: self.adapt,
-            load_profile: self.load_profile.clone(),
-            load_belief: match (self.online_load, self.told_load_profile) {
-                (true, _) => LoadBelief::Online,
-                (false, true) => LoadBelief::Told,
-                (false, false) => LoadBelief::Fixed,
-            },
-            spring_stiffness_n_per_m: match (self.spring_stiffness_n_per_m, &self.model.robot) {
-                (Some(k), _) => Some(k),
-                (None, Some(path)) => {
-                    super::common::load_robot_file(path)?
-                        .spring
-                        .stiffness_n_per_m
-                }
-                (None, None) => None,
-            },
+            load_profile: self.load.load_profile.clone(),
+            load_belief: self.load.belief(),
+            spring_stiffness_n_per_m: self.load.spring_stiffness(self.model.robot.as_deref())?,
             controller: match self.controller {
                 ControllerArg::Rbf => ControllerKind::Rbf,
                 ControllerArg::Pid => ControllerKind::Pid,
@@ -382,9 +399,7 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
         );
     }
     super::common::emit_text(&table(&outcome.report))?;
-    for line in unreachable_lines(&outcome.report.unreachable) {
-        say!("{line}");
-    }
+    load_lines(outcome)?;
     if let Some(s) = outcome.report.sensing {
         say!(
             "estimate's 2σ  held the tracked tip on {:.1} % of the cycles; the tracker's check \
@@ -405,6 +420,18 @@ fn print_table(args: &Args, outcome: &TrackOutcome) -> CliResult {
 /// The `--json` object ([`TrackOutcome::json`]).
 pub fn outcome_json(outcome: &TrackOutcome) -> serde_json::Value {
     outcome.json()
+}
+
+/// The table's lines about a load that changes: each stretch out of reach and the load used
+/// against the plant's profile (`track`'s and `task pick-and-track`'s).
+pub fn load_lines(outcome: &TrackOutcome) -> CliResult {
+    for line in unreachable_lines(&outcome.report.unreachable) {
+        say!("{line}");
+    }
+    if let Some(s) = &outcome.load_score {
+        say!("{}", s.line());
+    }
+    Ok(())
 }
 
 /// One line per stretch out of reach (the first [`SHOWN_SEGMENTS`], then how many more).

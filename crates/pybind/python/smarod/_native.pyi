@@ -307,6 +307,10 @@ def pick_and_track(
     seed: int = 0,
     *,
     shakedown: str = "auto",
+    load_profile: str | None = None,
+    online_load: bool = False,
+    told_load_profile: bool = False,
+    spring_stiffness_n_per_m: float | None = None,
 ) -> dict[str, object]: ...
 
 def pick_and_place(
