@@ -249,6 +249,27 @@ fn a_load_that_puts_points_out_of_reach_is_tracked_at_the_nearest_and_one_beyond
     assert_eq!(log.metadata["outcome"]["status"], "error");
 }
 
+/// The constant-load bar on the run that missed it worst before the gates on the loop's
+/// own transients (docs/load-and-identify.md): 20 g over the heart, seed 2, from the tensions
+/// alone (two false steps and a 20 g miss before; k as `spring_stiffness -- 2` identified).
+#[test]
+fn online_load_holds_a_constant_20_g_over_the_heart_without_a_false_step() {
+    let v = track_json(&[
+        "--trajectory",
+        "heart",
+        "--seed",
+        "2",
+        "--load-profile",
+        "0:20",
+        "--online-load",
+        "--spring-stiffness-n-per-m",
+        "30.2",
+    ]);
+    assert_eq!(v["load_steps"], 0, "{v}");
+    assert!(v["load_max_error_g"].as_f64().unwrap() <= 3.0, "{v}");
+    assert!(v["load_coverage_2sigma"].as_f64().unwrap() >= 0.9, "{v}");
+}
+
 /// A plant config's `[robot] load_profile` is a drawing's load over time, which only `track`
 /// and the task run from the drawing's first cycle. The jobs that place their own loads refuse
 /// it up front (it would have run from the plant's start and overwritten a weighing's masses

@@ -23,8 +23,14 @@
 //! agree with a load (the misfit `χ²` of `ν − h·Δŵ` over its two degrees of freedom at most
 //! [`LoadObserverConfig::max_misfit`]), its σ_Δ is at most
 //! [`LoadObserverConfig::max_step_sigma_kg`] (a pose where the tensions barely answer a load
-//! gives no evidence), and what the loop asked for ran straight through the windows (a corner
-//! of the drawing turns it, and the loop's lag is no load); then the windows start afresh. Otherwise the mass holds. The carried
+//! gives no evidence), what the loop asked for ran straight through the windows (a corner
+//! of the drawing turns it, and the loop's lag is no load), and the loop was holding its
+//! tensions before it: the line's change over the window before and the mean error there
+//! (what the loop was still closing), each read as a load the way the step is, are at most
+//! [`LoadObserverConfig::max_trend_ratio`] and [`LoadObserverConfig::max_standing_ratio`]
+//! times the step (a loop swinging through its own transient, or a heater at its limit while
+//! its spring catches up, bends away from any line by about the error it is closing); then
+//! the windows start afresh. Otherwise the mass holds. The carried
 //! mass is a random walk: its variance grows by `drift²·dt` every cycle (a load that changes
 //! too slowly to show as a step is not seen, and the 1σ says so), and by
 //! `σ_Δ² + (model·Δŵ)²` at every step taken (the model's load response is not the robot's:
@@ -59,6 +65,12 @@ pub struct LoadObserverConfig {
     /// robot nearly straight) a step that stands out is a transient of the heating, not a
     /// load.
     pub max_step_sigma_kg: f64,
+    /// Largest change of the line before a step over its window, read as a load, as a
+    /// multiple of the step.
+    pub max_trend_ratio: f64,
+    /// Largest mean tension error in the window before a step (what the loop was still
+    /// closing), read as a load, as a multiple of the step.
+    pub max_standing_ratio: f64,
     /// Relative uncertainty of the model's load response, added to each step's variance.
     pub model_rel_uncertainty: f64,
     /// The load response is refreshed every this many cycles.
@@ -76,6 +88,8 @@ impl Default for LoadObserverConfig {
             detect_sigmas: 6.5,
             max_misfit: 6.9,
             max_step_sigma_kg: 2e-3,
+            max_trend_ratio: 1.0,
+            max_standing_ratio: 1.5,
             model_rel_uncertainty: 0.2,
             refresh_every: 10,
         }
@@ -165,6 +179,18 @@ impl LoadObserver {
             "max misfit",
             c.max_misfit,
             c.max_misfit > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "max trend ratio",
+            c.max_trend_ratio,
+            c.max_trend_ratio > 0.0,
+            "must be > 0",
+        )?;
+        check(
+            "max standing ratio",
+            c.max_standing_ratio,
+            c.max_standing_ratio > 0.0,
             "must be > 0",
         )?;
         check(
@@ -285,9 +311,11 @@ impl LoadObserver {
         let m = self.config.after_cycles;
         let mut nu = [0.0; 3];
         let mut r = [0.0; 3];
+        let mut trend = [0.0; 3];
+        let mut standing = [0.0; 3];
         let mut straight = true;
         for i in 0..3 {
-            let (innovation, variance) = innovation(
+            let (innovation, variance, slope) = innovation(
                 self.history_n.iter().map(|f| f[i]).take(n),
                 self.history_n.iter().map(|f| f[i]).skip(n),
                 n,
@@ -304,6 +332,8 @@ impl LoadObserver {
             straight &= turn.abs() <= SMOOTH_SIGMAS * variance.sqrt();
             nu[i] = innovation;
             r[i] = variance;
+            trend[i] = slope * n as f64;
+            standing[i] = self.history_n.iter().map(|f| f[i]).take(n).sum::<f64>() / n as f64;
         }
         let w = r.map(|v| 1.0 / v);
         let info: f64 = (0..3).map(|i| h[i] * h[i] * w[i]).sum();
@@ -318,11 +348,22 @@ impl LoadObserver {
             .sum::<f64>()
             / 2.0;
         let informative = var_step_kg2.sqrt() <= self.config.max_step_sigma_kg;
+        // The windows before, read as a load the way the step is: the line's change over them
+        // and the mean error the loop was still closing. A step smaller than either is the
+        // loop's own transient bending away from the line (a heater at its limit, a spring
+        // catching up), not a load.
+        let as_load = |y: &[f64; 3]| (0..3).map(|i| h[i] * w[i] * y[i]).sum::<f64>() / info;
+        let quiet = as_load(&trend).abs() <= self.config.max_trend_ratio * step_kg.abs();
+        let settled = as_load(&standing).abs() <= self.config.max_standing_ratio * step_kg.abs();
         Some(Candidate {
             step_kg,
             var_step_kg2,
             sigmas,
-            eligible: informative && straight && misfit <= self.config.max_misfit,
+            eligible: informative
+                && straight
+                && quiet
+                && settled
+                && misfit <= self.config.max_misfit,
         })
     }
 
@@ -391,14 +432,14 @@ struct Candidate {
 }
 
 /// The mean of the `m` readings `after` minus the line through the `n` readings `before`
-/// extrapolated over them, and its variance from the line's residuals; `None` when the
-/// readings do not fill the windows or do not scatter at all.
+/// extrapolated over them, its variance from the line's residuals, and the line's slope per
+/// reading; `None` when the readings do not fill the windows or do not scatter at all.
 fn innovation(
     before: impl Iterator<Item = f64>,
     after: impl Iterator<Item = f64>,
     n: usize,
     m: usize,
-) -> Option<(f64, f64)> {
+) -> Option<(f64, f64, f64)> {
     let y: Vec<f64> = before.collect();
     let after: Vec<f64> = after.collect();
     if y.len() != n || after.len() != m {
@@ -411,7 +452,7 @@ fn innovation(
     let predicted = y_mean + slope * (x_after - x_mean);
     let mean_after = after.iter().sum::<f64>() / m as f64;
     let variance = residual2 * (1.0 / m as f64 + 1.0 / nf + (x_after - x_mean).powi(2) / sxx);
-    (variance > 0.0 && variance.is_finite()).then_some((mean_after - predicted, variance))
+    (variance > 0.0 && variance.is_finite()).then_some((mean_after - predicted, variance, slope))
 }
 
 #[cfg(test)]
@@ -422,6 +463,19 @@ mod tests {
     /// A hanging paper robot held at one pose, readings with a deterministic 3 mN scatter; the
     /// load-cell tensions jump by the model's own response to `step_kg` at cycle 150.
     fn run(step_kg: f64) -> LoadObserver {
+        run_with(LoadObserverConfig::default(), 0.0, |k| {
+            if k >= 150 { step_kg } else { 0.0 }
+        })
+    }
+
+    /// The same pose and scatter, the tension errors at cycle `k` the model's response to
+    /// `error_kg(k)` (what the loop has not closed, read as a load), with `gates`' settings,
+    /// starting from `start_kg`.
+    fn run_with(
+        gates: LoadObserverConfig,
+        start_kg: f64,
+        error_kg: impl Fn(u32) -> f64,
+    ) -> LoadObserver {
         let robot = smarod_cosserat::Robot::paper();
         let config = SenseConfig {
             noise_n: Some(0.003),
@@ -430,9 +484,9 @@ mod tests {
         let mut sensor = Sensor::new(&robot, config).unwrap();
         let observer_config = LoadObserverConfig {
             spring_stiffness_n_per_m: 30.0,
-            ..LoadObserverConfig::default()
+            ..gates
         };
-        let mut observer = LoadObserver::new(observer_config, 0.0).unwrap();
+        let mut observer = LoadObserver::new(observer_config, start_kg).unwrap();
         let desired_n = [1.2, 0.5, 0.5];
         let mut seed: u64 = 7;
         let mut scatter = || {
@@ -442,15 +496,16 @@ mod tests {
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.003 * 12f64.sqrt()
         };
-        let mut jump_n = [0.0; 3];
+        // The response at the pose (none before the first reading: the first carries no error).
+        let mut h = [0.0; 3];
         for k in 0..300 {
             let t = f64::from(k) * 0.02;
-            if k == 150 {
-                let h = sensor.load_response(30.0).unwrap();
-                jump_n = h.map(|v| v * step_kg);
-            }
-            let measured_n = [0, 1, 2].map(|i| desired_n[i] + jump_n[i] + scatter());
+            let e = error_kg(k);
+            let measured_n = [0, 1, 2].map(|i| desired_n[i] + h[i] * e + scatter());
             sensor.update(t, measured_n).unwrap();
+            if k == 0 {
+                h = sensor.load_response(30.0).unwrap();
+            }
             observer.update(t, measured_n, desired_n, &sensor);
         }
         observer
@@ -477,6 +532,44 @@ mod tests {
         // 0.5 g at the start, (0.05 g)²/s over the 6 s.
         let want = (0.5e-3f64.powi(2) + 0.05e-3f64.powi(2) * 5.98).sqrt();
         assert!((o.sigma_kg() - want).abs() < 1e-6, "{}", o.sigma_kg());
+    }
+
+    /// Without the gates (ratios too large to bind), the same readings.
+    fn ungated() -> LoadObserverConfig {
+        LoadObserverConfig {
+            max_trend_ratio: 1e9,
+            max_standing_ratio: 1e9,
+            ..LoadObserverConfig::default()
+        }
+    }
+
+    #[test]
+    fn a_loop_closing_half_a_standing_error_at_once_is_no_step() {
+        // The loop held an error worth 20 g and closes 10 g of it in a cycle (a heater coming
+        // off its limit): the jump alone is a 10 g step, twice smaller than the error before.
+        let closing = |k| if k < 150 { -0.020 } else { -0.010 };
+        let o = run_with(LoadObserverConfig::default(), 0.0, closing);
+        assert_eq!((o.steps(), o.mass_kg()), (0, 0.0));
+        let taken = run_with(ungated(), 0.0, closing);
+        assert_eq!(taken.steps(), 1, "the readings show a step to refuse");
+        // A true 10 g step on a loop that still has 5 g of error to close is taken.
+        let o = run_with(LoadObserverConfig::default(), 0.0, |k| {
+            if k < 150 { -0.005 } else { 0.005 }
+        });
+        assert_eq!(o.steps(), 1);
+        assert!((o.mass_kg() - 0.010).abs() < 1.5e-3, "{}", o.mass_kg());
+    }
+
+    #[test]
+    fn a_transient_that_stops_rising_is_no_step() {
+        // The error rises by 60 g's worth a second from the start until cycle 150 and then
+        // holds: the line through the rise overshoots the readings after by about 8 g.
+        let transient = |k: u32| 0.060 * f64::from(k.min(150)) / 50.0;
+        let o = run_with(LoadObserverConfig::default(), 0.050, transient);
+        assert_eq!((o.steps(), o.mass_kg()), (0, 0.050));
+        let taken = run_with(ungated(), 0.050, transient);
+        assert_eq!(taken.steps(), 1, "the readings show a step to refuse");
+        assert!(taken.mass_kg() < 0.045, "{}", taken.mass_kg());
     }
 
     #[test]
