@@ -827,7 +827,7 @@ impl<'a> Tracker<'a> {
             // From the start of the drawing: the lead-in is the springs settling (after a
             // shakedown, cooling from hot), not a time the load changes.
             if let (Some(o), true) = (self.load.observer.as_mut(), r.scored) {
-                o.update(t, m.tensions_n, desired_n, sensing.sensor());
+                o.update(t, m.tensions_n, desired_n, duties, sensing.sensor());
             }
             if let (Some(true_kg), Some(start_s)) = (true_load_kg, drawing_start_s) {
                 load_samples.push(LoadSample {

@@ -21,16 +21,19 @@
 //! `|Δŵ|/σ_Δ > detect_sigmas`, to its peak (the first cycle its statistic falls: the step then
 //! sits at the windows' boundary); the step at the peak is taken when the three innovations
 //! agree with a load (the misfit `χ²` of `ν − h·Δŵ` over its two degrees of freedom at most
-//! [`LoadObserverConfig::max_misfit`]), its σ_Δ is at most
+//! [`LoadObserverConfig::max_misfit`], each tendon's variance `r_i + (model·Δŵ·h_i)²`: the
+//! model's response is not the robot's), its σ_Δ is at most
 //! [`LoadObserverConfig::max_step_sigma_kg`] (a pose where the tensions barely answer a load
 //! gives no evidence), what the loop asked for ran straight through the windows (a corner
 //! of the drawing turns it, and the loop's lag is no load), and the loop was holding its
 //! tensions before it: the line's change over the window before and the mean error there
 //! (what the loop was still closing), each read as a load the way the step is, are at most
 //! [`LoadObserverConfig::max_trend_ratio`] and [`LoadObserverConfig::max_standing_ratio`]
-//! times the step (a loop swinging through its own transient, or a heater at its limit while
-//! its spring catches up, bends away from any line by about the error it is closing); then
-//! the windows start afresh. Otherwise the mass holds. The carried
+//! times the step (a loop swinging through its own transient bends away from any line by about
+//! the error it is closing), and no tendon carrying [`LoadObserverConfig::evidence_share`] of
+//! the step's information had its heater off in the window before (a duty at most
+//! [`LoadObserverConfig::heater_off_duty`]: the loop at its limit while the spring cools by
+//! itself); then the windows start afresh. Otherwise the mass holds. The carried
 //! mass is a random walk: its variance grows by `drift²·dt` every cycle (a load that changes
 //! too slowly to show as a step is not seen, and the 1σ says so), and by
 //! `σ_Δ² + (model·Δŵ)²` at every step taken (the model's load response is not the robot's:
@@ -71,7 +74,14 @@ pub struct LoadObserverConfig {
     /// Largest mean tension error in the window before a step (what the loop was still
     /// closing), read as a load, as a multiple of the step.
     pub max_standing_ratio: f64,
-    /// Relative uncertainty of the model's load response, added to each step's variance.
+    /// A duty at or below which a heater counts as off (the loop at its limit: it cannot cool
+    /// the spring faster).
+    pub heater_off_duty: f64,
+    /// A tendon carrying at least this share of a step's information (`h_i²/r_i` over the
+    /// sum) must have had its heater on through the window before the step.
+    pub evidence_share: f64,
+    /// Relative uncertainty of the model's load response, in each step's variance and in the
+    /// misfit's.
     pub model_rel_uncertainty: f64,
     /// The load response is refreshed every this many cycles.
     pub refresh_every: u32,
@@ -90,6 +100,8 @@ impl Default for LoadObserverConfig {
             max_step_sigma_kg: 2e-3,
             max_trend_ratio: 1.0,
             max_standing_ratio: 1.5,
+            heater_off_duty: 0.02,
+            evidence_share: 0.4,
             model_rel_uncertainty: 0.2,
             refresh_every: 10,
         }
@@ -121,6 +133,8 @@ pub struct LoadObserver {
     history_n: std::collections::VecDeque<[f64; 3]>,
     /// The desired tensions of the same cycles.
     desired_history_n: std::collections::VecDeque<[f64; 3]>,
+    /// The duties of the same cycles.
+    duty_history: std::collections::VecDeque<[f64; 3]>,
     candidate: Option<Candidate>,
     response: Option<[f64; 3]>,
     cycles: u64,
@@ -194,6 +208,18 @@ impl LoadObserver {
             "must be > 0",
         )?;
         check(
+            "heater off duty",
+            c.heater_off_duty,
+            (0.0..1.0).contains(&c.heater_off_duty),
+            "must be in [0, 1)",
+        )?;
+        check(
+            "evidence share",
+            c.evidence_share,
+            c.evidence_share > 0.0 && c.evidence_share <= 1.0,
+            "must be in (0, 1]",
+        )?;
+        check(
             "model relative uncertainty",
             c.model_rel_uncertainty,
             c.model_rel_uncertainty >= 0.0,
@@ -219,6 +245,9 @@ impl LoadObserver {
                 config.before_cycles + config.after_cycles + 1,
             ),
             desired_history_n: std::collections::VecDeque::with_capacity(
+                config.before_cycles + config.after_cycles + 1,
+            ),
+            duty_history: std::collections::VecDeque::with_capacity(
                 config.before_cycles + config.after_cycles + 1,
             ),
             candidate: None,
@@ -249,8 +278,8 @@ impl LoadObserver {
         &self.config
     }
 
-    /// One cycle's measured tensions at `time_s` and the tensions the loop asked for in it
-    /// (`desired_n`), after `sensor` took them (its shape and friction state give the load
+    /// One cycle's measured tensions at `time_s`, the tensions the loop asked for in it
+    /// (`desired_n`) and the duties it drove, after `sensor` took them (its shape and friction state give the load
     /// response). The test runs on the tension errors, measured − desired: what the loop asks
     /// for turns at the drawing's corners, the error does not.
     pub fn update(
@@ -258,6 +287,7 @@ impl LoadObserver {
         time_s: f64,
         measured_n: [f64; 3],
         desired_n: [f64; 3],
+        duties: [f64; 3],
         sensor: &Sensor,
     ) {
         let error_n = [0, 1, 2].map(|i| measured_n[i] - desired_n[i]);
@@ -279,9 +309,11 @@ impl LoadObserver {
         let (n, m) = (self.config.before_cycles, self.config.after_cycles);
         self.history_n.push_back(error_n);
         self.desired_history_n.push_back(desired_n);
+        self.duty_history.push_back(duties);
         if self.history_n.len() > n + m {
             self.history_n.pop_front();
             self.desired_history_n.pop_front();
+            self.duty_history.pop_front();
         }
         let (Some(h), true) = (self.response, self.history_n.len() == n + m) else {
             return;
@@ -299,6 +331,7 @@ impl LoadObserver {
                     self.take_step(c);
                     self.history_n.clear();
                     self.desired_history_n.clear();
+                    self.duty_history.clear();
                 }
             }
             (None, x) => self.candidate = x,
@@ -343,8 +376,11 @@ impl LoadObserver {
         let step_kg = (0..3).map(|i| h[i] * w[i] * nu[i]).sum::<f64>() / info;
         let var_step_kg2 = 1.0 / info;
         let sigmas = step_kg.abs() / var_step_kg2.sqrt();
+        // The model's response is uncertain by its relative uncertainty: a large step misfits
+        // by that much without being any less a load.
+        let u = self.config.model_rel_uncertainty * step_kg;
         let misfit = (0..3)
-            .map(|i| (nu[i] - h[i] * step_kg).powi(2) * w[i])
+            .map(|i| (nu[i] - h[i] * step_kg).powi(2) / (r[i] + (u * h[i]).powi(2)))
             .sum::<f64>()
             / 2.0;
         let informative = var_step_kg2.sqrt() <= self.config.max_step_sigma_kg;
@@ -355,6 +391,17 @@ impl LoadObserver {
         let as_load = |y: &[f64; 3]| (0..3).map(|i| h[i] * w[i] * y[i]).sum::<f64>() / info;
         let quiet = as_load(&trend).abs() <= self.config.max_trend_ratio * step_kg.abs();
         let settled = as_load(&standing).abs() <= self.config.max_standing_ratio * step_kg.abs();
+        // A tendon that carries the step's evidence had its heater on throughout the window
+        // before: with it off the loop cannot cool that spring faster, and its tension error is
+        // the spring cooling by itself.
+        let heated = (0..3).all(|i| {
+            h[i] * h[i] * w[i] / info < self.config.evidence_share
+                || self
+                    .duty_history
+                    .iter()
+                    .take(n)
+                    .all(|d| d[i] > self.config.heater_off_duty)
+        });
         Some(Candidate {
             step_kg,
             var_step_kg2,
@@ -363,6 +410,7 @@ impl LoadObserver {
                 && straight
                 && quiet
                 && settled
+                && heated
                 && misfit <= self.config.max_misfit,
         })
     }
@@ -468,6 +516,9 @@ mod tests {
         })
     }
 
+    /// Every heater on at a third.
+    const ON: [f64; 3] = [0.3; 3];
+
     /// The same pose and scatter, the tension errors at cycle `k` the model's response to
     /// `error_kg(k)` (what the loop has not closed, read as a load), with `gates`' settings,
     /// starting from `start_kg`.
@@ -475,6 +526,16 @@ mod tests {
         gates: LoadObserverConfig,
         start_kg: f64,
         error_kg: impl Fn(u32) -> f64,
+    ) -> LoadObserver {
+        run_driven(gates, start_kg, error_kg, |_| ON)
+    }
+
+    /// [`run_with`] with the duties of cycle `k` `duties(k)`.
+    fn run_driven(
+        gates: LoadObserverConfig,
+        start_kg: f64,
+        error_kg: impl Fn(u32) -> f64,
+        duties: impl Fn(u32) -> [f64; 3],
     ) -> LoadObserver {
         let robot = smarod_cosserat::Robot::paper();
         let config = SenseConfig {
@@ -506,7 +567,7 @@ mod tests {
             if k == 0 {
                 h = sensor.load_response(30.0).unwrap();
             }
-            observer.update(t, measured_n, desired_n, &sensor);
+            observer.update(t, measured_n, desired_n, duties(k), &sensor);
         }
         observer
     }
@@ -570,6 +631,27 @@ mod tests {
         let taken = run_with(ungated(), 0.050, transient);
         assert_eq!(taken.steps(), 1, "the readings show a step to refuse");
         assert!(taken.mass_kg() < 0.045, "{}", taken.mass_kg());
+    }
+
+    #[test]
+    fn a_step_after_the_pulled_springs_heater_was_off_is_no_step() {
+        let step = |k| if k >= 150 { 0.010 } else { 0.0 };
+        // Tendon 1 (pulled to 1.2 N) carries the evidence; its heater off for a moment in the
+        // second before: the loop was at its limit there.
+        let off_once = |k| if k == 120 { [0.0, 0.3, 0.3] } else { ON };
+        let o = run_driven(LoadObserverConfig::default(), 0.0, step, off_once);
+        assert_eq!((o.steps(), o.mass_kg()), (0, 0.0));
+        let no_gate = LoadObserverConfig {
+            evidence_share: 1.0,
+            ..LoadObserverConfig::default()
+        };
+        let taken = run_driven(no_gate, 0.0, step, off_once);
+        assert_eq!(taken.steps(), 1, "only the heater gate refuses it");
+        // The slack tendons' heaters off (as they often are at the pretension) refuse nothing.
+        let slack_off = |_| [0.3, 0.0, 0.0];
+        let o = run_driven(LoadObserverConfig::default(), 0.0, step, slack_off);
+        assert_eq!(o.steps(), 1);
+        assert!((o.mass_kg() - 0.010).abs() < 1.5e-3, "{}", o.mass_kg());
     }
 
     #[test]
