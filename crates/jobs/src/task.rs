@@ -126,11 +126,9 @@ fn pick_and_track_run(
     if let Some(profile) = profile {
         // Carried besides the object from the drawing's start on (0 g until then), and scored
         // against the two together.
-        let sim = hw.inner();
-        let origin = sim.load_profile_origin();
-        origin.set_s(f64::INFINITY);
-        sim.set_load_profile(Some(profile.clone()));
-        prepared.load_profile = Some((profile.plus_kg(object_g * 1e-3), origin));
+        let carried = profile.plus_kg(object_g * 1e-3);
+        let origin = hw.inner().set_load_profile_from_later_start(profile);
+        prepared.load_profile = Some((carried, origin));
     }
     // 3. Track carrying it.
     let mut track = run_identified(

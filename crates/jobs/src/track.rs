@@ -156,6 +156,20 @@ pub enum LoadBelief {
 }
 
 impl LoadBelief {
+    /// The belief of the flags `online_load` (the estimate) and `told_load_profile` (the
+    /// oracle); neither is [`LoadBelief::Fixed`], both are refused.
+    pub fn from_flags(online_load: bool, told_load_profile: bool) -> JobResult<Self> {
+        match (online_load, told_load_profile) {
+            (true, true) => Err(JobError::bad(
+                "online_load",
+                "and told_load_profile: choose one (the estimate, or the oracle)",
+            )),
+            (true, false) => Ok(LoadBelief::Online),
+            (false, true) => Ok(LoadBelief::Told),
+            (false, false) => Ok(LoadBelief::Fixed),
+        }
+    }
+
     /// The name the log and the JSON use.
     pub fn name(self) -> &'static str {
         match self {
@@ -1031,10 +1045,9 @@ pub fn track_simulated(
     match &mut prepared.load_profile {
         Some((profile, origin)) => {
             // The plant's load holds the profile's first value until the drawing starts.
-            let plant = hw.inner();
-            *origin = plant.load_profile_origin();
-            origin.set_s(f64::INFINITY);
-            plant.set_load_profile(Some(profile.clone()));
+            *origin = hw
+                .inner()
+                .set_load_profile_from_later_start(profile.clone());
         }
         None => hw
             .inner()

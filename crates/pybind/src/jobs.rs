@@ -216,20 +216,6 @@ fn shakedown_of(name: &str) -> PyResult<ShakedownChoice> {
     }
 }
 
-/// Where the controller's load comes from: `online_load` (the estimate), `told_load_profile`
-/// (the oracle) or neither (the load it starts with, held).
-fn load_belief_of(online_load: bool, told_load_profile: bool) -> PyResult<LoadBelief> {
-    match (online_load, told_load_profile) {
-        (true, true) => Err(bad_input(
-            "online_load and told_load_profile: choose one (the estimate, or the oracle)"
-                .to_string(),
-        )),
-        (true, false) => Ok(LoadBelief::Online),
-        (false, true) => Ok(LoadBelief::Told),
-        (false, false) => Ok(LoadBelief::Fixed),
-    }
-}
-
 /// Tracks a drawing on the simulated plant: `smarod track` as a function.
 ///
 /// `plant_config`: None (the default plant), a dict of dotted overrides on the default plant
@@ -270,7 +256,7 @@ pub fn track(
     told_load_profile: bool,
     spring_stiffness_n_per_m: Option<f64>,
 ) -> PyResult<PyTrackReport> {
-    let load_belief = load_belief_of(online_load, told_load_profile)?;
+    let load_belief = LoadBelief::from_flags(online_load, told_load_profile).map_err(job_err)?;
     let d = TrackOptions::default();
     let options = TrackOptions {
         trajectory,
@@ -465,7 +451,7 @@ pub fn pick_and_track<'py>(
         log: LogChoice::Off,
         shakedown: shakedown_of(shakedown)?,
         load_profile,
-        load_belief: load_belief_of(online_load, told_load_profile)?,
+        load_belief: LoadBelief::from_flags(online_load, told_load_profile).map_err(job_err)?,
         spring_stiffness_n_per_m,
         ..TrackOptions::default()
     };

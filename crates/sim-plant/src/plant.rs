@@ -417,6 +417,16 @@ impl SimPlant {
         self.apply_load_profile(self.time_s);
     }
 
+    /// Makes the carried load follow `profile` from a start a job sets later (the start of its
+    /// drawing, through the returned handle); until then the plant holds the profile's first
+    /// value.
+    pub fn set_load_profile_from_later_start(&mut self, profile: LoadProfile) -> ProfileOrigin {
+        let origin = self.load_profile_origin();
+        origin.set_s(f64::INFINITY);
+        self.set_load_profile(Some(profile));
+        origin
+    }
+
     /// The plant's load profile, if it has one.
     pub fn load_profile(&self) -> Option<&LoadProfile> {
         self.load_profile.as_ref()

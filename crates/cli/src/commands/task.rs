@@ -441,7 +441,7 @@ fn pick_and_track(args: PickArgs) -> CliResult {
         shakedown: args.shakedown.choice(),
         fan: args.fan.choice(),
         load_profile: args.load.load_profile.clone(),
-        load_belief: args.load.belief(),
+        load_belief: args.load.belief()?,
         spring_stiffness_n_per_m: args.load.spring_stiffness(args.robot.as_deref())?,
         ..TrackOptions::default()
     };

@@ -170,12 +170,8 @@ pub struct LoadArgs {
 
 impl LoadArgs {
     /// Where the controller's load comes from.
-    pub fn belief(&self) -> LoadBelief {
-        match (self.online_load, self.told_load_profile) {
-            (true, _) => LoadBelief::Online,
-            (false, true) => LoadBelief::Told,
-            (false, false) => LoadBelief::Fixed,
-        }
+    pub fn belief(&self) -> CliResult<LoadBelief> {
+        LoadBelief::from_flags(self.online_load, self.told_load_profile).map_err(super::job_error)
     }
 
     /// The springs' stiffness given, else the robot file's (`robot`).
@@ -204,7 +200,7 @@ impl Args {
             assume_load_g: self.assume_load_g,
             adapt: self.adapt,
             load_profile: self.load.load_profile.clone(),
-            load_belief: self.load.belief(),
+            load_belief: self.load.belief()?,
             spring_stiffness_n_per_m: self.load.spring_stiffness(self.model.robot.as_deref())?,
             controller: match self.controller {
                 ControllerArg::Rbf => ControllerKind::Rbf,
