@@ -155,6 +155,115 @@ fn online_load_detects_a_10_g_step_on_and_off_within_5_s() {
     });
 }
 
+/// #23, the load's consequences: 200 g on the square puts its corners beyond the springs'
+/// 7 N (told the profile, so the loop uses the plant's load from the step on). The run
+/// completes on the reachable point nearest each corner on its line from the rest pose and
+/// names every stretch, in the JSON, the table and the log; 40 g puts nothing out of reach;
+/// 300 g is beyond the springs anywhere on the square and stops the run with the reason, the
+/// log finished.
+#[test]
+fn a_load_that_puts_points_out_of_reach_is_tracked_at_the_nearest_and_one_beyond_the_springs_stops()
+{
+    let dir = tempfile::tempdir().unwrap();
+    let run = |g: &str, extra: &[&str]| {
+        let profile = format!("0:0,5:0,5:{g}");
+        let log = format!("sq{g}.mcap");
+        let mut args = vec![
+            "track",
+            "--trajectory",
+            "square",
+            "--seed",
+            "0",
+            "--calibrate",
+            "off",
+            "--max-speed-mm-s",
+            "4",
+            "--told-load-profile",
+            "--log",
+            &log,
+            "--load-profile",
+            &profile,
+        ];
+        args.extend_from_slice(extra);
+        smarod(dir.path(), &args)
+    };
+
+    let out = run("200", &["--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "completed");
+    let lead_in_s = v["lead_in_s"].as_f64().unwrap();
+    let segments = v["unreachable"].as_array().unwrap();
+    assert!(!segments.is_empty(), "{v}");
+    for s in segments {
+        let f = |k: &str| s[k].as_f64().unwrap();
+        let xy = |k: &str| [s[k][0].as_f64().unwrap(), s[k][1].as_f64().unwrap()];
+        // Only after the load came, at the load the loop used.
+        assert!(f("start_s") >= lead_in_s + 5.0 - 1e-9, "{s}");
+        assert!(f("end_s") >= f("start_s"));
+        assert_eq!(f("load_g"), 200.0);
+        assert_eq!(s["tension_limited"], true);
+        // The stand-in lies on the corner's line from the rest pose (the origin of the
+        // hanging robot, up to the tendons' spacing), short of it by what the JSON says.
+        let (r, t) = (xy("reference_mm"), xy("tracked_mm"));
+        let cross = (r[0] * t[1] - r[1] * t[0]) / r[0].hypot(r[1]);
+        assert!(cross.abs() < 0.05, "{s}: {cross} mm off the line");
+        let short = (r[0] - t[0]).hypot(r[1] - t[1]);
+        assert!((short - f("shortfall_mm")).abs() < 1e-9);
+        assert!(short > 0.5 && short < 5.0, "{s}");
+        assert!(t[0].hypot(t[1]) < r[0].hypot(r[1]));
+    }
+    // The log carries one message per stretch, and the plot draws them with the load.
+    let log = smarod_controller::log::read_log(&dir.path().join("sq200.mcap")).unwrap();
+    assert_eq!(log.unreachable.len(), segments.len());
+    assert_eq!(log.unreachable[0].load_kg, 0.2);
+    let plot = smarod(dir.path(), &["plot", "sq200.mcap", "--json"]);
+    assert!(plot.status.success());
+    let p: serde_json::Value = serde_json::from_slice(&plot.stdout).unwrap();
+    assert_eq!(p["load_panel"], true);
+    assert_eq!(
+        p["unreachable_stretches"].as_u64().unwrap() as usize,
+        segments.len()
+    );
+
+    // The table says it too, one line a stretch.
+    let out = run("200", &[]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines = text
+        .lines()
+        .filter(|l| l.starts_with("out of reach"))
+        .count();
+    assert_eq!(
+        lines,
+        segments.len().min(5) + usize::from(segments.len() > 5),
+        "{text}"
+    );
+
+    let out = run("40", &["--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["unreachable"], serde_json::json!([]));
+
+    let out = run("300", &["--json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("the load 300.0 g is beyond what the springs can hold")
+            && err.contains("within their 7 N")
+            && err.contains("(5.00 s into the drawing)"),
+        "{err}"
+    );
+    let log = smarod_controller::log::read_log(&dir.path().join("sq300.mcap")).unwrap();
+    assert!(log.complete);
+    assert_eq!(log.metadata["outcome"]["status"], "error");
+}
+
 /// The constant-load bar on the run that missed it worst before the gates on the loop's
 /// own transients (docs/load-and-identify.md): 20 g over the heart, seed 2, from the tensions
 /// alone (two false steps and a 20 g miss before; k as `spring_stiffness -- 2` identified).
